@@ -1,0 +1,32 @@
+"""Repository-wide pytest set-up for the sNNPB course kit (see pytest.ini).
+
+- Figures drawn by the tests themselves use matplotlib's non-interactive Agg backend. Only this
+  process is switched (matplotlib.use, not the MPLBACKEND variable): the notebook kernels that
+  `pytest --nbval` starts keep the inline backend, so their figures match the stored PNG outputs.
+- Those kernels run with the notebook's folder (book/) as working directory; putting the
+  repository root on PYTHONPATH lets them `import snnpb` as the tests do.
+- The sanitize file named in pytest.ini is relative to the repository root; resolve it there so
+  that `pytest --nbval` also works when started from a subfolder.
+"""
+
+import os
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+
+try:
+    import matplotlib
+except ImportError:  # the tests that draw need matplotlib; the rest do not
+    pass
+else:
+    matplotlib.use("Agg")
+
+os.environ["PYTHONPATH"] = os.pathsep.join(
+    [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+)
+
+
+def pytest_configure(config):
+    sanitize = getattr(config.option, "nbval_sanitize_with", None)
+    if sanitize and not Path(sanitize).is_absolute() and not Path(sanitize).exists():
+        config.option.nbval_sanitize_with = str(ROOT / sanitize)

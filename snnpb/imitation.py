@@ -1,0 +1,162 @@
+"""The imitation test: closed-loop episodes in fresh scenes and the 6 x 6 success table (SPEC 10).
+
+Paper, "Testing Recognition and Imitation": each interaction is tried in 280 random scenes for
+250 steps; it succeeds when the robot keeps the interaction's condition for 100 consecutive
+steps. moveto: the target's centre within 40 cm and the robot not touching it. orientto: the
+target's bearing within 6 degrees of the asked offset, |theta - phi| <= 6 deg.
+
+The chance level of every table is the same test run by a policy that never moves.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .episodes import EpisodeSettings, Monitor, Policy, TeacherPolicy, run_episodes
+from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, Interaction, as_interaction
+from .world import Scene, sample_scenes, wrap_angle
+
+SCENE_STREAM = 1  # seed stream of imitation scenes (datasets and recognition use others)
+
+
+@dataclass(frozen=True)
+class ImitationConfig:
+    """The success criterion of SPEC 10 and the size of the test."""
+
+    scenes: int = 280  # fresh scenes per interaction (paper)
+    steps: int = 250  # closed-loop steps per episode (paper)
+    hold_steps: int = 100  # consecutive steps the condition must hold (paper)
+    moveto_radius: float = 40.0  # cm: moveto target centre within this distance (paper)
+    orientto_tolerance: float = np.radians(6.0)  # |theta - phi| within this (paper: 6 degrees)
+
+
+def condition(r, theta, touching_target, is_moveto, offset, config: ImitationConfig = ImitationConfig()) -> np.ndarray:
+    """(E,) bool: the interaction's success condition holds now (SPEC 10)."""
+    moveto_ok = (r <= config.moveto_radius) & ~touching_target
+    orient_ok = np.abs(wrap_angle(theta - offset)) <= config.orientto_tolerance
+    return np.where(is_moveto, moveto_ok, orient_ok)
+
+
+class SuccessMonitor(Monitor):
+    """Tracks the longest run of steps in which the condition held, per episode."""
+
+    def __init__(self, episodes: np.ndarray, is_moveto: np.ndarray, offset: np.ndarray, config: ImitationConfig):
+        self.is_moveto = is_moveto[episodes]  # (E,)
+        self.offset = offset[episodes]  # (E,)
+        self.config = config
+        self.streak = np.zeros(len(episodes), dtype=int)
+        self.best = np.zeros(len(episodes), dtype=int)
+        self.final = None
+
+    def update(self, t, r, theta, touching):
+        ok = condition(r[:, 0], theta[:, 0], touching[:, 0], self.is_moveto, self.offset, self.config)
+        self.streak = np.where(ok, self.streak + 1, 0)
+        np.maximum(self.best, self.streak, out=self.best)
+        self.final = (r[:, 0].copy(), wrap_angle(theta[:, 0] - self.offset), touching[:, 0].copy())
+
+    def result(self):
+        r, bearing_error, touch = self.final
+        return {
+            "success": self.best >= self.config.hold_steps,
+            "longest_hold": self.best.copy(),
+            "final_distance": r,
+            "final_bearing_error": bearing_error,
+            "final_touching": touch,
+        }
+
+
+def imitation_scenes(interaction: Interaction | str, n: int, seed: int, stream: int = SCENE_STREAM, settings: EpisodeSettings = EpisodeSettings()) -> Scene:
+    """n fresh scenes for one interaction, as in training: 1 in 6 with the target alone, else a
+    dummy of one of the five other colours. Deterministic in (seed, stream, interaction)."""
+    it = as_interaction(interaction)
+    rng = np.random.default_rng([seed, stream, it.index])
+    others = [c for c in COLOURS if c != it.colour]
+    choice = rng.integers(0, 6, n)  # 0: no dummy; 1..5: one of the other colours
+    dummy = np.array([np.nan] + [as_interaction(f"moveto-{c}").hue for c in others])[choice]
+    return sample_scenes(rng, np.full(n, it.hue), dummy, settings.calibration, settings.world)
+
+
+@dataclass
+class SuccessTable:
+    """Success fractions of the 36 interactions, with every episode's outcome."""
+
+    success: np.ndarray  # (6, 6) fraction of scenes passed; rows moveto, orient-30..+30
+    episodes: dict[str, np.ndarray]  # per-episode results, each (36, scenes)
+    trained: np.ndarray = field(default_factory=lambda: np.zeros((6, 6), dtype=bool))  # (6, 6)
+
+    def cell(self, interaction: Interaction | str) -> float:
+        it = as_interaction(interaction)
+        return float(self.success[it.row, it.column])
+
+    def to_json_dict(self) -> dict:
+        cells = {}
+        for it in ALL_INTERACTIONS:
+            cells[it.label] = {"success": round(float(self.success[it.row, it.column]), 4), "trained": bool(self.trained[it.row, it.column])}
+        return {"cells": cells}
+
+    def format(self, title: str = "") -> str:
+        """The table as text, in percent, trained cells marked with *."""
+        lines = [title] if title else []
+        lines.append(f"{'':10s}" + "".join(f"{c:>9s}" for c in COLOURS))
+        for r, name in enumerate(ROW_NAMES):
+            cells = "".join(f"{100 * self.success[r, c]:8.0f}{'*' if self.trained[r, c] else ' '}" for c in range(6))
+            lines.append(f"{name:10s}{cells}")
+        return "\n".join(lines)
+
+
+def imitation_test(
+    policy_for: Callable[[Sequence[Interaction]], Policy],
+    config: ImitationConfig = ImitationConfig(),
+    seed: int = 0,
+    settings: EpisodeSettings = EpisodeSettings(),
+    interactions: Sequence[Interaction | str] = ALL_INTERACTIONS,
+    jobs: int = 1,
+) -> SuccessTable:
+    """Run every interaction in `config.scenes` fresh scenes and score it.
+
+    policy_for(episode_interactions) returns the policy for a run whose episode e performs
+    episode_interactions[e] (the teacher reads the interaction; a network looks up its concept
+    vector). Cells of interactions not tested stay NaN.
+    """
+    its = [as_interaction(i) for i in interactions]
+    n = config.scenes
+    scene = Scene.concatenate([imitation_scenes(i, n, seed, settings=settings) for i in its])
+    per_episode = [i for i in its for _ in range(n)]
+    teacher = TeacherPolicy.for_interactions(per_episode)  # the interaction of each episode
+    monitor = lambda episodes: SuccessMonitor(episodes, teacher.is_moveto, teacher.offset, config)
+    _, scores = run_episodes(scene, policy_for(per_episode), config.steps, settings, record=False, monitor=monitor, jobs=jobs)
+    success = np.full((6, 6), np.nan)
+    episodes = {k: np.full((36, n), np.nan if v.dtype.kind == "f" else 0, dtype=v.dtype) for k, v in scores.items()}
+    for k, it in enumerate(its):
+        for name, v in scores.items():
+            episodes[name][it.index] = v[k * n : (k + 1) * n]
+        success[it.row, it.column] = scores["success"][k * n : (k + 1) * n].mean()
+    return SuccessTable(success=success, episodes=episodes)
+
+
+def teacher_policy_for(episode_interactions: Sequence[Interaction]) -> Policy:
+    return TeacherPolicy.for_interactions(episode_interactions)
+
+
+def still_policy_for(episode_interactions: Sequence[Interaction]) -> Policy:
+    from .episodes import StillPolicy
+
+    return StillPolicy()
+
+
+def save_json(path, payload: dict) -> None:
+    """Write JSON atomically (temporary file, then rename)."""
+    import os
+    import tempfile
+
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(payload, f, indent=1, sort_keys=False)
+        f.write("\n")
+    os.replace(tmp, path)
