@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from .calibration import DEFAULT_CALIBRATION, Calibration
 from .interactions import Interaction, as_interaction
@@ -100,18 +101,20 @@ def run_episodes(
     record: bool = True,
     monitor: Callable[[np.ndarray], "Monitor"] | None = None,
     jobs: int = 1,
+    progress: str | None = None,
 ) -> tuple[Record | None, dict[str, np.ndarray]]:
     """Run one episode per scene row for `steps` steps under `policy`.
 
     stop(obs, speeds) -> (E,) bool ends an episode at that step (its last recorded step); the
     run ends when every episode has stopped. monitor(episodes) makes a `Monitor` that sees the
     state after every step, for scoring without recording. Returns (Record or None, the
-    monitor's results with one entry per episode).
+    monitor's results with one entry per episode). progress: a label for a tqdm bar over the
+    steps (shown by the first part only when jobs > 1).
     """
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     jobs = max(1, min(int(jobs), len(scene)))
-    args = (policy, steps, settings, stop, record, monitor)
+    args = (policy, steps, settings, stop, record, monitor, progress)
     if jobs == 1:
         return _run_part(scene, np.arange(len(scene)), *args)
     bounds = np.linspace(0, len(scene), jobs + 1).astype(int)
@@ -173,8 +176,9 @@ def _pad_time(a: np.ndarray, t: int) -> np.ndarray:
     return np.concatenate([a, np.repeat(a[-1:], t - a.shape[0], axis=0)], axis=0)
 
 
-def _run_part(scene, episodes, policy, steps, settings, stop, record, monitor):
+def _run_part(scene, episodes, policy, steps, settings, stop, record, monitor, progress):
     watcher = monitor(episodes) if monitor is not None else None
+    bar = tqdm(total=steps, desc=progress, leave=False) if progress and episodes[0] == 0 else None
     arenas = Arenas(scene, settings.world, settings.calibration)
     e = len(scene)
     running = np.ones(e, dtype=bool)
@@ -214,6 +218,10 @@ def _run_part(scene, episodes, policy, steps, settings, stop, record, monitor):
             rows["touching"].append(touching)
         if watcher is not None:
             watcher.update(t + 1, r, theta, touching)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
     scores = watcher.result() if watcher is not None else {}
     if not record:
         return None, scores

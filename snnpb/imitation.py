@@ -18,7 +18,8 @@ import numpy as np
 
 from .episodes import EpisodeSettings, Monitor, Policy, TeacherPolicy, run_episodes
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, Interaction, as_interaction
-from .world import Scene, sample_scenes, wrap_angle
+from .data import random_scenes
+from .world import Scene, wrap_angle
 
 SCENE_STREAM = 1  # seed stream of imitation scenes (datasets and recognition use others)
 
@@ -69,15 +70,9 @@ class SuccessMonitor(Monitor):
         }
 
 
-def imitation_scenes(interaction: Interaction | str, n: int, seed: int, stream: int = SCENE_STREAM, settings: EpisodeSettings = EpisodeSettings()) -> Scene:
-    """n fresh scenes for one interaction, as in training: 1 in 6 with the target alone, else a
-    dummy of one of the five other colours. Deterministic in (seed, stream, interaction)."""
-    it = as_interaction(interaction)
-    rng = np.random.default_rng([seed, stream, it.index])
-    others = [c for c in COLOURS if c != it.colour]
-    choice = rng.integers(0, 6, n)  # 0: no dummy; 1..5: one of the other colours
-    dummy = np.array([np.nan] + [as_interaction(f"moveto-{c}").hue for c in others])[choice]
-    return sample_scenes(rng, np.full(n, it.hue), dummy, settings.calibration, settings.world)
+def imitation_scenes(interaction: Interaction | str, n: int, seed: int, settings: EpisodeSettings = EpisodeSettings()) -> Scene:
+    """n fresh test scenes for one interaction, distributed as in training (SPEC 10)."""
+    return random_scenes(interaction, n, seed, SCENE_STREAM, settings)[0]
 
 
 @dataclass
@@ -115,6 +110,7 @@ def imitation_test(
     settings: EpisodeSettings = EpisodeSettings(),
     interactions: Sequence[Interaction | str] = ALL_INTERACTIONS,
     jobs: int = 1,
+    progress: str | None = None,
 ) -> SuccessTable:
     """Run every interaction in `config.scenes` fresh scenes and score it.
 
@@ -128,7 +124,7 @@ def imitation_test(
     per_episode = [i for i in its for _ in range(n)]
     teacher = TeacherPolicy.for_interactions(per_episode)  # the interaction of each episode
     monitor = lambda episodes: SuccessMonitor(episodes, teacher.is_moveto, teacher.offset, config)
-    _, scores = run_episodes(scene, policy_for(per_episode), config.steps, settings, record=False, monitor=monitor, jobs=jobs)
+    _, scores = run_episodes(scene, policy_for(per_episode), config.steps, settings, record=False, monitor=monitor, jobs=jobs, progress=progress)
     success = np.full((6, 6), np.nan)
     episodes = {k: np.full((36, n), np.nan if v.dtype.kind == "f" else 0, dtype=v.dtype) for k, v in scores.items()}
     for k, it in enumerate(its):

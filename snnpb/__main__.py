@@ -1,0 +1,105 @@
+"""The command line: `python -m snnpb <command> ...` (see `python -m snnpb --help`).
+
+Every command is also a Python function of the same name in this module (`data`,
+`teacher_check`, ...), so a notebook can do what the command line does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from .data import DataConfig, generate_dataset
+from .episodes import EpisodeSettings
+from .imitation import ImitationConfig, imitation_test, save_json, teacher_policy_for
+from .interactions import ALL_INTERACTIONS, VALID_BLOCKS, block
+
+
+def data(block_name: str, out: str, seed: int = 0, jobs: int = 1, progress: bool = True):
+    """Write the training dataset of a block (SPEC 6) to `out` (.npz)."""
+    interactions = block(block_name)
+    dataset = generate_dataset(interactions, seed=seed, jobs=jobs, progress="teacher episodes" if progress else None)
+    dataset.metadata["block"] = str(block_name)
+    dataset.metadata["command"] = f"python -m snnpb data --block {block_name} --seed {seed} --out {out}"
+    dataset.save(out)
+    print(
+        f"block {block_name}: {len(interactions)} interactions, {len(dataset.sequence_length)} sequences, "
+        f"{len(dataset)} steps -> {out}"
+    )
+    return dataset
+
+
+def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: int = 120, seed: int = 0, jobs: int = 1, progress: bool = True) -> dict:
+    """The teacher's mean episode lengths and its success table over all 36 interactions.
+
+    Lengths come from SPEC 6 datasets of every interaction (sequences per interaction), the
+    table from the imitation test (SPEC 10) with the teacher as the policy."""
+    per_colour = max(1, (sequences - sequences // 6) // 5)
+    config = DataConfig(target_only=sequences - 5 * per_colour, per_dummy_colour=per_colour)
+    dataset = generate_dataset(ALL_INTERACTIONS, seed=seed, config=config, jobs=jobs, progress="teacher episodes" if progress else None)
+    table = imitation_test(teacher_policy_for, ImitationConfig(scenes=scenes), seed=seed, jobs=jobs, progress="imitation test" if progress else None)
+    result = {
+        "mean_length": {"moveto": round(dataset.mean_length("moveto"), 2), "orientto": round(dataset.mean_length("orientto"), 2)},
+        "paper_mean_length": {"moveto": 70, "orientto": 20},
+        **{"cells": {k: {"success": v["success"]} for k, v in table.to_json_dict()["cells"].items()}},
+        "min_success": round(float(np.nanmin(table.success)), 4),
+        "scenes": scenes,
+        "sequences_per_interaction": config.sequences_per_interaction,
+        "seed": seed,
+        "command": f"python -m snnpb teacher-check --scenes {scenes} --seed {seed}" + (f" --json {json_path}" if json_path else ""),
+    }
+    print(f"mean episode length: moveto {result['mean_length']['moveto']:.1f} steps (paper ~70), orientto {result['mean_length']['orientto']:.1f} (paper ~20)")
+    print(table.format("teacher success (%) in the imitation test"))
+    if json_path:
+        save_json(json_path, result)
+        print(f"-> {json_path}")
+    return result
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m snnpb", description="The sNNPB course kit (Sugita, Tani & Butz 2011).")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    d = sub.add_parser("data", help="write a block's training dataset (.npz)")
+    d.add_argument("--block", required=True, choices=VALID_BLOCKS)
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--out", required=True, help="output .npz path")
+    d.add_argument("--jobs", type=_positive, default=1, help="processes")
+
+    t = sub.add_parser("teacher-check", help="teacher episode lengths and success table")
+    t.add_argument("--json", dest="json_path", help="write the result as JSON here")
+    t.add_argument("--scenes", type=_positive, default=280, help="imitation scenes per interaction")
+    t.add_argument("--sequences", type=_positive, default=120, help="teacher sequences per interaction for the lengths")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--jobs", type=_positive, default=1, help="processes")
+    return p
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "data":
+            data(args.block, args.out, seed=args.seed, jobs=args.jobs)
+        elif args.command == "teacher-check":
+            teacher_check(args.json_path, scenes=args.scenes, sequences=args.sequences, seed=args.seed, jobs=args.jobs)
+    except (ValueError, FileNotFoundError, OSError) as e:
+        print(f"python -m snnpb {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
