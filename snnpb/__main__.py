@@ -7,7 +7,9 @@ Every command is also a Python function of the same name in this module (`data`,
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -21,6 +23,7 @@ from .interactions import ALL_INTERACTIONS, VALID_BLOCKS, block
 def data(block_name: str, out: str, seed: int = 0, jobs: int = 1, progress: bool = True):
     """Write the training dataset of a block (SPEC 6) to `out` (.npz)."""
     interactions = block(block_name)
+    _check_writable(out)  # fail before generating, not after
     dataset = generate_dataset(interactions, seed=seed, jobs=jobs, progress="teacher episodes" if progress else None)
     dataset.metadata["block"] = str(block_name)
     dataset.metadata["command"] = f"python -m snnpb data --block {block_name} --seed {seed} --out {out}"
@@ -59,8 +62,40 @@ def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: in
     return result
 
 
+def _check_writable(path: str) -> None:
+    """Raise OSError unless a file can be created in the folder of `path` (made if missing)."""
+    directory = os.path.dirname(os.path.abspath(path))
+    try:
+        os.makedirs(directory, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=directory, suffix=".tmp")
+    except FileExistsError:
+        raise OSError(f"cannot write {path}: {directory} is a file, not a folder") from None
+    except OSError as e:
+        raise OSError(f"cannot write {path}: {e.strerror or e}") from None
+    os.close(fd)
+    os.remove(probe)
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line on stderr (exit code 2), like every other error of the CLI."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def scene_figure(out: str, seed: int = 3):
+    """Draw the README's picture (a scene and its retina) to `out`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from .plots import scene_figure as draw
+
+    draw(seed).savefig(out, dpi=80)
+    print(f"-> {out}")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m snnpb", description="The sNNPB course kit (Sugita, Tani & Butz 2011).")
+    p = _Parser(prog="python -m snnpb", description="The sNNPB course kit (Sugita, Tani & Butz 2011).")
     sub = p.add_subparsers(dest="command", required=True)
 
     d = sub.add_parser("data", help="write a block's training dataset (.npz)")
@@ -75,6 +110,10 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--sequences", type=_positive, default=120, help="teacher sequences per interaction for the lengths")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--jobs", type=_positive, default=1, help="processes")
+
+    f = sub.add_parser("scene-figure", help="draw the README's picture of a scene and its retina")
+    f.add_argument("--out", required=True, help="output image path (.png)")
+    f.add_argument("--seed", type=int, default=3)
     return p
 
 
@@ -95,6 +134,8 @@ def main(argv=None) -> int:
             data(args.block, args.out, seed=args.seed, jobs=args.jobs)
         elif args.command == "teacher-check":
             teacher_check(args.json_path, scenes=args.scenes, sequences=args.sequences, seed=args.seed, jobs=args.jobs)
+        elif args.command == "scene-figure":
+            scene_figure(args.out, seed=args.seed)
     except (ValueError, FileNotFoundError, OSError) as e:
         print(f"python -m snnpb {args.command}: error: {e}", file=sys.stderr)
         return 2

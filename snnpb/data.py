@@ -21,7 +21,6 @@ import dataclasses
 import json
 import os
 import tempfile
-import zipfile
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -140,11 +139,14 @@ class Dataset:
     def load(cls, path, expect: dict | None = None) -> "Dataset":
         """Read a dataset; refuse a corrupt file or one whose metadata differs from `expect`."""
         try:
-            with np.load(path, allow_pickle=False) as f:
+            loaded = np.load(path, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):
+                raise ValueError("a single .npy array, not an .npz archive")
+            with loaded as f:
                 contents = {k: f[k] for k in f.files}
         except FileNotFoundError:
             raise
-        except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as e:
+        except Exception as e:  # zipfile, zlib and numpy's header parser each raise their own errors
             raise ValueError(f"{path}: not a readable snnpb dataset (corrupt or truncated file: {e})") from None
         return cls._from_contents(str(path), contents, expect)
 
@@ -261,3 +263,29 @@ def _metadata(its, seed, stream, config, settings, random_layout) -> dict:
 def settings_signature(settings: EpisodeSettings) -> dict:
     """The metadata record a dataset made with these settings carries (for `expect`)."""
     return json.loads(json.dumps(dataclasses.asdict(settings)))
+
+
+def mean_lengths(settings: EpisodeSettings = EpisodeSettings(), config: DataConfig = DataConfig(target_only=5, per_dummy_colour=5), seed: int = 0, jobs: int = 1) -> dict:
+    """Mean teacher episode length per type over all 36 interactions (for calibration, SPEC 4)."""
+    from .interactions import ALL_INTERACTIONS
+
+    dataset = generate_dataset(ALL_INTERACTIONS, seed=seed, config=config, settings=settings, jobs=jobs)
+    return {"moveto": dataset.mean_length("moveto"), "orientto": dataset.mean_length("orientto")}
+
+
+def dummy_clearance(interactions: Sequence[Interaction | str], settings: EpisodeSettings = EpisodeSettings(), config: DataConfig = DataConfig(target_only=0), seed: int = 0, jobs: int = 1) -> np.ndarray:
+    """(Q,) smallest gap [cm] between the robot's and the dummy's surfaces over each teacher
+    sequence with a dummy (negative or ~0: the teacher ran into it). Shows why SPEC 2 keeps
+    the dummy out of a corridor around the robot-target path."""
+    its = sorted({as_interaction(i) for i in interactions}, key=lambda i: i.index)
+    scenes, per_episode = [], []
+    for it in its:
+        scene, _ = balanced_scenes(it, config, seed, DATA_STREAM, settings)
+        scenes.append(scene)
+        per_episode += [it] * len(scene)
+    scene = Scene.concatenate(scenes)
+    record = teacher_sequences(scene, per_episode, settings, jobs=jobs)
+    gap = np.hypot(*(record.pose[:, :, None, :2] - scene.positions[None]).transpose(3, 0, 1, 2))[..., 1]  # (T+1, E)
+    alive = np.arange(gap.shape[0])[:, None] <= record.length[None, :]
+    gap = np.where(alive, gap, np.inf).min(axis=0) - settings.world.robot_radius - settings.world.object_radius
+    return gap[scene.present[:, 1]]

@@ -103,7 +103,7 @@ def parse_label(label: str) -> Interaction:
     """Strict inverse of format_label; anything else raises ValueError listing the valid forms."""
     if not isinstance(label, str):
         raise ValueError(f"interaction label must be a string, got {label!r}; valid forms: {VALID_FORMS}")
-    m = _LABEL_RE.match(label)
+    m = _LABEL_RE.fullmatch(label)  # fullmatch: '$' alone would accept a trailing newline
     if m is None:
         raise ValueError(f"unknown interaction label {label!r}; valid forms: {VALID_FORMS}")
     kind, colour, offset = m.groups()
@@ -113,7 +113,7 @@ def parse_label(label: str) -> Interaction:
         return Interaction("moveto", colour)
     if offset is None:
         raise ValueError(f"orientto needs a signed offset in {label!r}; valid forms: {VALID_FORMS}")
-    if offset.lstrip("+-") != str(int(offset.lstrip("+-"))):  # no leading zeros: '+018'
+    if offset != f"{int(offset):+d}":  # the canonical form only: no '+018', no '-0'
         raise ValueError(f"unknown offset in {label!r}; valid forms: {VALID_FORMS}")
     return Interaction("orientto", colour, int(offset))
 
