@@ -1,0 +1,290 @@
+"""The second-order neural network with parametric biases (sNNPB), Eq. (7)-(9) (SPEC 7).
+
+Sugita, Tani & Butz (2011), section "Second-Order NN with Parametric Biases", Fig. 3:
+
+    sem-net   VI --tanh--> H --tanh--> VR                       Eq. (7)
+    pb-net    PB --linear--> sC                                 Eq. (9)
+    output    MO_i = sum_j sC_ij [1, VR]_j   (linear)           Eq. (8)
+
+Every layer sees a bias unit: the sums of Eq. (7)-(9) start at j = 0, and unit 0 of every layer is
+the constant 1. A weight matrix therefore has one more column than its input layer has nodes, and
+column 0 holds the biases: `w_h_vi` is w_{H(i) <- VI(j)} with shape (N_H, 1 + N_VI). The pb-net
+makes one second-order weight for each pair (MO node i, VR node j), j = 0 included, so sC has
+N_MO x (N_VR + 1) nodes.
+
+The weights W = {w_H<-VI, w_VR<-H, w_sC<-PB} are shared by every interaction; each interaction i
+has its own concept vector u_i (the PB activity), and U, the stack of all u_i, is kept outside
+the network (`concept_vectors`, shape (n_concepts, N_PB)).
+
+Three setups (SPEC 7): 'hue-linear' (VI 27, MO 2), 'rgb-linear' (VI 36, MO 2) and 'hue-gaussian'
+(VI 27, MO 10), where each wheel speed v is coded by five normal densities, Eq. in SPEC 7:
+G(v) = [f(-0.6; v), f(-0.3; v), f(0; v), f(0.3; v), f(0.6; v)], f(x; v) = N(x; mu=v, sigma=0.3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+
+SETUPS = {  # setup name -> (visual code, N_VI, motor code, N_MO)   (SPEC 7)
+    "hue-linear": ("hue", 27, "linear", 2),
+    "rgb-linear": ("rgb", 36, "linear", 2),
+    "hue-gaussian": ("hue", 27, "gaussian", 10),
+}
+VALID_SETUPS = tuple(SETUPS)
+
+GAUSS_CENTRES = (-0.6, -0.3, 0.0, 0.3, 0.6)  # x at which each wheel's five densities are read (SPEC 7)
+GAUSS_SIGMA = 0.3  # standard deviation of the normal density f (SPEC 7)
+DECODE_GRID = 2001  # grid points on [-1, 1] for Gaussian decoding (spacing 0.001)
+
+
+def check_setup(setup: str) -> str:
+    if setup not in SETUPS:
+        raise ValueError(f"unknown setup {setup!r}; valid setups: {', '.join(VALID_SETUPS)}")
+    return setup
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Layer sizes of the sNNPB (Fig. 3). Sizes the paper's text does not give are SPEC 7 defaults."""
+
+    setup: str = "hue-linear"  # 'hue-linear', 'rgb-linear' or 'hue-gaussian' (SPEC 7)
+    n_vi: int | None = None  # VI nodes; None: from the setup (27 hue, 36 RGB)
+    n_h: int = 20  # H nodes, tanh (SPEC 7 default; not in the text)
+    n_vr: int = 12  # VR nodes, tanh (paper, Fig. 3)
+    n_pb: int = 6  # PB nodes = length of a concept vector u_i (SPEC 7 default; PCA text implies > 4)
+    n_mo: int | None = None  # MO nodes; None: from the setup (2 linear, 10 Gaussian)
+    init_range: float = 0.1  # initial weights uniform in [-init_range, init_range] (paper, "Learning")
+
+    def __post_init__(self):
+        check_setup(self.setup)
+        _, n_vi, _, n_mo = SETUPS[self.setup]
+        for name, want in (("n_vi", n_vi), ("n_mo", n_mo)):
+            got = getattr(self, name)
+            if got is None:
+                object.__setattr__(self, name, want)
+            elif got != want:
+                raise ValueError(f"setup {self.setup!r} has {name} = {want}, not {got}")
+        for name in ("n_h", "n_vr", "n_pb"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+
+    @property
+    def motor_code(self) -> str:
+        return SETUPS[self.setup][2]
+
+    @property
+    def visual_code(self) -> str:
+        return SETUPS[self.setup][0]
+
+    @property
+    def weight_shapes(self) -> dict[str, tuple[int, int]]:
+        """Shape of each weight matrix; column 0 is the bias unit of the input layer."""
+        return {
+            "w_h_vi": (self.n_h, 1 + self.n_vi),  # w_{H <- VI}, Eq. (7)
+            "w_vr_h": (self.n_vr, 1 + self.n_h),  # w_{VR <- H}, Eq. (7)
+            "w_sc_pb": (self.n_mo * (1 + self.n_vr), 1 + self.n_pb),  # w_{sC <- PB}, Eq. (9)
+        }
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# ---------------------------------------------------------------------------------------------
+# The equations, as plain functions of tensors (autograd flows through them)
+# ---------------------------------------------------------------------------------------------
+
+
+def with_bias(x: torch.Tensor) -> torch.Tensor:
+    """[1, x]: prepend the bias unit (node j = 0 of Eq. 7-9) along the last axis."""
+    return torch.cat([torch.ones_like(x[..., :1]), x], dim=-1)
+
+
+def sem_net(vi: torch.Tensor, w_h_vi: torch.Tensor, w_vr_h: torch.Tensor, return_hidden: bool = False):
+    """The sensory-to-motor net up to VR, Eq. (7).
+
+    vi: (N, N_VI) encoded retina. Returns VR (N, N_VR) in (-1, 1), or (H, VR) with return_hidden.
+    """
+    h = torch.tanh(with_bias(vi) @ w_h_vi.T)  # (N, N_H)
+    vr = torch.tanh(with_bias(h) @ w_vr_h.T)  # (N, N_VR)
+    return (h, vr) if return_hidden else vr
+
+
+def second_order_weights(u: torch.Tensor, w_sc_pb: torch.Tensor, n_mo: int) -> torch.Tensor:
+    """The pb-net, Eq. (9): concept vector(s) u (..., N_PB) -> sC (..., N_MO, 1 + N_VR), linear.
+
+    sC[..., i, j] is the weight from VR node j (j = 0: bias unit) to MO node i, Eq. (8).
+    """
+    sc = with_bias(u) @ w_sc_pb.T  # (..., N_MO * (1 + N_VR))
+    return sc.reshape(*u.shape[:-1], n_mo, -1)
+
+
+pb_net = second_order_weights  # the paper's name for the sub-network that computes Eq. (9)
+
+
+def motor_output(vr: torch.Tensor, sc: torch.Tensor) -> torch.Tensor:
+    """Eq. (8): MO_i = sum_j sC_ij [1, VR]_j.  vr (N, N_VR); sc (N, N_MO, 1+N_VR) or (N_MO, 1+N_VR)."""
+    vrb = with_bias(vr)  # (N, 1 + N_VR)
+    if sc.dim() == 2:  # one concept vector shared by every row
+        return vrb @ sc.T  # (N, N_MO)
+    return torch.einsum("nij,nj->ni", sc, vrb)  # (N, N_MO)
+
+
+# ---------------------------------------------------------------------------------------------
+# Motor codes
+# ---------------------------------------------------------------------------------------------
+
+
+def gaussian_code(v: torch.Tensor) -> torch.Tensor:
+    """G(v) = [f(-0.6; v), ..., f(0.6; v)], f(x; v) = N(x; mu=v, sigma=0.3) (SPEC 7). v (...) -> (..., 5)."""
+    v = torch.as_tensor(v)
+    centres = torch.tensor(GAUSS_CENTRES, dtype=v.dtype if v.is_floating_point() else torch.float32)
+    z = (centres - v[..., None]) / GAUSS_SIGMA  # (..., 5)
+    return torch.exp(-0.5 * z * z) / (GAUSS_SIGMA * math.sqrt(2.0 * math.pi))
+
+
+_GRID_CACHE: dict = {}
+
+
+def _decode_grid(dtype: torch.dtype):
+    if dtype not in _GRID_CACHE:
+        v = torch.linspace(-1.0, 1.0, DECODE_GRID, dtype=torch.float64)
+        g = gaussian_code(v)  # (DECODE_GRID, 5)
+        _GRID_CACHE[dtype] = (v.to(dtype), g.to(dtype), (g * g).sum(-1).to(dtype))
+    return _GRID_CACHE[dtype]
+
+
+def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
+    """The v in [-1, 1] whose G(v) is nearest (Euclidean) to g (..., 5) -> (...).
+
+    A 2001-point grid (spacing 0.001) finds the nearest grid point; a parabola through the squared
+    distances at it and its two neighbours then refines v (exact codes decode to within ~1e-6).
+    """
+    g = torch.as_tensor(g)
+    dtype = g.dtype if g.is_floating_point() else torch.float32
+    flat = g.reshape(-1, len(GAUSS_CENTRES)).to(dtype)
+    grid_v, grid_g, grid_g2 = _decode_grid(dtype)
+    step = 2.0 / (DECODE_GRID - 1)
+    out = torch.empty(flat.shape[0], dtype=dtype)
+    for a in range(0, flat.shape[0], chunk):  # bounded memory: (chunk, 2001) distances at a time
+        x = flat[a : a + chunk]  # (n, 5)
+        d2 = grid_g2 - 2.0 * (x @ grid_g.T)  # (n, 2001): |G(v)|^2 - 2 x.G(v)  (+|x|^2, a constant)
+        k = d2.argmin(dim=1).clamp(1, DECODE_GRID - 2)  # (n,) nearest interior grid point
+        rows = torch.arange(x.shape[0])
+        lo, mid, hi = d2[rows, k - 1], d2[rows, k], d2[rows, k + 1]
+        curv = lo - 2.0 * mid + hi
+        shift = torch.where(curv > 0, 0.5 * (lo - hi) / curv, torch.zeros_like(curv)).clamp(-1.0, 1.0)
+        out[a : a + chunk] = (grid_v[k] + shift * step).clamp(-1.0, 1.0)
+    return out.reshape(g.shape[:-1])
+
+
+def encode_motor(speeds: torch.Tensor, setup: str = "hue-linear") -> torch.Tensor:
+    """Wheel speeds (N, 2) = (vL, vR) -> motor targets (N, N_MO): identity for the linear setups,
+    [G(vL), G(vR)] (N, 10) for 'hue-gaussian'."""
+    speeds = torch.as_tensor(speeds)
+    if speeds.shape[-1] != 2:
+        raise ValueError(f"wheel speeds must have last dimension 2 (vL, vR), got shape {tuple(speeds.shape)}")
+    if SETUPS[check_setup(setup)][2] == "linear":
+        return speeds
+    return torch.cat([gaussian_code(speeds[..., 0]), gaussian_code(speeds[..., 1])], dim=-1)
+
+
+def decode_motor(mo: torch.Tensor, setup: str = "hue-linear") -> torch.Tensor:
+    """Motor output (N, N_MO) -> wheel speeds (N, 2): identity for the linear setups (no clipping
+    here), nearest Gaussian code per wheel for 'hue-gaussian'."""
+    mo = torch.as_tensor(mo)
+    n_mo = SETUPS[check_setup(setup)][3]
+    if mo.shape[-1] != n_mo:
+        raise ValueError(f"setup {setup!r} has {n_mo} motor outputs, got shape {tuple(mo.shape)}")
+    if n_mo == 2:
+        return mo
+    return torch.stack([decode_gaussian(mo[..., :5]), decode_gaussian(mo[..., 5:])], dim=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# The network
+# ---------------------------------------------------------------------------------------------
+
+
+def init_weights(config: ModelConfig, seed: int = 0, dtype: torch.dtype = torch.float32) -> dict[str, torch.Tensor]:
+    """W^0: every weight (biases included) uniform in [-init_range, init_range] (paper, "Learning").
+
+    Drawn in the order w_h_vi, w_vr_h, w_sc_pb from a torch.Generator seeded with `seed`, in float64
+    and then cast, so float32 and float64 networks of one seed start from the same values.
+    """
+    gen = torch.Generator().manual_seed(int(seed))
+    r = config.init_range
+    return {
+        name: ((torch.rand(shape, generator=gen, dtype=torch.float64) * 2.0 - 1.0) * r).to(dtype)
+        for name, shape in config.weight_shapes.items()
+    }
+
+
+def initial_concept_vectors(n_concepts: int, config: ModelConfig, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+    """U^0: every u_i starts at zero (paper, "Learning"). (n_concepts, N_PB)."""
+    return torch.zeros(n_concepts, config.n_pb, dtype=dtype)
+
+
+class SNNPB(nn.Module):
+    """sem-net + pb-net, Eq. (7)-(9). Holds W only; concept vectors u_i are passed in.
+
+    >>> net = SNNPB(ModelConfig("hue-linear"))
+    >>> speeds = net.wheel_speeds(vi, u)      # vi (N, 27), u (N, 6) or (6,) -> (N, 2) in [-1, 1]
+    """
+
+    def __init__(self, config: ModelConfig = ModelConfig(), seed: int = 0, dtype: torch.dtype = torch.float32,
+                 weights: dict[str, torch.Tensor] | None = None):
+        super().__init__()
+        self.config = config
+        weights = init_weights(config, seed, dtype) if weights is None else weights
+        for name, shape in config.weight_shapes.items():
+            if name not in weights:
+                raise ValueError(f"missing weight {name!r}")
+            w = torch.as_tensor(weights[name])
+            if tuple(w.shape) != shape:
+                raise ValueError(f"weight {name!r} has shape {tuple(w.shape)}, setup {config.setup!r} needs {shape}")
+            self.register_parameter(name, nn.Parameter(w.detach().clone().to(dtype)))
+
+    # the paper's sub-networks ------------------------------------------------------------------
+    def sem_net(self, vi: torch.Tensor, return_hidden: bool = False):
+        """Eq. (7): VI (N, N_VI) -> VR (N, N_VR) (and H (N, N_H) with return_hidden)."""
+        return sem_net(self._as_input(vi), self.w_h_vi, self.w_vr_h, return_hidden)
+
+    def second_order_weights(self, u: torch.Tensor) -> torch.Tensor:
+        """Eq. (9): concept vector(s) u (..., N_PB) -> sC (..., N_MO, 1 + N_VR)."""
+        u = torch.as_tensor(u, dtype=self.w_sc_pb.dtype)
+        if u.shape[-1] != self.config.n_pb:
+            raise ValueError(f"a concept vector has {self.config.n_pb} entries, got shape {tuple(u.shape)}")
+        return second_order_weights(u, self.w_sc_pb, self.config.n_mo)
+
+    pb_net = second_order_weights
+
+    # outputs -----------------------------------------------------------------------------------
+    def forward(self, vi: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """Motor output MO (N, N_MO), Eq. (7)-(9). u: (N, N_PB) one per row, or (N_PB,) shared."""
+        vr = self.sem_net(vi)
+        sc = self.second_order_weights(u)
+        if sc.dim() == 3 and sc.shape[0] != vr.shape[0]:
+            raise ValueError(f"{vr.shape[0]} VI rows but {sc.shape[0]} concept vectors")
+        return motor_output(vr, sc)
+
+    def wheel_speeds(self, vi: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """The policy: wheel speeds (N, 2) = (vL, vR), decoded (Gaussian setup) and clipped to [-1, 1]."""
+        with torch.no_grad():
+            return decode_motor(self.forward(vi, u), self.config.setup).clamp(-1.0, 1.0)
+
+    policy = wheel_speeds
+
+    def _as_input(self, vi) -> torch.Tensor:
+        vi = torch.as_tensor(vi, dtype=self.w_h_vi.dtype)
+        if vi.dim() != 2 or vi.shape[1] != self.config.n_vi:
+            raise ValueError(f"VI must have shape (N, {self.config.n_vi}) for setup {self.config.setup!r}, "
+                             f"got {tuple(vi.shape)}")
+        return vi
+
+    def weights(self) -> dict[str, torch.Tensor]:
+        """W as plain detached tensors, by name (a copy)."""
+        return {name: p.detach().clone() for name, p in self.named_parameters()}
