@@ -15,8 +15,10 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+import torch
 
 from .episodes import EpisodeSettings, Monitor, Policy, TeacherPolicy, run_episodes
+from .model import decode_motor, motor_output
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, Interaction, as_interaction
 from .data import random_scenes
 from .world import Scene, wrap_angle
@@ -136,6 +138,35 @@ def imitation_test(
 
 def teacher_policy_for(episode_interactions: Sequence[Interaction]) -> Policy:
     return TeacherPolicy.for_interactions(episode_interactions)
+
+
+class NetworkPolicy:
+    """A trained sNNPB as a policy: the retina in, decoded wheel speeds out (Eq. 7-9).
+
+    The second-order weights sC of each episode's concept vector are computed once (they are
+    fixed while an interaction unfolds, paper "Network Architecture")."""
+
+    def __init__(self, net, episode_concepts: torch.Tensor):
+        self.net = net
+        with torch.no_grad():
+            self.sc = net.second_order_weights(episode_concepts)  # (E, N_MO, 1 + N_VR)
+
+    def __call__(self, obs) -> np.ndarray:
+        cfg = self.net.config
+        with torch.no_grad():
+            vi = torch.as_tensor(obs.vision(cfg.visual_code), dtype=self.sc.dtype)  # (N, N_VI)
+            mo = motor_output(self.net.sem_net(vi), self.sc[torch.as_tensor(obs.episodes)])  # (N, N_MO)
+            return decode_motor(mo, cfg.setup).clamp(-1.0, 1.0).numpy()
+
+
+def network_policy_for(net, concept_vectors: torch.Tensor) -> Callable[[Sequence[Interaction]], Policy]:
+    """policy_for of `imitation_test` for a network; concept_vectors (36, N_PB) in canonical order."""
+    u = torch.as_tensor(concept_vectors)
+
+    def policy_for(episode_interactions):
+        return NetworkPolicy(net, u[torch.tensor([i.index for i in episode_interactions])])
+
+    return policy_for
 
 
 def still_policy_for(episode_interactions: Sequence[Interaction]) -> Policy:

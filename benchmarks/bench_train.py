@@ -1,0 +1,159 @@
+"""Speed of one full-batch iteration of Algorithm 1 (Block 4, hue + linear, ~100,000 samples).
+
+Measures, in the same run and interleaved (so a busy machine hurts both alike):
+  fast      snnpb.learning.BlockedGradients + the paper's momentum rule (what `train` runs)
+  baseline  plain vectorised PyTorch autograd: forward with sC gathered per sample,
+            loss.backward(), the same momentum update by hand
+and prints milliseconds per iteration (median over many single iterations) and their ratio.
+
+    python benchmarks/bench_train.py [--samples 100000] [--json out.json]
+
+The data are synthetic but shaped like the real thing: VI as the 27-value hue retina (9 sectors x
+(fraction covered, cos H, sin H), empty sectors all zero, one or two objects in view), targets in
+[-1, 1], 21 concepts (Block 4) of ~4,760 samples each, stored sorted by concept as a dataset is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from snnpb.interactions import block  # noqa: E402
+from snnpb.learning import (  # noqa: E402
+    WEIGHT_NAMES,
+    BlockedGradients,
+    PaperMomentum,
+    TrainConfig,
+    _single_threaded_blas,
+    autograd_error,
+    error_scale,
+)
+from snnpb.model import ModelConfig, init_weights  # noqa: E402
+
+
+def synthetic_retina(n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 27) float32 hue retina: per sector (fraction, cos H, sin H); 1-2 objects, 1-4 sectors each."""
+    vi = np.zeros((n, 9, 3), np.float32)
+    for obj in range(2):
+        present = rng.random(n) < (1.0 if obj == 0 else 5 / 6)  # a dummy in 5 of 6 episodes
+        width = rng.integers(1, 5, n)  # sectors covered
+        first = rng.integers(0, 9, n)
+        hue = rng.uniform(0, 2 * np.pi, n)
+        frac = rng.uniform(0.05, 1.0, (n, 4))
+        for j in range(4):
+            s = first + j
+            ok = present & (j < width) & (s < 9)
+            rows = np.flatnonzero(ok)
+            vi[rows, s[ok], 0] = frac[ok, j]
+            vi[rows, s[ok], 1] = np.cos(hue[ok])
+            vi[rows, s[ok], 2] = np.sin(hue[ok])
+    return vi.reshape(n, 27)
+
+
+def make_data(samples: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    n_concepts = len(block(4))  # 21
+    vi = synthetic_retina(samples, rng)
+    target = rng.uniform(-1, 1, (samples, 2)).astype(np.float32)
+    concept = np.sort(rng.integers(0, n_concepts, samples))  # grouped by concept, ~4,760 each
+    return torch.from_numpy(vi), torch.from_numpy(target), torch.from_numpy(concept), n_concepts
+
+
+class Fast:
+    """What snnpb.learning.train does per iteration (engine 'blocked', paper optimiser)."""
+
+    def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig):
+        self.engine = BlockedGradients(vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32,
+                                       tc.threads, tc.block_size, tc.blocks_per_pass)
+        w = init_weights(cfg, 0)
+        self.params = [w[k].numpy().copy() for k in WEIGHT_NAMES] + [np.zeros((n_concepts, cfg.n_pb), np.float32)]
+        self.opt = PaperMomentum(self.params, [tc.alpha_w] * 3 + [tc.alpha_u], [tc.eta_w] * 3 + [tc.eta_u])
+        self.scale = error_scale(vi.shape[0], "mean")
+
+    def step(self) -> float:
+        e, gw, gu = self.engine.error_and_gradients(*self.params, self.scale)
+        self.opt.step(list(gw) + [gu])
+        return e
+
+
+class Baseline:
+    """Plain autograd: gathered sC per sample, loss.backward(), manual momentum update."""
+
+    def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig):
+        self.vi, self.target, self.concept, self.cfg, self.tc = vi, target, concept, cfg, tc
+        w = init_weights(cfg, 0)
+        self.w = {k: w[k].clone().requires_grad_(True) for k in WEIGHT_NAMES}
+        self.u = torch.zeros(n_concepts, cfg.n_pb, requires_grad=True)
+        self.delta = {k: torch.zeros_like(v) for k, v in self.w.items()} | {"u": torch.zeros_like(self.u)}
+        self.scale = error_scale(vi.shape[0], "mean")
+
+    def step(self) -> float:
+        e = autograd_error(self.w, self.u, self.vi, self.target, self.concept, self.cfg.n_mo, self.scale)
+        e.backward()
+        with torch.no_grad():
+            for name, p in list(self.w.items()) + [("u", self.u)]:
+                a, eta = (self.tc.alpha_u, self.tc.eta_u) if name == "u" else (self.tc.alpha_w, self.tc.eta_w)
+                d = self.delta[name]
+                d.mul_(1 - eta).add_(p.grad, alpha=-eta)  # Eq. (13)/(15)
+                p.add_(d, alpha=a)  # Eq. (14)/(16)
+                p.grad = None
+        return float(e)
+
+
+def time_steps(obj, n: int) -> list[float]:
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        obj.step()
+        out.append((time.perf_counter() - t0) * 1e3)
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--samples", type=int, default=100_000)
+    ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds of fast and baseline")
+    ap.add_argument("--fast-steps", type=int, default=100, help="timed fast iterations per round")
+    ap.add_argument("--baseline-steps", type=int, default=10, help="timed baseline iterations per round")
+    ap.add_argument("--threads", type=int, default=0, help="worker threads of the fast engine (0: min(2, CPUs))")
+    ap.add_argument("--json", type=Path, help="write the numbers to this file")
+    args = ap.parse_args(argv)
+
+    torch.set_num_threads(2)  # the baseline uses the machine's two cores through ATen/MKL
+    cfg = ModelConfig("hue-linear")
+    tc = TrainConfig(threads=args.threads)
+    vi, target, concept, n_concepts = make_data(args.samples)
+    fast = Fast(vi, target, concept, n_concepts, cfg, tc)
+    base = Baseline(vi, target, concept, n_concepts, cfg, tc)
+    fast_ms, base_ms = [], []
+    with _single_threaded_blas():
+        time_steps(fast, 20)  # warm-up
+    time_steps(base, 3)
+    for _ in range(args.rounds):
+        with _single_threaded_blas():
+            fast_ms += time_steps(fast, args.fast_steps)
+        base_ms += time_steps(base, args.baseline_steps)
+    fast.engine.close()
+    f, b = statistics.median(fast_ms), statistics.median(base_ms)
+    print(f"samples {args.samples} ({fast.engine.padded_samples} padded, blocks of {fast.engine.block_size}), "
+          f"{n_concepts} concepts, hue-linear")
+    print(f"fast (blocked, Algorithm 1):   {f:7.2f} ms/iteration  (median of {len(fast_ms)}; "
+          f"min {min(fast_ms):.2f}) -> 30,000 iterations in {f * 30:.0f} s")
+    print(f"baseline (plain autograd):     {b:7.2f} ms/iteration  (median of {len(base_ms)}; min {min(base_ms):.2f})")
+    print(f"speed-up:                      {b / f:7.2f} x")
+    if args.json:
+        args.json.write_text(json.dumps({"ms_per_iteration": f, "baseline_ms_per_iteration": b,
+                                         "samples": args.samples, "speedup": b / f}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,514 @@
+"""Learning: Algorithm 1 of the paper, Eq. (10)-(16) (SPEC 8).
+
+Sugita, Tani & Butz (2011), section "Learning". W = {w_H<-VI, w_VR<-H, w_sC<-PB} and every concept
+vector u_i of the trained interactions are fitted together by steepest descent on
+
+    E(W, U) = sum_i sum_j sum_t || MO_hat_ij(t) - MO(t; W, u_i) ||^2          Eq. (10)-(12)
+
+in full batch: one iteration visits every step t of every sequence j of every trained
+interaction i. Each iteration applies the momentum rule of Eq. (13)-(16) to the u_i and to W,
+
+    dX <- (1 - eta) * dX + eta * deltaX,     X <- X + alpha * dX,     deltaX = -dE/dX,
+
+with (alpha_u, eta_u) for the u_i and (alpha_w, eta_w) for W. Both gradients are taken at the same
+point (W^T, U^T), as in Algorithm 1. E may be divided by a constant (`TrainConfig.error_normalisation`,
+"mean" = divided by the number of samples S): this only rescales alpha and is recorded in the
+result's metadata.
+
+`train` runs the iterations with a hand-written, blocked backward pass (`BlockedGradients`); the
+plain autograd version of the same computation (`autograd_error_and_gradients`) is the reference
+it is tested against and the baseline of `benchmarks/bench_train.py`. An optional Adam optimiser
+is offered for live classroom runs; it is a deviation from the paper and says so in its metadata.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import math
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from .model import SNNPB, ModelConfig, initial_concept_vectors, init_weights, second_order_weights, sem_net, with_bias
+
+PAPER_OPTIMISER = "paper momentum rule, Eq. (13)-(16)"
+ADAM_OPTIMISER = "adam (deviation from the paper)"
+WEIGHT_NAMES = ("w_h_vi", "w_vr_h", "w_sc_pb")
+
+
+class TrainingDiverged(FloatingPointError):
+    """The error became NaN/inf or exploded; the message names the iteration and the value."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Settings of Algorithm 1. alpha and eta are to be calibrated on real data (SPEC 8)."""
+
+    iterations: int = 30_000  # learning iterations (paper: 30,000 in every experiment)
+    optimiser: str = "paper"  # "paper": Eq. (13)-(16); "adam": faster, a deviation (classroom only)
+    alpha_w: float = 2.0  # alpha_w, learning coefficient of W, Eq. (16) (SPEC 8 prototype, with "mean")
+    eta_w: float = 0.1  # eta_w, "momentum" of W, Eq. (15): weight of the new gradient (prototype)
+    alpha_u: float = 2.0  # alpha_u, learning coefficient of every u_i, Eq. (14) (prototype)
+    eta_u: float = 0.1  # eta_u, "momentum" of every u_i, Eq. (13) (prototype)
+    error_normalisation: str = "mean"  # "mean": E / S (prototype); "sum": Eq. (10)-(12) as written
+    adam_lr: float = 3e-3  # Adam step size (SPEC 8 prototype); used only with optimiser="adam"
+    adam_betas: tuple[float, float] = (0.9, 0.999)  # Adam moment decay rates (torch defaults)
+    adam_eps: float = 1e-8  # Adam denominator guard (torch default)
+    seed: int = 0  # seeds W^0 (torch.Generator); U^0 is zero; nothing else is random
+    dtype: str = "float32"  # "float32" for speed, "float64" for gradient checks
+    engine: str = "blocked"  # "blocked": hand-written backward (fast); "autograd": the plain reference
+    record_every: int = 10  # learning curve: E every this many iterations (plus the last)
+    progress: bool = True  # tqdm progress bar with the current error
+    explode_factor: float = 1e6  # stop when E > explode_factor * E(initial) (or E is NaN/inf)
+    threads: int = 0  # worker threads of the blocked engine; 0: min(2, CPU count)
+    block_size: int = 0  # samples per block of the blocked engine; 0: chosen in [768, 1536] to pad least
+    blocks_per_pass: int = 8  # blocks one numpy call handles (keeps the scratch buffers in cache)
+
+    def __post_init__(self):
+        if self.optimiser not in ("paper", "adam"):
+            raise ValueError(f"optimiser must be 'paper' or 'adam', got {self.optimiser!r}")
+        if self.error_normalisation not in ("mean", "sum"):
+            raise ValueError(f"error_normalisation must be 'mean' or 'sum', got {self.error_normalisation!r}")
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
+        if self.engine not in ("blocked", "autograd"):
+            raise ValueError(f"engine must be 'blocked' or 'autograd', got {self.engine!r}")
+        if self.iterations < 0 or self.record_every < 1:
+            raise ValueError("iterations must be >= 0 and record_every >= 1")
+
+    @property
+    def optimiser_label(self) -> str:
+        return PAPER_OPTIMISER if self.optimiser == "paper" else ADAM_OPTIMISER
+
+    @property
+    def optimiser_settings(self) -> dict:
+        if self.optimiser == "paper":
+            return {"alpha_w": self.alpha_w, "eta_w": self.eta_w, "alpha_u": self.alpha_u, "eta_u": self.eta_u}
+        return {"lr": self.adam_lr, "betas": list(self.adam_betas), "eps": self.adam_eps}
+
+
+@dataclass
+class TrainResult:
+    """What `train` returns: the network W, the concept vectors U, the learning curve, metadata."""
+
+    model: SNNPB  # trained W
+    concept_vectors: torch.Tensor  # U, (n_concepts, N_PB): row i is u_i of concept index i
+    curve_iterations: np.ndarray  # (R,) iteration T of each recorded error
+    curve_error: np.ndarray  # (R,) E(W^T, U^T), with the configured normalisation
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def final_error(self) -> float:
+        return float(self.curve_error[-1])
+
+
+# ---------------------------------------------------------------------------------------------
+# The reference: plain autograd (also the benchmark's baseline)
+# ---------------------------------------------------------------------------------------------
+
+
+def error_scale(n_samples: int, normalisation: str) -> float:
+    """The constant E is multiplied by: 1/S for "mean", 1 for "sum" (Eq. 10-12 literally)."""
+    return 1.0 / n_samples if normalisation == "mean" else 1.0
+
+
+def autograd_error(weights: dict, u: torch.Tensor, vi: torch.Tensor, mo_target: torch.Tensor,
+                   concept_index: torch.Tensor, n_mo: int, scale: float) -> torch.Tensor:
+    """E of Eq. (10)-(12) (times `scale`) by plain tensor ops: sC gathered per sample."""
+    vr = sem_net(vi, weights["w_h_vi"], weights["w_vr_h"])  # (S, N_VR)
+    sc = second_order_weights(u, weights["w_sc_pb"], n_mo)[concept_index]  # (S, N_MO, 1+N_VR)
+    mo = (sc * with_bias(vr)[:, None, :]).sum(-1)  # (S, N_MO), Eq. (8)
+    return scale * ((mo - mo_target) ** 2).sum()
+
+
+def autograd_error_and_gradients(weights: dict, u: torch.Tensor, vi: torch.Tensor, mo_target: torch.Tensor,
+                                 concept_index: torch.Tensor, n_mo: int, scale: float):
+    """(E, {name: dE/dW}, dE/dU) by loss.backward(). Inputs are not modified."""
+    w = {k: v.detach().clone().requires_grad_(True) for k, v in weights.items()}
+    uu = u.detach().clone().requires_grad_(True)
+    e = autograd_error(w, uu, vi, mo_target, concept_index, n_mo, scale)
+    e.backward()
+    return float(e.detach()), {k: v.grad for k, v in w.items()}, uu.grad
+
+
+# ---------------------------------------------------------------------------------------------
+# The fast engine: samples in blocks of one concept, hand-written backward pass
+# ---------------------------------------------------------------------------------------------
+
+
+def _choose_block_size(counts: np.ndarray, lo: int = 768, hi: int = 1536, step: int = 32) -> int:
+    """The block size in [lo, hi] that pads least (ties: the larger). OpenBLAS is near its peak
+    for these thin products with 768-1536 samples per block and drops beyond 2048."""
+    best, best_pad = hi, None
+    for c in range(hi, lo - 1, -step):
+        padded = int((-(-counts // c) * c).sum())
+        if best_pad is None or padded < best_pad:
+            best, best_pad = c, padded
+    return best
+
+
+def _openblas_thread_functions():
+    """(set, get) of every OpenBLAS loaded in this process (numpy's among them), via ctypes."""
+    paths = []
+    try:
+        with open("/proc/self/maps") as f:
+            for line in f:
+                p = line.rsplit(None, 1)[-1]
+                if "openblas" in os.path.basename(p).lower() and p not in paths:
+                    paths.append(p)
+    except OSError:  # not Linux: leave BLAS threading alone
+        return []
+    found = []
+    for p in paths:
+        try:
+            lib = ctypes.CDLL(p)
+        except OSError:
+            continue
+        for prefix in ("scipy_openblas_", "openblas_"):
+            for suffix in ("64_", ""):
+                s, g = (getattr(lib, f"{prefix}{n}_num_threads{suffix}", None) for n in ("set", "get"))
+                if s is not None and g is not None:
+                    found.append((s, g))
+                    break
+            else:
+                continue
+            break
+    return found
+
+
+@contextlib.contextmanager
+def _single_threaded_blas():
+    """Run numpy's BLAS on one thread (our worker threads supply the parallelism), then restore."""
+    funcs = _openblas_thread_functions()
+    before = [g() for _, g in funcs]
+    for s, _ in funcs:
+        s(1)
+    try:
+        yield
+    finally:
+        for (s, _), n in zip(funcs, before):
+            s(int(n))
+
+
+class BlockedGradients:
+    """E and its exact gradients, Eq. (7)-(12), by a hand-written backward pass over blocks.
+
+    Layout (built once): samples are grouped by concept (any input order is accepted) and cut into
+    blocks of C samples of a single concept, feature-major:
+
+        x    (P, 1+N_VI, C)   [1; VI] per block (row 0 = bias unit; 0 in padding columns)
+        t    (P, N_MO, C)     MO_hat
+        mask (P, 1, C)        1 for a sample, 0 for padding (the last block of a concept)
+        concept (P,)          concept index of each block
+
+    so the second-order layer (Eq. 8) of a block is one small product sC_i @ [1; VR] and
+    dE/dsC_i is a sum over blocks. Every product is a batched numpy matmul over blocks of ~1024
+    samples (OpenBLAS is near its peak there), and the blocks are shared out among `threads`
+    worker threads, each with its own scratch buffers. Results do not depend on thread timing:
+    every block writes its own partial gradient and the partials are summed in block order.
+    """
+
+    def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
+                 dtype=np.float32, threads: int = 0, block_size: int = 0, blocks_per_pass: int = 8):
+        vi = np.asarray(vi, dtype=dtype)
+        mo_target = np.asarray(mo_target, dtype=dtype)
+        concept_index = np.asarray(concept_index, dtype=np.int64)
+        self.config, self.dtype, self.n_concepts = config, np.dtype(dtype), int(n_concepts)
+        self.n_samples = vi.shape[0]
+        order = np.argsort(concept_index, kind="stable")  # group by concept, keep order within
+        counts = np.bincount(concept_index, minlength=n_concepts)
+        c = int(block_size) or _choose_block_size(counts[counts > 0])
+        blocks = []  # (concept, sample indices)
+        start = 0
+        for i, n in enumerate(counts):
+            idx = order[start:start + n]
+            start += n
+            blocks += [(i, idx[a:a + c]) for a in range(0, n, c)]
+        p = len(blocks)
+        self.block_size, self.n_blocks = c, p
+        self.padded_samples = p * c
+        self.x = np.zeros((p, 1 + config.n_vi, c), dtype)  # (P, 1+N_VI, C)
+        self.t = np.zeros((p, config.n_mo, c), dtype)  # (P, N_MO, C)
+        self.mask = np.zeros((p, 1, c), dtype)  # (P, 1, C)
+        self.concept = np.empty(p, np.int64)  # (P,)
+        for k, (i, idx) in enumerate(blocks):
+            n = len(idx)
+            self.x[k, 0, :n] = 1.0
+            self.x[k, 1:, :n] = vi[idx].T
+            self.t[k, :, :n] = mo_target[idx].T
+            self.mask[k, 0, :n] = 1.0
+            self.concept[k] = i
+        # per-block partial results, summed in block order after each pass
+        self.e = np.empty(p, np.float64)  # (P,) sum of squared residuals
+        self.g_h_vi = np.empty((p, config.n_h, 1 + config.n_vi), dtype)  # (P, N_H, 1+N_VI)
+        self.g_vr_h = np.empty((p, config.n_vr, 1 + config.n_h), dtype)  # (P, N_VR, 1+N_H)
+        self.g_sc = np.empty((p, config.n_mo, 1 + config.n_vr), dtype)  # (P, N_MO, 1+N_VR)
+        n_threads = int(threads) or min(2, os.cpu_count() or 1)
+        n_threads = max(1, min(n_threads, p))
+        cuts = np.linspace(0, p, n_threads + 1).round().astype(int)
+        self._workers = [_Worker(self, a, b, blocks_per_pass) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+        self._pool = ThreadPoolExecutor(len(self._workers) - 1) if len(self._workers) > 1 else None
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def error_and_gradients(self, w_h_vi, w_vr_h, w_sc_pb, u, scale: float):
+        """E * scale and its gradients (dE/dw_h_vi, dE/dw_vr_h, dE/dw_sc_pb, dE/dU), numpy arrays."""
+        cfg = self.config
+        pbb = np.concatenate([np.ones((u.shape[0], 1), self.dtype), u], axis=1)  # (n_c, 1+N_PB)  [1, u_i]
+        sc = (pbb @ w_sc_pb.T).reshape(-1, cfg.n_mo, 1 + cfg.n_vr)  # (n_c, N_MO, 1+N_VR)  Eq. (9)
+        sc_blocks = sc[self.concept]  # (P, N_MO, 1+N_VR)  sC of each block's concept
+        sc_t_blocks = np.ascontiguousarray(sc_blocks[:, :, 1:].transpose(0, 2, 1))  # (P, N_VR, N_MO)
+        w_vr_h_t = np.ascontiguousarray(w_vr_h[:, 1:].T)  # (N_H, N_VR), bias column dropped
+        args = (w_h_vi, w_vr_h, w_vr_h_t, sc_blocks, sc_t_blocks)
+        with np.errstate(all="ignore"):  # overflow shows up as a non-finite E, checked by the caller
+            if self._pool is None:
+                self._workers[0].run(*args)
+            else:
+                futures = [self._pool.submit(w.run, *args) for w in self._workers[1:]]
+                self._workers[0].run(*args)
+                for f in futures:
+                    f.result()
+            two_s = 2.0 * scale  # d(scale * r^2)/dr = 2 scale r: applied once to the block sums
+            g_h_vi = two_s * self.g_h_vi.sum(0)  # (N_H, 1+N_VI)
+            g_vr_h = two_s * self.g_vr_h.sum(0)  # (N_VR, 1+N_H)
+            g_sc = np.zeros((self.n_concepts, cfg.n_mo, 1 + cfg.n_vr), self.dtype)  # dE/dsC_i
+            np.add.at(g_sc, self.concept, self.g_sc)  # sum over each concept's blocks, in order
+            g_sc = two_s * g_sc.reshape(self.n_concepts, -1)  # (n_c, N_MO*(1+N_VR))
+            g_sc_pb = g_sc.T @ pbb  # (N_MO*(1+N_VR), 1+N_PB)   through Eq. (9)
+            g_u = g_sc @ w_sc_pb[:, 1:]  # (n_c, N_PB)                  dE/du_i
+            e = scale * float(self.e.sum())
+        return e, (g_h_vi.astype(self.dtype), g_vr_h.astype(self.dtype), g_sc_pb.astype(self.dtype)), g_u.astype(self.dtype)
+
+
+class _Worker:
+    """One thread's share of the blocks [lo, hi) and its scratch buffers (k blocks at a time)."""
+
+    def __init__(self, lay: BlockedGradients, lo: int, hi: int, per_pass: int):
+        cfg, c, dt = lay.config, lay.block_size, lay.dtype
+        k = max(1, min(per_pass, hi - lo))
+        self.lay = lay
+        self.passes = [(a, min(a + k, hi)) for a in range(lo, hi, k)]
+        self.hb = np.ones((k, 1 + cfg.n_h, c), dt)  # [1; H]; row 0 stays 1 (bias unit)
+        self.vrb = np.ones((k, 1 + cfg.n_vr, c), dt)  # [1; VR]
+        self.r = np.empty((k, cfg.n_mo, c), dt)  # residual MO - MO_hat (masked)
+        self.d_vr = np.empty((k, cfg.n_vr, c), dt)  # dE/dVR, then dE/d(VR pre-activation)
+        self.d_h = np.empty((k, cfg.n_h, c), dt)  # dE/dH, then dE/d(H pre-activation)
+        self.tmp_vr = np.empty((k, cfg.n_vr, c), dt)  # 1 - VR^2
+        self.tmp_h = np.empty((k, cfg.n_h, c), dt)  # 1 - H^2
+
+    def run(self, w_h_vi, w_vr_h, w_vr_h_t, sc_blocks, sc_t_blocks):
+        """Forward Eq. (7)-(8) and backward for every block of this worker. Gradients are written
+        up to the factor 2*scale, per block, into the layout's partial arrays."""
+        lay = self.lay
+        for a, b in self.passes:
+            k = b - a
+            x, t, m = lay.x[a:b], lay.t[a:b], lay.mask[a:b]  # (k, 1+N_VI, C), (k, N_MO, C), (k, 1, C)
+            hb, vrb = self.hb[:k], self.vrb[:k]  # (k, 1+N_H, C), (k, 1+N_VR, C)
+            h, vr = hb[:, 1:], vrb[:, 1:]  # (k, N_H, C), (k, N_VR, C)   views below the bias row
+            r, d_vr, d_h = self.r[:k], self.d_vr[:k], self.d_h[:k]
+            tmp_vr, tmp_h = self.tmp_vr[:k], self.tmp_h[:k]
+            # forward
+            np.matmul(w_h_vi, x, out=h)  # (k, N_H, C)     w_H<-VI [1; VI]
+            np.tanh(h, out=h)  # H, Eq. (7)
+            np.matmul(w_vr_h, hb, out=vr)  # (k, N_VR, C)    w_VR<-H [1; H]
+            np.tanh(vr, out=vr)  # VR, Eq. (7)
+            np.matmul(sc_blocks[a:b], vrb, out=r)  # (k, N_MO, C)    MO = sC [1; VR], Eq. (8)
+            np.subtract(r, t, out=r)  # MO - MO_hat, Eq. (12)
+            np.multiply(r, m, out=r)  # padding columns contribute nothing
+            lay.e[a:b] = np.einsum("kic,kic->k", r, r)  # (k,) sum of squared residuals
+            # backward (dE/dMO = 2 scale r; the factor is applied to the sums)
+            np.matmul(r, vrb.transpose(0, 2, 1), out=lay.g_sc[a:b])  # (k, N_MO, 1+N_VR)  r [1; VR]^T
+            np.matmul(sc_t_blocks[a:b], r, out=d_vr)  # (k, N_VR, C)     sC[:, 1:]^T r
+            np.multiply(vr, vr, out=tmp_vr)
+            np.subtract(1.0, tmp_vr, out=tmp_vr)
+            np.multiply(d_vr, tmp_vr, out=d_vr)  # tanh' = 1 - VR^2
+            np.matmul(d_vr, hb.transpose(0, 2, 1), out=lay.g_vr_h[a:b])  # (k, N_VR, 1+N_H)
+            np.matmul(w_vr_h_t, d_vr, out=d_h)  # (k, N_H, C)      w_VR<-H[:, 1:]^T d_vr
+            np.multiply(h, h, out=tmp_h)
+            np.subtract(1.0, tmp_h, out=tmp_h)
+            np.multiply(d_h, tmp_h, out=d_h)  # tanh' = 1 - H^2
+            np.matmul(d_h, x.transpose(0, 2, 1), out=lay.g_h_vi[a:b])  # (k, N_H, 1+N_VI)
+
+
+# ---------------------------------------------------------------------------------------------
+# Optimisers: the paper's momentum rule, and Adam (deviation)
+# ---------------------------------------------------------------------------------------------
+
+
+class PaperMomentum:
+    """Eq. (13)-(16): dX <- (1-eta) dX + eta * (-dE/dX);  X <- X + alpha dX.  In place."""
+
+    def __init__(self, params: list, alphas: list[float], etas: list[float]):
+        self.params, self.alphas, self.etas = params, alphas, etas
+        self.deltas = [np.zeros_like(p) for p in params]  # Delta X^0 = 0
+
+    def step(self, grads: list):
+        for x, dx, g, alpha, eta in zip(self.params, self.deltas, grads, self.alphas, self.etas):
+            dx *= 1.0 - eta  # (1 - eta) Delta X^T
+            dx -= eta * g  # + eta delta X^{T+1}, delta X = -dE/dX      Eq. (13), (15)
+            x += alpha * dx  # X^{T+1} = X^T + alpha Delta X^{T+1}        Eq. (14), (16)
+
+
+class Adam:
+    """Adam (Kingma & Ba 2015) as torch.optim.Adam computes it. NOT the paper's rule."""
+
+    def __init__(self, params: list, lr: float, betas: tuple[float, float], eps: float):
+        self.params, self.lr, self.b1, self.b2, self.eps = params, lr, betas[0], betas[1], eps
+        self.m = [np.zeros_like(p) for p in params]
+        self.v = [np.zeros_like(p) for p in params]
+        self.t = 0
+
+    def step(self, grads: list):
+        self.t += 1
+        c1, c2 = 1.0 - self.b1 ** self.t, 1.0 - self.b2 ** self.t
+        for x, m, v, g in zip(self.params, self.m, self.v, grads):
+            m *= self.b1
+            m += (1.0 - self.b1) * g
+            v *= self.b2
+            v += (1.0 - self.b2) * g * g
+            x -= (self.lr / c1) * m / (np.sqrt(v) / math.sqrt(c2) + self.eps)
+
+
+# ---------------------------------------------------------------------------------------------
+# Algorithm 1
+# ---------------------------------------------------------------------------------------------
+
+
+def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts):
+    vi = torch.as_tensor(vi)
+    mo_target = torch.as_tensor(mo_target)
+    concept_index = torch.as_tensor(concept_index)
+    s = vi.shape[0]
+    if vi.dim() != 2 or vi.shape[1] != config.n_vi:
+        raise ValueError(f"vi must have shape (S, {config.n_vi}) for setup {config.setup!r}, got {tuple(vi.shape)}")
+    if tuple(mo_target.shape) != (s, config.n_mo):
+        raise ValueError(f"mo_target must have shape ({s}, {config.n_mo}) (motor-encoded, setup "
+                         f"{config.setup!r}), got {tuple(mo_target.shape)}")
+    if tuple(concept_index.shape) != (s,) or concept_index.is_floating_point():
+        raise ValueError(f"concept_index must be ({s},) integers, got {tuple(concept_index.shape)} {concept_index.dtype}")
+    if s == 0:
+        raise ValueError("no training samples")
+    if not (torch.isfinite(vi).all() and torch.isfinite(mo_target).all()):
+        raise ValueError("vi and mo_target must be finite")
+    lo, hi = int(concept_index.min()), int(concept_index.max())
+    n_concepts = hi + 1 if n_concepts is None else int(n_concepts)
+    if lo < 0 or hi >= n_concepts:
+        raise ValueError(f"concept_index must lie in [0, {n_concepts}), got values in [{lo}, {hi}]")
+    return vi, mo_target, concept_index.long(), n_concepts
+
+
+def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(),
+          train_config: TrainConfig = TrainConfig(), n_concepts: int | None = None,
+          labels: list[str] | None = None, metadata: dict | None = None) -> TrainResult:
+    """Algorithm 1: fit W and U = {u_i} to the teacher's motor commands, full batch.
+
+    vi: (S, N_VI) encoded retina of every step of every sequence of every trained interaction;
+    mo_target: (S, N_MO) motor-encoded teacher speeds (`model.encode_motor`); concept_index: (S,)
+    int64, the row of U each sample belongs to. Samples may come in any order (they are grouped by
+    concept once, at the start). n_concepts: rows of U (default max(concept_index) + 1); labels:
+    interaction label of each row, kept in the metadata.
+
+    Returns a TrainResult; raises TrainingDiverged when E turns NaN/inf or exceeds
+    explode_factor times its initial value, naming the iteration.
+    """
+    cfg = train_config
+    vi, mo_target, concept_index, n_concepts = _check_inputs(vi, mo_target, concept_index, model_config, n_concepts)
+    if labels is not None and len(labels) != n_concepts:
+        raise ValueError(f"{len(labels)} labels for {n_concepts} concepts")
+    tdtype = torch.float32 if cfg.dtype == "float32" else torch.float64
+    ndtype = np.float32 if cfg.dtype == "float32" else np.float64
+    s = vi.shape[0]
+    scale = error_scale(s, cfg.error_normalisation)
+    w0 = init_weights(model_config, cfg.seed, tdtype)
+    params = [w0[k].numpy().copy() for k in WEIGHT_NAMES] + [initial_concept_vectors(n_concepts, model_config, tdtype).numpy()]
+    if cfg.optimiser == "paper":
+        opt = PaperMomentum(params, [cfg.alpha_w] * 3 + [cfg.alpha_u], [cfg.eta_w] * 3 + [cfg.eta_u])
+    else:
+        opt = Adam(params, cfg.adam_lr, cfg.adam_betas, cfg.adam_eps)
+
+    if cfg.engine == "blocked":
+        engine = BlockedGradients(vi.numpy(), mo_target.numpy(), concept_index.numpy(), n_concepts, model_config,
+                                  ndtype, cfg.threads, cfg.block_size, cfg.blocks_per_pass)
+
+        def gradients():
+            e, gw, gu = engine.error_and_gradients(*params, scale)
+            return e, list(gw) + [gu]
+    else:
+        engine = contextlib.nullcontext()
+        vi_t, mo_t = vi.to(tdtype), mo_target.to(tdtype)
+
+        def gradients():
+            w = {k: torch.from_numpy(p) for k, p in zip(WEIGHT_NAMES, params[:3])}
+            e, gw, gu = autograd_error_and_gradients(w, torch.from_numpy(params[3]), vi_t, mo_t, concept_index,
+                                                     model_config.n_mo, scale)
+            return e, [gw[k].numpy() for k in WEIGHT_NAMES] + [gu.numpy()]
+
+    rec_t, rec_e = [], []
+    e0 = None
+    t_start = time.perf_counter()
+    bar = tqdm(total=cfg.iterations, disable=not cfg.progress, desc=f"Algorithm 1 ({cfg.optimiser})", leave=False)
+    try:
+        with engine, _single_threaded_blas() if cfg.engine == "blocked" else contextlib.nullcontext():
+            for it in range(cfg.iterations + 1):  # the last pass only measures E(W^iterations)
+                e, grads = gradients()
+                if e0 is None:
+                    e0 = e
+                if not math.isfinite(e) or e > cfg.explode_factor * max(e0, 1e-300):
+                    raise TrainingDiverged(
+                        f"training diverged at iteration {it} of {cfg.iterations}: error E = {e!r} "
+                        f"(initial {e0:.6g}, limit {cfg.explode_factor:g} x initial); "
+                        f"optimiser {cfg.optimiser} {cfg.optimiser_settings}: try smaller learning rates")
+                if it % cfg.record_every == 0 or it == cfg.iterations:
+                    rec_t.append(it)
+                    rec_e.append(e)
+                    bar.set_postfix(error=f"{e:.5g}", refresh=False)
+                if it == cfg.iterations:
+                    break
+                opt.step(grads)
+                bar.update(1)
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - t_start
+
+    weights = {k: torch.from_numpy(p.copy()) for k, p in zip(WEIGHT_NAMES, params[:3])}
+    model = SNNPB(model_config, dtype=tdtype, weights=weights)
+    meta = {
+        "setup": model_config.setup,
+        "model_config": model_config.to_dict(),
+        "train_config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+        "optimiser": cfg.optimiser_label,
+        "optimiser_settings": cfg.optimiser_settings,
+        "error_normalisation": cfg.error_normalisation,
+        "error_scale": scale,
+        "iterations": cfg.iterations,
+        "seed": cfg.seed,
+        "samples": s,
+        "n_concepts": n_concepts,
+        "interactions": list(labels) if labels is not None else [],
+        "initial_error": e0,
+        "final_error": rec_e[-1],
+        "seconds": elapsed,
+        "engine": cfg.engine,
+    }
+    if cfg.engine == "blocked":
+        meta["block_size"] = engine.block_size
+        meta["padded_samples"] = engine.padded_samples
+    meta.update(metadata or {})
+    return TrainResult(model=model, concept_vectors=torch.from_numpy(params[3].copy()),
+                       curve_iterations=np.asarray(rec_t, np.int64), curve_error=np.asarray(rec_e, np.float64),
+                       metadata=meta)
