@@ -92,7 +92,8 @@ class SuccessTable:
     def to_json_dict(self) -> dict:
         cells = {}
         for it in ALL_INTERACTIONS:
-            cells[it.label] = {"success": round(float(self.success[it.row, it.column]), 4), "trained": bool(self.trained[it.row, it.column])}
+            value = float(self.success[it.row, it.column])
+            cells[it.label] = {"success": None if np.isnan(value) else round(value, 4), "trained": bool(self.trained[it.row, it.column])}
         return {"cells": cells}
 
     def format(self, title: str = "") -> str:

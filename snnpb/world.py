@@ -15,6 +15,10 @@ body's state in one call. The grid origin is 2**20 cm and the spacing 2**11 cm, 
 coordinate of every arena lies in the same binade [2**20, 2**21): floating-point rounding is
 then translation invariant and an arena gives bit-identical trajectories whether it runs alone
 or among a thousand others.
+
+Each control step is `substeps` pymunk steps. Chipmunk moves bodies with their current velocity
+before it solves the joints, so the first substep after a new command still uses the previous
+velocity: a wheel command takes effect after one third of a step (a small actuation lag).
 """
 
 from __future__ import annotations

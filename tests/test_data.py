@@ -82,6 +82,14 @@ def test_default_dataset_of_one_interaction():
     assert 15 <= data.mean_length("orientto") <= 28  # SPEC 4's accepted range
 
 
+def test_each_interaction_gets_its_own_scenes():
+    a, _ = balanced_scenes(as_interaction("moveto-cyan"), SMALL, 0, DATA_STREAM, EpisodeSettings())
+    b, _ = balanced_scenes(as_interaction("moveto-green"), SMALL, 0, DATA_STREAM, EpisodeSettings())
+    c, _ = balanced_scenes(as_interaction("moveto-cyan"), SMALL, 0, DATA_STREAM + 1, EpisodeSettings())
+    assert np.all(np.any(a.positions[:, 0] != b.positions[:, 0], axis=1))
+    assert np.all(np.any(a.positions[:, 0] != c.positions[:, 0], axis=1))
+
+
 def test_small_config_counts(small):
     assert len(small.sequence_length) == 2 * 7
     assert [i.label for i in small.interactions] == PAIR
@@ -294,6 +302,7 @@ def test_check_catches_inconsistent_arrays(small):
         "short pose": dict(pose=small.pose[:-3]),
         "short per-sequence array": dict(sequence_dummy=small.sequence_dummy[:-1]),
         "lengths do not sum": dict(sequence_length=small.sequence_length + np.eye(len(small.sequence_length), dtype=np.int64)[0]),
+        "last length too long": dict(sequence_length=small.sequence_length + np.eye(len(small.sequence_length), dtype=np.int64)[-1]),
         "starts do not match lengths": dict(sequence_start=small.sequence_start + np.r_[0, np.ones(len(small.sequence_start) - 1, dtype=np.int64)]),
         "NaN speed": dict(speeds=np.where(np.arange(s)[:, None] == s // 2, np.nan, small.speeds).astype(np.float32)),
         "inf fraction": dict(fraction=np.where(np.arange(s)[:, None] == 1, np.inf, small.fraction).astype(np.float32)),

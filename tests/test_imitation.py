@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from snnpb.data import DATA_STREAM, generate_dataset, random_scenes, DataConfig
-from snnpb.episodes import EpisodeSettings, TeacherPolicy, run_episodes
+from snnpb.data import DATA_STREAM, DataConfig, generate_dataset, random_scenes
+from snnpb.episodes import TeacherPolicy, run_episodes
 from snnpb.imitation import (
     ImitationConfig,
-    SuccessTable,
+    SuccessMonitor,
     condition,
     imitation_scenes,
     imitation_test,
@@ -18,7 +18,7 @@ from snnpb.imitation import (
     teacher_policy_for,
 )
 from snnpb.interactions import ALL_INTERACTIONS, ALL_LABELS, as_interaction, trained_mask
-from snnpb.world import relative_polar, wrap_angle
+from snnpb.world import Scene, relative_polar, wrap_angle
 
 DEG = np.radians(1.0)
 
@@ -81,8 +81,6 @@ def test_still_policy_is_the_floor():
 
 def test_hold_must_be_consecutive():
     """A condition that holds 99 steps, breaks once, and holds 99 again is no success."""
-    from snnpb.imitation import SuccessMonitor
-
     cfg = ImitationConfig()
     m = SuccessMonitor(np.array([0]), np.array([False]), np.array([0.0]), cfg)
     theta = [0.0] * 99 + [0.5] + [0.0] * 99
@@ -132,7 +130,7 @@ def test_jobs_do_not_change_the_table():
 
 def test_jobs_do_not_change_the_record():
     its = [as_interaction(l) for l in ("moveto-cyan", "orientto-green+18", "moveto-magenta")]
-    scene = __import__("snnpb.world", fromlist=["Scene"]).Scene.concatenate([random_scenes(i, 4, 0, 9)[0] for i in its])
+    scene = Scene.concatenate([random_scenes(i, 4, 0, 9)[0] for i in its])
     per_episode = [i for i in its for _ in range(4)]
     policy = TeacherPolicy.for_interactions(per_episode)
     one, _ = run_episodes(scene, policy, 90, jobs=1)

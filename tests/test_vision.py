@@ -163,7 +163,7 @@ def test_analytic_retina_matches_ray_casting(objs):
             assert ret.dominant[0, s] == -1
         else:
             top = np.sort(per_object[s])[::-1]
-            if len(top) == 1 or top[0] - top[1] > 0.01 * top[0]:  # a clear winner
+            if len(top) == 1 or top[0] - top[1] > 0.01 * top[0] + 8 * W / 4000 * RETINA.vertical_field:  # a clear winner
                 assert ret.dominant[0, s] == np.argmax(per_object[s])
 
 

@@ -210,7 +210,7 @@ def test_single_scene():
 @given(st.floats(-1e4, 1e4))
 def test_wrap_angle(a):
     w = wrap_angle(a)
-    assert -np.pi <= w < np.pi
+    assert -np.pi <= w <= np.pi  # [-pi, pi); pi itself where a lies within rounding of -pi
     k = (a - w) / (2 * np.pi)
     assert k == pytest.approx(round(k), abs=1e-6)
 
