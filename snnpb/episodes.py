@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -145,13 +146,11 @@ _FORK_ARGS = None  # the policy and settings, inherited by forked workers
 
 
 def _quiet_threads():
+    """One thread per worker process: the processes already share the cores."""
     os.environ["OMP_NUM_THREADS"] = "1"
-    try:
-        import torch
-
+    torch = sys.modules.get("torch")  # only network policies use torch; never import it here
+    if torch is not None:
         torch.set_num_threads(1)
-    except ImportError:  # torch is only needed by network policies
-        pass
 
 
 def _run_forked(part):

@@ -15,10 +15,8 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
-import torch
 
 from .episodes import EpisodeSettings, Monitor, Policy, TeacherPolicy, run_episodes
-from .model import decode_motor, motor_output
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, Interaction, as_interaction
 from .data import random_scenes
 from .world import Scene, wrap_angle
@@ -147,12 +145,18 @@ class NetworkPolicy:
     The second-order weights sC of each episode's concept vector are computed once (they are
     fixed while an interaction unfolds, paper "Network Architecture")."""
 
-    def __init__(self, net, episode_concepts: torch.Tensor):
+    def __init__(self, net, episode_concepts):
+        import torch  # torch is needed by network policies only; the teacher runs without it
+
         self.net = net
         with torch.no_grad():
             self.sc = net.second_order_weights(episode_concepts)  # (E, N_MO, 1 + N_VR)
 
     def __call__(self, obs) -> np.ndarray:
+        import torch
+
+        from .model import decode_motor, motor_output
+
         cfg = self.net.config
         with torch.no_grad():
             vi = torch.as_tensor(obs.vision(cfg.visual_code), dtype=self.sc.dtype)  # (N, N_VI)
@@ -160,8 +164,10 @@ class NetworkPolicy:
             return decode_motor(mo, cfg.setup).clamp(-1.0, 1.0).numpy()
 
 
-def network_policy_for(net, concept_vectors: torch.Tensor) -> Callable[[Sequence[Interaction]], Policy]:
+def network_policy_for(net, concept_vectors) -> Callable[[Sequence[Interaction]], Policy]:
     """policy_for of `imitation_test` for a network; concept_vectors (36, N_PB) in canonical order."""
+    import torch
+
     u = torch.as_tensor(concept_vectors)
 
     def policy_for(episode_interactions):
