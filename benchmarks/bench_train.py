@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -33,11 +34,11 @@ from snnpb.learning import (  # noqa: E402
     BlockedGradients,
     PaperMomentum,
     TrainConfig,
-    _single_threaded_blas,
+    single_threaded_libraries,
     autograd_error,
     error_scale,
 )
-from snnpb.model import ModelConfig, init_weights  # noqa: E402
+from snnpb.model import VALID_SETUPS, ModelConfig, encode_motor, init_weights  # noqa: E402
 
 
 def synthetic_retina(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -59,13 +60,18 @@ def synthetic_retina(n: int, rng: np.random.Generator) -> np.ndarray:
     return vi.reshape(n, 27)
 
 
-def make_data(samples: int, seed: int = 0):
+def make_data(samples: int, seed: int = 0, setup: str = "hue-linear"):
     rng = np.random.default_rng(seed)
     n_concepts = len(block(4))  # 21
     vi = synthetic_retina(samples, rng)
-    target = rng.uniform(-1, 1, (samples, 2)).astype(np.float32)
+    if setup == "rgb-linear":  # same geometry, 4 values per sector: fraction, R, G, B
+        v = vi.reshape(samples, 9, 3)
+        rgb = np.clip(0.5 + 0.5 * np.stack([v[..., 1], v[..., 2], -v[..., 1]], -1), 0, 1) * (v[..., :1] > 0)
+        vi = np.concatenate([v[..., :1], rgb], -1).reshape(samples, 36).astype(np.float32)
+    speeds = torch.from_numpy(rng.uniform(-1, 1, (samples, 2)).astype(np.float32))
+    target = encode_motor(speeds, setup).float()
     concept = np.sort(rng.integers(0, n_concepts, samples))  # grouped by concept, ~4,760 each
-    return torch.from_numpy(vi), torch.from_numpy(target), torch.from_numpy(concept), n_concepts
+    return torch.from_numpy(vi), target, torch.from_numpy(concept), n_concepts
 
 
 class Fast:
@@ -106,7 +112,17 @@ class Baseline:
                 d.mul_(1 - eta).add_(p.grad, alpha=-eta)  # Eq. (13)/(15)
                 p.add_(d, alpha=a)  # Eq. (14)/(16)
                 p.grad = None
-        return float(e)
+        return float(e.detach())
+
+
+def busy_jiffies() -> int | None:
+    """CPU time (clock ticks) the whole machine spent busy so far, from /proc/stat (Linux)."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+    except OSError:
+        return None
+    return sum(v) - v[3] - v[4]  # all but idle and iowait
 
 
 def time_steps(obj, n: int) -> list[float]:
@@ -125,34 +141,44 @@ def main(argv=None):
     ap.add_argument("--fast-steps", type=int, default=100, help="timed fast iterations per round")
     ap.add_argument("--baseline-steps", type=int, default=10, help="timed baseline iterations per round")
     ap.add_argument("--threads", type=int, default=0, help="worker threads of the fast engine (0: min(2, CPUs))")
+    ap.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
     ap.add_argument("--json", type=Path, help="write the numbers to this file")
     args = ap.parse_args(argv)
 
     torch.set_num_threads(2)  # the baseline uses the machine's two cores through ATen/MKL
-    cfg = ModelConfig("hue-linear")
+    cfg = ModelConfig(args.setup)
     tc = TrainConfig(threads=args.threads)
-    vi, target, concept, n_concepts = make_data(args.samples)
+    vi, target, concept, n_concepts = make_data(args.samples, setup=args.setup)
     fast = Fast(vi, target, concept, n_concepts, cfg, tc)
     base = Baseline(vi, target, concept, n_concepts, cfg, tc)
     fast_ms, base_ms = [], []
-    with _single_threaded_blas():
+    busy0, own0, wall0 = busy_jiffies(), sum(os.times()[:2]), time.perf_counter()
+    with single_threaded_libraries():
         time_steps(fast, 20)  # warm-up
     time_steps(base, 3)
     for _ in range(args.rounds):
-        with _single_threaded_blas():
+        with single_threaded_libraries():
             fast_ms += time_steps(fast, args.fast_steps)
         base_ms += time_steps(base, args.baseline_steps)
     fast.engine.close()
+    if busy0 is not None:  # how much of the two cores other processes took meanwhile
+        hz = os.sysconf("SC_CLK_TCK")
+        others = (busy_jiffies() - busy0) / hz - (sum(os.times()[:2]) - own0)
+        share = max(0.0, others) / ((time.perf_counter() - wall0) * (os.cpu_count() or 1))
+        if share > 0.05:
+            print(f"WARNING: other processes used {100 * share:.0f}% of the CPUs during the measurement; "
+                  "the numbers are pessimistic")
     f, b = statistics.median(fast_ms), statistics.median(base_ms)
     print(f"samples {args.samples} ({fast.engine.padded_samples} padded, blocks of {fast.engine.block_size}), "
-          f"{n_concepts} concepts, hue-linear")
+          f"{n_concepts} concepts, {args.setup}")
     print(f"fast (blocked, Algorithm 1):   {f:7.2f} ms/iteration  (median of {len(fast_ms)}; "
           f"min {min(fast_ms):.2f}) -> 30,000 iterations in {f * 30:.0f} s")
     print(f"baseline (plain autograd):     {b:7.2f} ms/iteration  (median of {len(base_ms)}; min {min(base_ms):.2f})")
     print(f"speed-up:                      {b / f:7.2f} x")
     if args.json:
         args.json.write_text(json.dumps({"ms_per_iteration": f, "baseline_ms_per_iteration": b,
-                                         "samples": args.samples, "speedup": b / f}, indent=2) + "\n")
+                                         "samples": args.samples, "speedup": b / f, "setup": args.setup},
+                                        indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -48,7 +48,14 @@ class TrainingDiverged(FloatingPointError):
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Settings of Algorithm 1. alpha and eta are to be calibrated on real data (SPEC 8)."""
+    """Settings of Algorithm 1. alpha and eta are to be calibrated on real data (SPEC 8).
+
+    With the prototype's alpha = 2, eta = 0.1 ("mean" error) on synthetic Block 4 snapshots
+    (benchmarks/learning_curve.py, 42,000 samples) E falls to 3% of the target variance in 30,000
+    iterations, but from T ~ 26,700 on it spikes briefly (up to +23%, recovering within ~50
+    iterations) every few hundred iterations: the edge of stability. On dense inputs (all 27 VI
+    values ~ U(0, 1)) the same rule diverges within a few hundred iterations.
+    """
 
     iterations: int = 30_000  # learning iterations (paper: 30,000 in every experiment)
     optimiser: str = "paper"  # "paper": Eq. (13)-(16); "adam": faster, a deviation (classroom only)
@@ -67,8 +74,8 @@ class TrainConfig:
     progress: bool = True  # tqdm progress bar with the current error
     explode_factor: float = 1e6  # stop when E > explode_factor * E(initial) (or E is NaN/inf)
     threads: int = 0  # worker threads of the blocked engine; 0: min(2, CPU count)
-    block_size: int = 0  # samples per block of the blocked engine; 0: chosen in [768, 1536] to pad least
-    blocks_per_pass: int = 8  # blocks one numpy call handles (keeps the scratch buffers in cache)
+    block_size: int = 0  # samples per block of the blocked engine; 0: chosen in [768, 1664] to pad least
+    blocks_per_pass: int = 12  # blocks one numpy call handles (fewer calls vs. scratch kept in cache)
 
     def __post_init__(self):
         if self.optimiser not in ("paper", "adam"):
@@ -142,9 +149,13 @@ def autograd_error_and_gradients(weights: dict, u: torch.Tensor, vi: torch.Tenso
 # ---------------------------------------------------------------------------------------------
 
 
-def _choose_block_size(counts: np.ndarray, lo: int = 768, hi: int = 1536, step: int = 32) -> int:
-    """The block size in [lo, hi] that pads least (ties: the larger). OpenBLAS is near its peak
-    for these thin products with 768-1536 samples per block and drops beyond 2048."""
+def _choose_block_size(counts: np.ndarray, lo: int = 768, hi: int = 1664, step: int = 32) -> int:
+    """Samples per block: the size in [lo, hi] that pads least (ties: the larger). OpenBLAS runs
+    these thin products near its peak (its small-matrix kernels) up to ~1700 samples per block;
+    at 2048 and beyond it drops to half. When every concept fits in one block of at most `lo`,
+    that block (rounded up to a multiple of `step`) is used instead."""
+    if counts.max() <= lo:
+        return int(-(-counts.max() // step) * step)
     best, best_pad = hi, None
     for c in range(hi, lo - 1, -step):
         padded = int((-(-counts // c) * c).sum())
@@ -183,17 +194,22 @@ def _openblas_thread_functions():
 
 
 @contextlib.contextmanager
-def _single_threaded_blas():
-    """Run numpy's BLAS on one thread (our worker threads supply the parallelism), then restore."""
+def single_threaded_libraries():
+    """Run numpy's BLAS and torch's kernels on one thread each (the blocked engine's worker
+    threads supply the parallelism, and two layers of threads would fight over two cores);
+    the previous settings are restored on exit."""
     funcs = _openblas_thread_functions()
     before = [g() for _, g in funcs]
+    torch_before = torch.get_num_threads()
     for s, _ in funcs:
         s(1)
+    torch.set_num_threads(1)
     try:
         yield
     finally:
         for (s, _), n in zip(funcs, before):
             s(int(n))
+        torch.set_num_threads(torch_before)
 
 
 class BlockedGradients:
@@ -208,14 +224,19 @@ class BlockedGradients:
         concept (P,)          concept index of each block
 
     so the second-order layer (Eq. 8) of a block is one small product sC_i @ [1; VR] and
-    dE/dsC_i is a sum over blocks. Every product is a batched numpy matmul over blocks of ~1024
-    samples (OpenBLAS is near its peak there), and the blocks are shared out among `threads`
-    worker threads, each with its own scratch buffers. Results do not depend on thread timing:
-    every block writes its own partial gradient and the partials are summed in block order.
+    dE/dsC_i is a sum over blocks. Every product is a batched numpy matmul over blocks of 768-1664
+    samples (OpenBLAS's small-matrix kernels run these thin products near the CPU's peak; torch's
+    CPU matmul, MKL, reaches about half of it on AMD CPUs), tanh is numpy's (SIMD, ~6x faster than
+    torch's on this CPU) and tanh' is torch's fused tanh_backward. The blocks are shared out among
+    `threads` worker threads (numpy and torch release the GIL inside each call), each with its own
+    scratch buffers for `blocks_per_pass` blocks at a time, small enough to stay in cache.
+
+    Results do not depend on thread timing: every block writes its own partial gradient and the
+    partials are summed in block order, so one seed gives bit-identical training on one machine.
     """
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
-                 dtype=np.float32, threads: int = 0, block_size: int = 0, blocks_per_pass: int = 8):
+                 dtype=np.float32, threads: int = 0, block_size: int = 0, blocks_per_pass: int = 12):
         vi = np.asarray(vi, dtype=dtype)
         mo_target = np.asarray(mo_target, dtype=dtype)
         concept_index = np.asarray(concept_index, dtype=np.int64)
@@ -244,11 +265,14 @@ class BlockedGradients:
             self.t[k, :, :n] = mo_target[idx].T
             self.mask[k, 0, :n] = 1.0
             self.concept[k] = i
+        self._present = np.unique(self.concept)  # concepts with samples (blocks are sorted by concept)
+        self._first_block = np.searchsorted(self.concept, self._present)  # first block of each
         # per-block partial results, summed in block order after each pass
-        self.e = np.empty(p, np.float64)  # (P,) sum of squared residuals
         self.g_h_vi = np.empty((p, config.n_h, 1 + config.n_vi), dtype)  # (P, N_H, 1+N_VI)
         self.g_vr_h = np.empty((p, config.n_vr, 1 + config.n_h), dtype)  # (P, N_VR, 1+N_H)
         self.g_sc = np.empty((p, config.n_mo, 1 + config.n_vr), dtype)  # (P, N_MO, 1+N_VR)
+        self.sc_blocks = np.empty((p, config.n_mo, 1 + config.n_vr), dtype)  # sC of each block's concept
+        self.sc_t_blocks = np.empty((p, config.n_vr, config.n_mo), dtype)  # its VR part, transposed
         n_threads = int(threads) or min(2, os.cpu_count() or 1)
         n_threads = max(1, min(n_threads, p))
         cuts = np.linspace(0, p, n_threads + 1).round().astype(int)
@@ -271,10 +295,10 @@ class BlockedGradients:
         cfg = self.config
         pbb = np.concatenate([np.ones((u.shape[0], 1), self.dtype), u], axis=1)  # (n_c, 1+N_PB)  [1, u_i]
         sc = (pbb @ w_sc_pb.T).reshape(-1, cfg.n_mo, 1 + cfg.n_vr)  # (n_c, N_MO, 1+N_VR)  Eq. (9)
-        sc_blocks = sc[self.concept]  # (P, N_MO, 1+N_VR)  sC of each block's concept
-        sc_t_blocks = np.ascontiguousarray(sc_blocks[:, :, 1:].transpose(0, 2, 1))  # (P, N_VR, N_MO)
+        np.take(sc.astype(self.dtype, copy=False), self.concept, axis=0, out=self.sc_blocks)  # (P, N_MO, 1+N_VR)  sC of each block's concept
+        self.sc_t_blocks[...] = self.sc_blocks[:, :, 1:].transpose(0, 2, 1)  # (P, N_VR, N_MO)
         w_vr_h_t = np.ascontiguousarray(w_vr_h[:, 1:].T)  # (N_H, N_VR), bias column dropped
-        args = (w_h_vi, w_vr_h, w_vr_h_t, sc_blocks, sc_t_blocks)
+        args = (w_h_vi, w_vr_h, w_vr_h_t)
         with np.errstate(all="ignore"):  # overflow shows up as a non-finite E, checked by the caller
             if self._pool is None:
                 self._workers[0].run(*args)
@@ -287,62 +311,65 @@ class BlockedGradients:
             g_h_vi = two_s * self.g_h_vi.sum(0)  # (N_H, 1+N_VI)
             g_vr_h = two_s * self.g_vr_h.sum(0)  # (N_VR, 1+N_H)
             g_sc = np.zeros((self.n_concepts, cfg.n_mo, 1 + cfg.n_vr), self.dtype)  # dE/dsC_i
-            np.add.at(g_sc, self.concept, self.g_sc)  # sum over each concept's blocks, in order
+            g_sc[self._present] = np.add.reduceat(self.g_sc, self._first_block, axis=0)  # sum each concept's blocks
             g_sc = two_s * g_sc.reshape(self.n_concepts, -1)  # (n_c, N_MO*(1+N_VR))
             g_sc_pb = g_sc.T @ pbb  # (N_MO*(1+N_VR), 1+N_PB)   through Eq. (9)
             g_u = g_sc @ w_sc_pb[:, 1:]  # (n_c, N_PB)                  dE/du_i
-            e = scale * float(self.e.sum())
+            e = scale * float(sum(w.e.sum() for w in self._workers))
         return e, (g_h_vi.astype(self.dtype), g_vr_h.astype(self.dtype), g_sc_pb.astype(self.dtype)), g_u.astype(self.dtype)
 
 
 class _Worker:
-    """One thread's share of the blocks [lo, hi) and its scratch buffers (k blocks at a time)."""
+    """One thread's share of the blocks [lo, hi): scratch buffers for k blocks, and, per pass of
+    k blocks, every view the pass needs (made once, so an iteration only computes)."""
 
     def __init__(self, lay: BlockedGradients, lo: int, hi: int, per_pass: int):
         cfg, c, dt = lay.config, lay.block_size, lay.dtype
-        k = max(1, min(per_pass, hi - lo))
-        self.lay = lay
-        self.passes = [(a, min(a + k, hi)) for a in range(lo, hi, k)]
-        self.hb = np.ones((k, 1 + cfg.n_h, c), dt)  # [1; H]; row 0 stays 1 (bias unit)
-        self.vrb = np.ones((k, 1 + cfg.n_vr, c), dt)  # [1; VR]
-        self.r = np.empty((k, cfg.n_mo, c), dt)  # residual MO - MO_hat (masked)
-        self.d_vr = np.empty((k, cfg.n_vr, c), dt)  # dE/dVR, then dE/d(VR pre-activation)
-        self.d_h = np.empty((k, cfg.n_h, c), dt)  # dE/dH, then dE/d(H pre-activation)
-        self.tmp_vr = np.empty((k, cfg.n_vr, c), dt)  # 1 - VR^2
-        self.tmp_h = np.empty((k, cfg.n_h, c), dt)  # 1 - H^2
+        n_passes = -(-(hi - lo) // max(1, per_pass))
+        cuts = np.linspace(lo, hi, n_passes + 1).round().astype(int)  # passes of (nearly) equal size
+        k = int(max(np.diff(cuts)))
+        hb = np.ones((k, 1 + cfg.n_h, c), dt)  # [1; H]; row 0 stays 1 (bias unit)
+        vrb = np.ones((k, 1 + cfg.n_vr, c), dt)  # [1; VR]
+        r = np.empty((k, cfg.n_mo, c), dt)  # residual MO - MO_hat (masked)
+        d_vr = np.empty((k, cfg.n_vr, c), dt)  # dE/dVR, then dE/d(VR pre-activation)
+        d_h = np.empty((k, cfg.n_h, c), dt)  # dE/dH, then dE/d(H pre-activation)
+        self.e = np.zeros(n_passes, np.float64)  # sum of squared residuals of each pass
+        self.passes = []
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            n = b - a
+            v = dict(x=lay.x[a:b], t=lay.t[a:b], m=lay.mask[a:b],  # (n, 1+N_VI, C), (n, N_MO, C), (n, 1, C)
+                     hb=hb[:n], vrb=vrb[:n], h=hb[:n, 1:], vr=vrb[:n, 1:],  # h, vr: views below the bias row
+                     r=r[:n], d_vr=d_vr[:n], d_h=d_h[:n],
+                     sc=lay.sc_blocks[a:b], sc_t=lay.sc_t_blocks[a:b],  # this pass's sC, refreshed per iteration
+                     g_sc=lay.g_sc[a:b], g_vr_h=lay.g_vr_h[a:b], g_h_vi=lay.g_h_vi[a:b])  # its partial gradients
+            # torch views of the same memory, for torch's fused tanh backward g * (1 - y^2)
+            v.update(t_h=torch.from_numpy(v["h"]), t_vr=torch.from_numpy(v["vr"]),
+                     t_d_h=torch.from_numpy(v["d_h"]), t_d_vr=torch.from_numpy(v["d_vr"]))
+            self.passes.append(v)
 
-    def run(self, w_h_vi, w_vr_h, w_vr_h_t, sc_blocks, sc_t_blocks):
+    def run(self, w_h_vi, w_vr_h, w_vr_h_t):
         """Forward Eq. (7)-(8) and backward for every block of this worker. Gradients are written
-        up to the factor 2*scale, per block, into the layout's partial arrays."""
-        lay = self.lay
-        for a, b in self.passes:
-            k = b - a
-            x, t, m = lay.x[a:b], lay.t[a:b], lay.mask[a:b]  # (k, 1+N_VI, C), (k, N_MO, C), (k, 1, C)
-            hb, vrb = self.hb[:k], self.vrb[:k]  # (k, 1+N_H, C), (k, 1+N_VR, C)
-            h, vr = hb[:, 1:], vrb[:, 1:]  # (k, N_H, C), (k, N_VR, C)   views below the bias row
-            r, d_vr, d_h = self.r[:k], self.d_vr[:k], self.d_h[:k]
-            tmp_vr, tmp_h = self.tmp_vr[:k], self.tmp_h[:k]
+        per block, up to the factor 2*scale, into the layout's partial arrays."""
+        tanh_backward = torch.ops.aten.tanh_backward.grad_input  # grad_input = grad * (1 - y^2)
+        for p, v in enumerate(self.passes):
+            h, vr, hb, vrb, r, d_vr, d_h = v["h"], v["vr"], v["hb"], v["vrb"], v["r"], v["d_vr"], v["d_h"]
             # forward
-            np.matmul(w_h_vi, x, out=h)  # (k, N_H, C)     w_H<-VI [1; VI]
+            np.matmul(w_h_vi, v["x"], out=h)  # (k, N_H, C)     w_H<-VI [1; VI]
             np.tanh(h, out=h)  # H, Eq. (7)
             np.matmul(w_vr_h, hb, out=vr)  # (k, N_VR, C)    w_VR<-H [1; H]
             np.tanh(vr, out=vr)  # VR, Eq. (7)
-            np.matmul(sc_blocks[a:b], vrb, out=r)  # (k, N_MO, C)    MO = sC [1; VR], Eq. (8)
-            np.subtract(r, t, out=r)  # MO - MO_hat, Eq. (12)
-            np.multiply(r, m, out=r)  # padding columns contribute nothing
-            lay.e[a:b] = np.einsum("kic,kic->k", r, r)  # (k,) sum of squared residuals
+            np.matmul(v["sc"], vrb, out=r)  # (k, N_MO, C)    MO = sC [1; VR], Eq. (8)
+            np.subtract(r, v["t"], out=r)  # MO - MO_hat, Eq. (12)
+            np.multiply(r, v["m"], out=r)  # padding columns contribute nothing
+            self.e[p] = np.vdot(r, r)  # sum of squared residuals of this pass
             # backward (dE/dMO = 2 scale r; the factor is applied to the sums)
-            np.matmul(r, vrb.transpose(0, 2, 1), out=lay.g_sc[a:b])  # (k, N_MO, 1+N_VR)  r [1; VR]^T
-            np.matmul(sc_t_blocks[a:b], r, out=d_vr)  # (k, N_VR, C)     sC[:, 1:]^T r
-            np.multiply(vr, vr, out=tmp_vr)
-            np.subtract(1.0, tmp_vr, out=tmp_vr)
-            np.multiply(d_vr, tmp_vr, out=d_vr)  # tanh' = 1 - VR^2
-            np.matmul(d_vr, hb.transpose(0, 2, 1), out=lay.g_vr_h[a:b])  # (k, N_VR, 1+N_H)
+            np.matmul(r, vrb.transpose(0, 2, 1), out=v["g_sc"])  # (k, N_MO, 1+N_VR)  r [1; VR]^T
+            np.matmul(v["sc_t"], r, out=d_vr)  # (k, N_VR, C)     sC[:, 1:]^T r
+            tanh_backward(v["t_d_vr"], v["t_vr"], grad_input=v["t_d_vr"])  # d_vr *= 1 - VR^2
+            np.matmul(d_vr, hb.transpose(0, 2, 1), out=v["g_vr_h"])  # (k, N_VR, 1+N_H)
             np.matmul(w_vr_h_t, d_vr, out=d_h)  # (k, N_H, C)      w_VR<-H[:, 1:]^T d_vr
-            np.multiply(h, h, out=tmp_h)
-            np.subtract(1.0, tmp_h, out=tmp_h)
-            np.multiply(d_h, tmp_h, out=d_h)  # tanh' = 1 - H^2
-            np.matmul(d_h, x.transpose(0, 2, 1), out=lay.g_h_vi[a:b])  # (k, N_H, 1+N_VI)
+            tanh_backward(v["t_d_h"], v["t_h"], grad_input=v["t_d_h"])  # d_h *= 1 - H^2
+            np.matmul(d_h, v["x"].transpose(0, 2, 1), out=v["g_h_vi"])  # (k, N_H, 1+N_VI)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -365,7 +392,10 @@ class PaperMomentum:
 
 
 class Adam:
-    """Adam (Kingma & Ba 2015) as torch.optim.Adam computes it. NOT the paper's rule."""
+    """Adam (Kingma & Ba 2015) as torch.optim.Adam computes it, on W and U alike.
+
+    A DEVIATION from the paper (which uses Eq. 13-16), offered only to make live classroom runs
+    converge in fewer iterations; results made with it are labelled ADAM_OPTIMISER."""
 
     def __init__(self, params: list, lr: float, betas: tuple[float, float], eps: float):
         self.params, self.lr, self.b1, self.b2, self.eps = params, lr, betas[0], betas[1], eps
@@ -423,8 +453,13 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     concept once, at the start). n_concepts: rows of U (default max(concept_index) + 1); labels:
     interaction label of each row, kept in the metadata.
 
-    Returns a TrainResult; raises TrainingDiverged when E turns NaN/inf or exceeds
-    explode_factor times its initial value, naming the iteration.
+    The curve records E(W^T, U^T) (times the normalisation) every record_every iterations and
+    after the last update. Returns a TrainResult; raises TrainingDiverged when E turns NaN/inf or
+    exceeds explode_factor times its initial value, naming the iteration.
+
+    train_config.optimiser = "adam" replaces Eq. (13)-(16) by Adam: faster, for live classroom
+    runs only, a DEVIATION from the paper; metadata["optimiser"] then says
+    "adam (deviation from the paper)".
     """
     cfg = train_config
     vi, mo_target, concept_index, n_concepts = _check_inputs(vi, mo_target, concept_index, model_config, n_concepts)
@@ -442,7 +477,7 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
         opt = Adam(params, cfg.adam_lr, cfg.adam_betas, cfg.adam_eps)
 
     if cfg.engine == "blocked":
-        engine = BlockedGradients(vi.numpy(), mo_target.numpy(), concept_index.numpy(), n_concepts, model_config,
+        engine = BlockedGradients(vi.detach().numpy(), mo_target.detach().numpy(), concept_index.numpy(), n_concepts, model_config,
                                   ndtype, cfg.threads, cfg.block_size, cfg.blocks_per_pass)
 
         def gradients():
@@ -463,7 +498,7 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     t_start = time.perf_counter()
     bar = tqdm(total=cfg.iterations, disable=not cfg.progress, desc=f"Algorithm 1 ({cfg.optimiser})", leave=False)
     try:
-        with engine, _single_threaded_blas() if cfg.engine == "blocked" else contextlib.nullcontext():
+        with engine, single_threaded_libraries() if cfg.engine == "blocked" else contextlib.nullcontext():
             for it in range(cfg.iterations + 1):  # the last pass only measures E(W^iterations)
                 e, grads = gradients()
                 if e0 is None:

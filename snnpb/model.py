@@ -231,8 +231,8 @@ def initial_concept_vectors(n_concepts: int, config: ModelConfig, dtype: torch.d
 class SNNPB(nn.Module):
     """sem-net + pb-net, Eq. (7)-(9). Holds W only; concept vectors u_i are passed in.
 
-    >>> net = SNNPB(ModelConfig("hue-linear"))
-    >>> speeds = net.wheel_speeds(vi, u)      # vi (N, 27), u (N, 6) or (6,) -> (N, 2) in [-1, 1]
+    Usage:  net = SNNPB(ModelConfig("hue-linear"), seed=0)
+            speeds = net.wheel_speeds(vi, u)   # vi (N, 27), u (N, 6) or (6,) -> (N, 2) in [-1, 1]
     """
 
     def __init__(self, config: ModelConfig = ModelConfig(), seed: int = 0, dtype: torch.dtype = torch.float32,

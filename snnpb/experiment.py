@@ -1,0 +1,125 @@
+"""One experimental epoch of the paper: data, learning, recognition, imitation (SPEC 6-10).
+
+Paper, "Robot and Environment": each experiment creates training data, trains an sNNPB on a
+block's interactions, and then evaluates imitation of all 36 interactions. `train_network` and
+`evaluate_network` are those two halves; the command line (`python -m snnpb train`, `evaluate`)
+calls them, and so do the notebooks.
+
+Seeds: a network of seed k is trained on data of seed k and starts from weights of seed k.
+Evaluation with seed s draws its 12 recognition examples and its 280 test scenes per interaction
+from seed s, in streams separate from the training data.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from .checkpoint import load_checkpoint, save_result
+from .data import Dataset, generate_dataset
+from .episodes import EpisodeSettings
+from .imitation import ImitationConfig, SuccessTable, imitation_test, network_policy_for, still_policy_for
+from .interactions import ALL_INTERACTIONS, block, trained_mask
+from .learning import TrainConfig, TrainResult, train
+from .model import SNNPB, ModelConfig, encode_motor
+from .recognition import Recognition, RecognitionConfig, recognise, recognition_dataset
+
+
+def training_arrays(dataset: Dataset, setup: str):
+    """VI (S, N_VI), MO_hat (S, N_MO) and the concept index (S,) of a block's dataset."""
+    config = ModelConfig(setup)
+    order = {it.index: k for k, it in enumerate(dataset.interactions)}
+    vi = torch.as_tensor(dataset.vision(config.visual_code))
+    target = encode_motor(torch.as_tensor(dataset.speeds), setup).to(torch.float32)
+    concept = torch.as_tensor(np.array([order[int(c)] for c in dataset.step_interaction()], dtype=np.int64))
+    return vi, target, concept
+
+
+def train_network(
+    block_name: str,
+    setup: str = "hue-linear",
+    seed: int = 0,
+    train_config: TrainConfig | None = None,
+    model_config: ModelConfig | None = None,
+    settings: EpisodeSettings = EpisodeSettings(),
+    out: str | None = None,
+    jobs: int = 1,
+    command: str | None = None,
+) -> TrainResult:
+    """Generate the block's data (seed), run Algorithm 1 (seed), and save a checkpoint to `out`."""
+    interactions = block(block_name)
+    model_config = model_config or ModelConfig(setup)
+    if model_config.setup != setup:
+        raise ValueError(f"model_config is for setup {model_config.setup!r}, not {setup!r}")
+    train_config = train_config or TrainConfig()
+    if train_config.seed != seed:
+        train_config = TrainConfig(**{**train_config.__dict__, "seed": seed})
+    dataset = generate_dataset(interactions, seed=seed, settings=settings, jobs=jobs)
+    vi, target, concept = training_arrays(dataset, setup)
+    result = train(vi, target, concept, model_config, train_config, n_concepts=len(interactions), labels=[i.label for i in interactions])
+    result.metadata.update({"block": str(block_name), "data_seed": seed, "data_steps": len(dataset), "mean_length": {"moveto": dataset.mean_length("moveto"), "orientto": dataset.mean_length("orientto")}})
+    if out is not None:
+        save_result(out, result, block_name, [i.label for i in interactions], command=command)
+    return result
+
+
+@dataclass
+class Evaluation:
+    """Recognition and imitation of all 36 interactions by one network."""
+
+    table: SuccessTable  # (6, 6) success, trained cells marked
+    recognition: Recognition  # the 36 recognised concept vectors
+    metadata: dict = field(default_factory=dict)
+
+    def to_json_dict(self) -> dict:
+        payload = self.table.to_json_dict()
+        ep = self.table.episodes
+        for it in ALL_INTERACTIONS:
+            cell = payload["cells"][it.label]
+            if it.is_moveto:
+                cell["touching_at_end"] = round(float(np.mean(ep["final_touching"][it.index])), 4)
+                cell["median_final_distance_cm"] = round(float(np.median(ep["final_distance"][it.index])), 2)
+            else:
+                cell["median_abs_bearing_error_deg"] = round(float(np.degrees(np.median(np.abs(ep["final_bearing_error"][it.index])))), 2)
+        payload["concept_vectors"] = {it.label: [round(float(x), 6) for x in self.recognition.concept_vectors[k]] for k, it in enumerate(self.recognition.interactions)}
+        payload["recognition_error"] = {it.label: float(self.recognition.error[k]) for k, it in enumerate(self.recognition.interactions)}
+        payload.update(self.metadata)
+        return payload
+
+
+def evaluate_network(
+    net: SNNPB,
+    block_name: str | None = None,
+    scenes: int = 280,
+    seed: int = 0,
+    recognition_config: RecognitionConfig = RecognitionConfig(),
+    settings: EpisodeSettings = EpisodeSettings(),
+    jobs: int = 1,
+    progress: bool = False,
+) -> Evaluation:
+    """Recognise all 36 interactions from fresh examples (SPEC 9), then run the imitation test
+    with the recognised concept vectors in `scenes` fresh scenes each (SPEC 10)."""
+    examples = recognition_dataset(seed=seed, settings=settings, examples=recognition_config.examples, jobs=jobs)
+    rec = recognise(net, examples, recognition_config)
+    table = imitation_test(network_policy_for(net, rec.concept_vectors), ImitationConfig(scenes=scenes), seed=seed, settings=settings, jobs=jobs, progress="imitation test" if progress else None)
+    if block_name is not None:
+        table.trained = trained_mask(block_name)
+    meta = {"seed": seed, "scenes": scenes, "recognition_config": recognition_config.to_dict(), "recognition_converged_gap": float((rec.error - rec.optimum_error).max())}
+    return Evaluation(table=table, recognition=rec, metadata=meta)
+
+
+def evaluate_checkpoint(path, scenes: int = 280, seed: int | None = None, setup: str | None = None, jobs: int = 1, progress: bool = False) -> Evaluation:
+    """evaluate_network for a saved network; seed defaults to the network's training seed."""
+    net, _, meta, _ = load_checkpoint(path, setup=setup)
+    seed = int(meta["seed"]) if seed is None else seed
+    evaluation = evaluate_network(net, meta["block"], scenes=scenes, seed=seed, jobs=jobs, progress=progress)
+    evaluation.metadata.update({"checkpoint": str(path), "block": meta["block"], "setup": meta["setup"], "train_seed": meta["seed"]})
+    return evaluation
+
+
+def chance_table(scenes: int = 280, seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), jobs: int = 1) -> SuccessTable:
+    """The floor of every table: the imitation test with a robot that never moves."""
+    return imitation_test(still_policy_for, ImitationConfig(scenes=scenes), seed=seed, settings=settings, jobs=jobs)
