@@ -4,6 +4,7 @@ format: jb-book
 root: book/intro
 chapters:
   - file: book/01_world_and_teacher
+  - file: book/02_the_snnpb
   # Later chapters, in reading order, as they are written:
   # - file: book/02_vision
   # - file: book/03_...

@@ -19,6 +19,8 @@ from .episodes import EpisodeSettings
 from .imitation import ImitationConfig, imitation_test, save_json, teacher_policy_for
 from .interactions import ALL_INTERACTIONS, VALID_BLOCKS, block
 
+VALID_SETUPS = ("hue-linear", "rgb-linear", "hue-gaussian")  # as snnpb.model.VALID_SETUPS (importing it would load torch)
+
 
 def data(block_name: str, out: str, seed: int = 0, jobs: int = 1, progress: bool = True):
     """Write the training dataset of a block (SPEC 6) to `out` (.npz)."""
@@ -60,6 +62,40 @@ def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: in
         save_json(json_path, result)
         print(f"-> {json_path}")
     return result
+
+
+def train(block_name: str, setup: str, seed: int, out: str, iterations: int = 30_000, optimiser: str = "paper", jobs: int = 1, progress: bool = True):
+    """Train one sNNPB on a block with Algorithm 1 and save its checkpoint to `out`."""
+    from .experiment import train_network
+    from .learning import TrainConfig
+    from .model import check_setup
+
+    block(block_name), check_setup(setup)
+    _check_writable(out)
+    command = f"python -m snnpb train --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
+    config = TrainConfig(iterations=iterations, optimiser=optimiser, seed=seed, progress=progress)
+    result = train_network(block_name, setup, seed, train_config=config, out=out, jobs=jobs, command=command)
+    note = " (a deviation from the paper's rule)" if optimiser != "paper" else ""
+    print(f"block {block_name} {setup} seed {seed}: {iterations} iterations of {result.metadata['optimiser']}{note}, "
+          f"error {result.curve_error[0]:.4g} -> {result.final_error:.4g} in {result.metadata['seconds']:.0f} s -> {out}")
+    return result
+
+
+def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, seed: int | None = None, jobs: int = 1, progress: bool = True) -> dict:
+    """Recognise all 36 interactions and run the imitation test for a saved network."""
+    from .experiment import evaluate_checkpoint
+
+    if json_path:
+        _check_writable(json_path)
+    evaluation = evaluate_checkpoint(checkpoint, scenes=scenes, seed=seed, jobs=jobs, progress=progress)
+    payload = evaluation.to_json_dict()
+    payload["command"] = f"python -m snnpb evaluate --checkpoint {checkpoint} --scenes {scenes} --seed {payload['seed']}" + (f" --json {json_path}" if json_path else "")
+    meta = evaluation.metadata
+    print(evaluation.table.format(f"block {meta['block']} {meta['setup']} (trained seed {meta['train_seed']}), test seed {meta['seed']}: success (%), * = trained"))
+    if json_path:
+        save_json(json_path, payload)
+        print(f"-> {json_path}")
+    return payload
 
 
 def _check_writable(path: str) -> None:
@@ -111,6 +147,22 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--jobs", type=_positive, default=1, help="processes")
 
+    tr = sub.add_parser("train", help="train an sNNPB on a block (Algorithm 1) and save a checkpoint")
+    tr.add_argument("--block", required=True, choices=VALID_BLOCKS)
+    tr.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--out", required=True, help="checkpoint path (.pt)")
+    tr.add_argument("--iterations", type=_positive, default=30_000)
+    tr.add_argument("--optimiser", default="paper", choices=("paper", "adam"), help="adam is a deviation from the paper")
+    tr.add_argument("--jobs", type=_positive, default=1, help="processes for data generation")
+
+    ev = sub.add_parser("evaluate", help="recognition + imitation test of a saved network")
+    ev.add_argument("--checkpoint", required=True)
+    ev.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
+    ev.add_argument("--seed", type=int, default=None, help="test seed (default: the network's training seed)")
+    ev.add_argument("--json", dest="json_path", help="write the result as JSON here")
+    ev.add_argument("--jobs", type=_positive, default=1, help="processes")
+
     f = sub.add_parser("scene-figure", help="draw the README's picture of a scene and its retina")
     f.add_argument("--out", required=True, help="output image path (.png)")
     f.add_argument("--seed", type=int, default=3)
@@ -134,9 +186,13 @@ def main(argv=None) -> int:
             data(args.block, args.out, seed=args.seed, jobs=args.jobs)
         elif args.command == "teacher-check":
             teacher_check(args.json_path, scenes=args.scenes, sequences=args.sequences, seed=args.seed, jobs=args.jobs)
+        elif args.command == "train":
+            train(args.block, args.setup, args.seed, args.out, iterations=args.iterations, optimiser=args.optimiser, jobs=args.jobs)
+        elif args.command == "evaluate":
+            evaluate(args.checkpoint, args.json_path, scenes=args.scenes, seed=args.seed, jobs=args.jobs)
         elif args.command == "scene-figure":
             scene_figure(args.out, seed=args.seed)
-    except (ValueError, FileNotFoundError, OSError) as e:
+    except (ValueError, FileNotFoundError, OSError, FloatingPointError) as e:
         print(f"python -m snnpb {args.command}: error: {e}", file=sys.stderr)
         return 2
     return 0

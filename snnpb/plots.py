@@ -140,3 +140,60 @@ def scene_figure(seed: int = 3):
     draw_retina(ax1, see(np.zeros((1, 3)), scene))
     fig.tight_layout()
     return fig
+
+
+def draw_architecture(ax, config=None):
+    """The sNNPB in the spirit of the paper's Fig. 3, with the real layer sizes of `config`."""
+    from .model import ModelConfig
+
+    cfg = config or ModelConfig()
+    boxes = {  # name: (x, y, label)
+        "VI": (0.0, 0.0, f"VI\n{cfg.n_vi} nodes\nretina code ({cfg.visual_code})"),
+        "H": (0.0, 1.4, f"H\n{cfg.n_h} nodes, tanh"),
+        "VR": (0.0, 2.8, f"VR\n{cfg.n_vr} nodes, tanh"),
+        "MO": (0.0, 4.2, f"MO\n{cfg.n_mo} nodes, linear\n({cfg.motor_code} motor code)"),
+        "PB": (3.2, 1.4, f"PB\n{cfg.n_pb} nodes\nconcept vector u"),
+        "sC": (3.2, 2.8, f"sC\n{cfg.n_mo} x ({cfg.n_vr} + 1) nodes\nlinear"),
+    }
+    for name, (x, y, label) in boxes.items():
+        grey = name in ("PB", "sC")
+        ax.add_patch(Rectangle((x - 1.1, y - 0.45), 2.2, 0.9, facecolor="0.85" if grey else "white", edgecolor="k"))
+        ax.text(x, y, label, ha="center", va="center", fontsize=8.5)
+    arrow = dict(arrowstyle="->", lw=1.5)
+    for a, b, text in (("VI", "H", "Eq. (7)"), ("H", "VR", "Eq. (7)"), ("VR", "MO", "Eq. (8)"), ("PB", "sC", "Eq. (9)")):
+        (x0, y0, _), (x1, y1, _) = boxes[a], boxes[b]
+        ax.annotate("", xy=(x1, y1 - 0.45), xytext=(x0, y0 + 0.45), arrowprops=arrow)
+        ax.text(x0 - 0.12, (y0 + y1) / 2, text, fontsize=7.5, color="0.3", va="center", ha="right")
+    ax.annotate("", xy=(0.05, 3.5), xytext=(2.1, 2.8), arrowprops=dict(arrowstyle="->", lw=1.5, ls="--", color="0.35"))
+    ax.text(1.75, 3.6, "sets the VR -> MO\nweights", fontsize=7.5, color="0.3", ha="center")
+    ax.text(0.0, -0.85, "sem-net (white)", ha="center", fontsize=8)
+    ax.text(3.2, 0.55, "pb-net (grey)", ha="center", fontsize=8)
+    ax.set_xlim(-2.0, 4.6)
+    ax.set_ylim(-1.1, 4.9)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    return ax
+
+
+def plot_second_order_weights(axes, weights: dict, titles: list[str]):
+    """Heatmaps of sC (N_MO, 1 + N_VR) for several concept vectors, on one colour scale."""
+    vmax = max(float(np.abs(w).max()) for w in weights.values())
+    for ax, (name, w), title in zip(axes, weights.items(), titles):
+        im = ax.imshow(np.asarray(w), cmap="RdBu_r", vmin=-vmax, vmax=vmax, aspect="auto")
+        ax.set_yticks(range(w.shape[0]), ["vL", "vR"] if w.shape[0] == 2 else [f"MO{i}" for i in range(w.shape[0])])
+        ax.set_xticks(range(w.shape[1]), ["bias"] + [str(j) for j in range(1, w.shape[1])], fontsize=7)
+        ax.set_xlabel("VR node j (0 = bias unit)")
+        ax.set_title(title, fontsize=9)
+    plt.colorbar(im, ax=list(axes), shrink=0.8, label="sC_ij")
+    return axes
+
+
+def plot_learning_curve(ax, iterations: np.ndarray, error: np.ndarray, label: str = "", scale: str = "log"):
+    """E against learning iteration (Algorithm 1)."""
+    ax.plot(iterations, error, label=label)
+    ax.set_yscale(scale)
+    ax.set_xlabel("learning iteration T")
+    ax.set_ylabel("error E (mean over samples)")
+    if label:
+        ax.legend()
+    return ax

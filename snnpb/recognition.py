@@ -35,7 +35,7 @@ class RecognitionConfig:
     """Recognition of SPEC 9."""
 
     examples: int = 12  # fresh teacher examples per interaction (paper)
-    iterations: int = 3000  # momentum-rule iterations from u = 0; chosen so the error has converged (book/02)
+    iterations: int = 10_000  # momentum-rule iterations from u = 0; the error has converged (book/02)
     alpha: float = 2.0  # learning coefficient alpha_u of Eq. (14) on the averaged error
     eta: float = 0.1  # coefficient eta_u of Eq. (13)
     curve_every: int = 10  # record the error every this many iterations
