@@ -163,6 +163,17 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", dest="json_path", help="write the result as JSON here")
     ev.add_argument("--jobs", type=_positive, default=1, help="processes")
 
+    rp = sub.add_parser("reproduce", help="train and evaluate every (block, setup, seed); resumable")
+    rp.add_argument("--blocks", nargs="+", default=["1", "2", "3", "4"], choices=VALID_BLOCKS)
+    rp.add_argument("--setups", nargs="+", default=list(VALID_SETUPS), choices=VALID_SETUPS)
+    rp.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    rp.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
+    rp.add_argument("--iterations", type=_positive, default=30_000)
+    rp.add_argument("--jobs", type=_positive, default=1, help="networks trained at once")
+
+    sm = sub.add_parser("summary", help="rewrite SUMMARY.md of a results folder")
+    sm.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
+
     f = sub.add_parser("scene-figure", help="draw the README's picture of a scene and its retina")
     f.add_argument("--out", required=True, help="output image path (.png)")
     f.add_argument("--seed", type=int, default=3)
@@ -190,6 +201,14 @@ def main(argv=None) -> int:
             train(args.block, args.setup, args.seed, args.out, iterations=args.iterations, optimiser=args.optimiser, jobs=args.jobs)
         elif args.command == "evaluate":
             evaluate(args.checkpoint, args.json_path, scenes=args.scenes, seed=args.seed, jobs=args.jobs)
+        elif args.command == "reproduce":
+            from .reproduction import PRETRAINED, reproduce
+
+            reproduce(args.blocks, args.setups, args.seeds, args.out or PRETRAINED, jobs=args.jobs, iterations=args.iterations)
+        elif args.command == "summary":
+            from .reproduction import PRETRAINED, write_summary
+
+            print(f"-> {write_summary(args.out or PRETRAINED)}")
         elif args.command == "scene-figure":
             scene_figure(args.out, seed=args.seed)
     except (ValueError, FileNotFoundError, OSError, FloatingPointError) as e:

@@ -1,0 +1,126 @@
+"""The reproduction of Figs. 5-8: every (block, setup, seed) trained and evaluated (SPEC 12).
+
+`reproduce` trains each network with the paper's optimiser (Algorithm 1, 30,000 iterations) and
+evaluates it (recognition + imitation test), writing `block<N>-<setup>-seed<K>.pt` and `.json`
+into one folder. Both files are written atomically (temporary file, then rename) and a network
+whose result file exists is skipped, so an interrupted run loses at most the network in hand and
+resumes where it stopped. `summary_markdown` puts every mean table beside the paper's.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, trained_mask
+from .paper import paper_table
+
+BLOCKS = ("1", "2", "3", "4")
+SETUPS = ("hue-linear", "rgb-linear", "hue-gaussian")
+SEEDS = (0, 1, 2)
+PRETRAINED = Path(__file__).parent / "pretrained"
+
+
+def network_name(block_name, setup: str, seed: int) -> str:
+    return f"block{block_name}-{setup}-seed{seed}"
+
+
+def _one(args) -> str:
+    block_name, setup, seed, folder, iterations, threads, eval_jobs, progress = args
+    from .checkpoint import load_checkpoint
+    from .experiment import evaluate_network, train_network
+    from .imitation import save_json
+    from .learning import TrainConfig
+
+    name = network_name(block_name, setup, seed)
+    ckpt, result = Path(folder) / f"{name}.pt", Path(folder) / f"{name}.json"
+    t0 = time.perf_counter()
+    if not ckpt.exists():
+        command = f"python -m snnpb train --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --out {ckpt.name}"
+        config = TrainConfig(iterations=iterations, seed=seed, threads=threads, progress=progress)
+        train_network(block_name, setup, seed, train_config=config, out=str(ckpt), command=command)
+    net, _, meta, _ = load_checkpoint(ckpt, setup=setup)
+    evaluation = evaluate_network(net, block_name, scenes=280, seed=seed, jobs=eval_jobs)
+    payload = evaluation.to_json_dict()
+    payload.update({"network": name, "block": str(block_name), "setup": setup, "train_seed": seed,
+                    "final_training_error": meta["final_error"], "iterations": meta["iterations"], "optimiser": meta["optimiser"],
+                    "command": f"python -m snnpb evaluate --checkpoint {ckpt.name} --scenes 280 --seed {seed} --json {result.name}"})
+    save_json(result, payload)
+    return f"{name}: done in {time.perf_counter() - t0:.0f} s, mean success {100 * np.nanmean(evaluation.table.success):.0f}%"
+
+
+def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int = 30_000, progress: bool = True) -> list[str]:
+    """Train and evaluate every missing network; returns one line per network run."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    todo = [(b, s, k) for s in setups for b in blocks for k in seeds if not (folder / f"{network_name(b, s, k)}.json").exists()]
+    total = len(blocks) * len(setups) * len(seeds)
+    print(f"{total - len(todo)} of {total} networks already done in {folder}; {len(todo)} to run, {jobs} at a time")
+    threads = 2 if jobs == 1 else 1
+    tasks = [(b, s, k, str(folder), iterations, threads, 2 if jobs == 1 else 1, progress and jobs == 1) for b, s, k in todo]
+    lines = []
+    if jobs == 1:
+        for n, task in enumerate(tasks, 1):
+            print(f"[{n}/{len(tasks)}] {network_name(*task[:3])} ...", flush=True)
+            lines.append(_one(task))
+            print("   ", lines[-1], flush=True)
+    else:
+        with mp.get_context("spawn").Pool(jobs) as pool:
+            for n, line in enumerate(pool.imap_unordered(_one, tasks), 1):
+                lines.append(line)
+                print(f"[{n}/{len(tasks)}] {line}", flush=True)
+    write_summary(folder)
+    return lines
+
+
+def load_results(folder=PRETRAINED) -> dict:
+    """{(block, setup): {seed: (6, 6) success}} of every result file in the folder."""
+    out: dict = {}
+    for path in sorted(Path(folder).glob("block*-seed*.json")):
+        payload = json.loads(path.read_text())
+        table = np.full((6, 6), np.nan)
+        for it in ALL_INTERACTIONS:
+            v = payload["cells"][it.label]["success"]
+            table[it.row, it.column] = np.nan if v is None else v
+        out.setdefault((payload["block"], payload["setup"]), {})[payload["train_seed"]] = table
+    return out
+
+
+def _table_md(title: str, cells) -> list[str]:
+    lines = [f"**{title}**", "", "| | " + " | ".join(COLOURS) + " |", "|---|" + "---|" * 6]
+    for r, name in enumerate(ROW_NAMES):
+        lines.append(f"| {name} | " + " | ".join(cells(r, c) for c in range(6)) + " |")
+    return lines + [""]
+
+
+def write_summary(folder=PRETRAINED) -> Path:
+    """SUMMARY.md: per (block, setup), our mean (min-max over seeds) beside the paper, cell by cell."""
+    results = load_results(folder)
+    lines = ["# Reproduction summary", "",
+             "Generated by `python -m snnpb reproduce` (or `python -m snnpb summary`) from the result files in this folder.",
+             "Cells: success in percent over 280 test scenes; ours is the mean over the seeds with the range",
+             "over seeds in brackets, the paper's figure after the slash. **Bold**: trained interaction.", ""]
+    for (b, setup), per_seed in sorted(results.items()):
+        tables = np.stack([per_seed[k] for k in sorted(per_seed)])
+        mean, lo, hi = 100 * tables.mean(0), 100 * tables.min(0), 100 * tables.max(0)
+        paper = paper_table(b, setup)
+        mask = trained_mask(b)
+
+        def cell(r, c):
+            text = f"{mean[r, c]:.0f} ({lo[r, c]:.0f}-{hi[r, c]:.0f})" + ("" if paper is None else f" / {100 * paper[r, c]:.0f}")
+            return f"**{text}**" if mask[r, c] else text
+
+        untrained = mean[~mask]
+        lines += [f"## Block {b}, {setup} ({len(per_seed)} seeds: {sorted(per_seed)})", ""]
+        lines += _table_md("ours mean (range) / paper", cell)
+        lines += [f"Untrained cells: mean {untrained.mean():.0f}%, lowest {untrained.min():.0f}%.", ""]
+    path = Path(folder) / "SUMMARY.md"
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+    return path
