@@ -74,8 +74,41 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
             for n, line in enumerate(pool.imap_unordered(_one, tasks), 1):
                 lines.append(line)
                 print(f"[{n}/{len(tasks)}] {line}", flush=True)
+    for seed in seeds:
+        write_chance(folder, seed)
     write_summary(folder)
     return lines
+
+
+def write_chance(folder, seed: int) -> Path:
+    """chance-seed<K>.json: the still robot's table on the test scenes of seed K (skipped if present)."""
+    from .experiment import chance_table
+    from .imitation import save_json
+
+    path = Path(folder) / f"chance-seed{seed}.json"
+    if not path.exists():
+        payload = chance_table(scenes=280, seed=seed, jobs=2).to_json_dict()
+        payload.update({"policy": "never moves", "seed": seed, "scenes": 280,
+                        "command": f"python -m snnpb reproduce --seeds {seed}  (writes {path.name})"})
+        save_json(path, payload)
+    return path
+
+
+def load_chance(folder=PRETRAINED) -> dict:
+    """{seed: (6, 6) success} of the still robot."""
+    out = {}
+    for path in sorted(Path(folder).glob("chance-seed*.json")):
+        payload = json.loads(path.read_text())
+        out[payload["seed"]] = _cells_to_table(payload)
+    return out
+
+
+def _cells_to_table(payload: dict) -> np.ndarray:
+    table = np.full((6, 6), np.nan)
+    for it in ALL_INTERACTIONS:
+        v = payload["cells"][it.label]["success"]
+        table[it.row, it.column] = np.nan if v is None else v
+    return table
 
 
 def load_results(folder=PRETRAINED) -> dict:
@@ -83,11 +116,7 @@ def load_results(folder=PRETRAINED) -> dict:
     out: dict = {}
     for path in sorted(Path(folder).glob("block*-seed*.json")):
         payload = json.loads(path.read_text())
-        table = np.full((6, 6), np.nan)
-        for it in ALL_INTERACTIONS:
-            v = payload["cells"][it.label]["success"]
-            table[it.row, it.column] = np.nan if v is None else v
-        out.setdefault((payload["block"], payload["setup"]), {})[payload["train_seed"]] = table
+        out.setdefault((payload["block"], payload["setup"]), {})[payload["train_seed"]] = _cells_to_table(payload)
     return out
 
 
