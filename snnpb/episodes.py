@@ -175,6 +175,14 @@ def _pad_time(a: np.ndarray, t: int) -> np.ndarray:
     return np.concatenate([a, np.repeat(a[-1:], t - a.shape[0], axis=0)], axis=0)
 
 
+def _record_state(rows: dict, pose, r, theta, touching) -> None:
+    """Append the state after a step (or at the start) to the recorded rows."""
+    rows["pose"].append(pose.copy())
+    rows["target_distance"].append(r[:, 0])
+    rows["target_bearing"].append(theta[:, 0])
+    rows["touching"].append(touching)
+
+
 def _run_part(scene, episodes, policy, steps, settings, stop, record, monitor, progress):
     watcher = monitor(episodes) if monitor is not None else None
     bar = tqdm(total=steps, desc=progress, leave=False) if progress and episodes[0] == 0 else None
@@ -186,10 +194,7 @@ def _run_part(scene, episodes, policy, steps, settings, stop, record, monitor, p
     r, theta = relative_polar(arenas.pose, scene.positions)  # (E, K)
     touching = arenas.touching
     if record:
-        rows["pose"].append(arenas.pose.copy())
-        rows["target_distance"].append(r[:, 0])
-        rows["target_bearing"].append(theta[:, 0])
-        rows["touching"].append(touching)
+        _record_state(rows, arenas.pose, r, theta, touching)
     for t in range(steps):
         retina = see_polar(r, theta, scene.hues, scene.present, settings.world, settings.retina)
         obs = Observation(retina, r[:, 0], theta[:, 0], episodes, t)
@@ -211,10 +216,7 @@ def _run_part(scene, episodes, policy, steps, settings, stop, record, monitor, p
         r, theta = relative_polar(arenas.pose, scene.positions)
         touching = arenas.touching
         if record:
-            rows["pose"].append(arenas.pose.copy())
-            rows["target_distance"].append(r[:, 0])
-            rows["target_bearing"].append(theta[:, 0])
-            rows["touching"].append(touching)
+            _record_state(rows, arenas.pose, r, theta, touching)
         if watcher is not None:
             watcher.update(t + 1, r, theta, touching)
         if bar is not None:
