@@ -31,7 +31,7 @@ def network_name(block_name, setup: str, seed: int) -> str:
 
 
 def _one(args) -> str:
-    block_name, setup, seed, folder, iterations, threads, eval_jobs, progress = args
+    block_name, setup, seed, folder, iterations, threads, eval_jobs, progress, scenes = args
     from .checkpoint import load_checkpoint
     from .experiment import evaluate_network, train_network
     from .imitation import save_json
@@ -45,16 +45,16 @@ def _one(args) -> str:
         config = TrainConfig(iterations=iterations, seed=seed, threads=threads, progress=progress)
         train_network(block_name, setup, seed, train_config=config, out=str(ckpt), command=command)
     net, _, meta, _ = load_checkpoint(ckpt, setup=setup)
-    evaluation = evaluate_network(net, block_name, scenes=280, seed=seed, jobs=eval_jobs)
+    evaluation = evaluate_network(net, block_name, scenes=scenes, seed=seed, jobs=eval_jobs)
     payload = evaluation.to_json_dict()
     payload.update({"network": name, "block": str(block_name), "setup": setup, "train_seed": seed,
                     "final_training_error": meta["final_error"], "iterations": meta["iterations"], "optimiser": meta["optimiser"],
-                    "command": f"python -m snnpb evaluate --checkpoint {ckpt.name} --scenes 280 --seed {seed} --json {result.name}"})
+                    "command": f"python -m snnpb evaluate --checkpoint {ckpt.name} --scenes {scenes} --seed {seed} --json {result.name}"})
     save_json(result, payload)
     return f"{name}: done in {time.perf_counter() - t0:.0f} s, mean success {100 * np.nanmean(evaluation.table.success):.0f}%"
 
 
-def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int = 30_000, progress: bool = True) -> list[str]:
+def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int = 30_000, progress: bool = True, scenes: int = 280) -> list[str]:
     """Train and evaluate every missing network; returns one line per network run."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -62,7 +62,7 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
     total = len(blocks) * len(setups) * len(seeds)
     print(f"{total - len(todo)} of {total} networks already done in {folder}; {len(todo)} to run, {jobs} at a time")
     threads = 2 if jobs == 1 else 1
-    tasks = [(b, s, k, str(folder), iterations, threads, 2 if jobs == 1 else 1, progress and jobs == 1) for b, s, k in todo]
+    tasks = [(b, s, k, str(folder), iterations, threads, 2 if jobs == 1 else 1, progress and jobs == 1, scenes) for b, s, k in todo]
     lines = []
     if jobs == 1:
         for n, task in enumerate(tasks, 1):
@@ -75,20 +75,20 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
                 lines.append(line)
                 print(f"[{n}/{len(tasks)}] {line}", flush=True)
     for seed in seeds:
-        write_chance(folder, seed)
+        write_chance(folder, seed, scenes)
     write_summary(folder)
     return lines
 
 
-def write_chance(folder, seed: int) -> Path:
+def write_chance(folder, seed: int, scenes: int = 280) -> Path:
     """chance-seed<K>.json: the still robot's table on the test scenes of seed K (skipped if present)."""
     from .experiment import chance_table
     from .imitation import save_json
 
     path = Path(folder) / f"chance-seed{seed}.json"
     if not path.exists():
-        payload = chance_table(scenes=280, seed=seed, jobs=2).to_json_dict()
-        payload.update({"policy": "never moves", "seed": seed, "scenes": 280,
+        payload = chance_table(scenes=scenes, seed=seed, jobs=2).to_json_dict()
+        payload.update({"policy": "never moves", "seed": seed, "scenes": scenes,
                         "command": f"python -m snnpb reproduce --seeds {seed}  (writes {path.name})"})
         save_json(path, payload)
     return path

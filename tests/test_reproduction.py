@@ -1,0 +1,32 @@
+"""The reproduction command: every network's files, resumable, parallel, summarised."""
+
+import json
+import os
+
+import numpy as np
+
+from snnpb.reproduction import load_chance, load_results, network_name, reproduce
+
+
+def test_reproduce_writes_skips_and_resumes(tmp_path):
+    lines = reproduce(blocks=["1"], setups=["hue-linear"], seeds=[0, 1], folder=tmp_path, jobs=2, iterations=5, progress=False, scenes=2)
+    assert len(lines) == 2
+    names = [network_name("1", "hue-linear", k) for k in (0, 1)]
+    for name in names:
+        payload = json.loads((tmp_path / f"{name}.json").read_text())
+        assert payload["network"] == name and payload["iterations"] == 5 and len(payload["cells"]) == 36
+        assert (tmp_path / f"{name}.pt").exists()
+    assert not list(tmp_path.glob("*.tmp")), "atomic writes leave no temporary files"
+    stamps = {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
+    assert reproduce(blocks=["1"], setups=["hue-linear"], seeds=[0, 1], folder=tmp_path, iterations=5, progress=False, scenes=2) == []
+    assert all(stamps[p.name] == p.stat().st_mtime_ns for p in tmp_path.iterdir() if p.name != "SUMMARY.md"), "done networks are skipped"
+    # an interrupted run that saved the checkpoint but not the result evaluates only
+    (tmp_path / f"{names[1]}.json").unlink()
+    reproduce(blocks=["1"], setups=["hue-linear"], seeds=[1], folder=tmp_path, iterations=5, progress=False, scenes=2)
+    assert (tmp_path / f"{names[1]}.pt").stat().st_mtime_ns == stamps[f"{names[1]}.pt"]
+    results = load_results(tmp_path)
+    assert set(results) == {("1", "hue-linear")} and set(results["1", "hue-linear"]) == {0, 1}
+    assert set(load_chance(tmp_path)) == {0, 1}
+    assert all(np.all((t >= 0) & (t <= 1)) for t in results["1", "hue-linear"].values())
+    summary = (tmp_path / "SUMMARY.md").read_text()
+    assert "Block 1, hue-linear" in summary and "/ 89" in summary, "the paper's trained cell stands beside ours"
