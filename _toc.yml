@@ -5,8 +5,7 @@ root: book/intro
 chapters:
   - file: book/01_world_and_teacher
   - file: book/02_the_snnpb
-  # Later chapters, in reading order, as they are written:
-  # - file: book/02_vision
-  # - file: book/03_...
-  # ...
-  # - file: book/12_...
+  - file: book/08_behaviour_maps
+  - file: book/09_concept_space
+  - file: book/10_second_order_weights
+  - file: book/11_braitenberg_codes
