@@ -67,13 +67,13 @@ def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: in
 def train(block_name: str, setup: str, seed: int, out: str, iterations: int = 30_000, optimiser: str = "paper", jobs: int = 1, progress: bool = True):
     """Train one sNNPB on a block with Algorithm 1 and save its checkpoint to `out`."""
     from .experiment import train_network
-    from .learning import TrainConfig
+    from .learning import TrainConfig, paper_train_config
     from .model import check_setup
 
     block(block_name), check_setup(setup)
     _check_writable(out)
     command = f"python -m snnpb train --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
-    config = TrainConfig(iterations=iterations, optimiser=optimiser, seed=seed, progress=progress)
+    config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress)
     result = train_network(block_name, setup, seed, train_config=config, out=out, jobs=jobs, command=command)
     note = " (a deviation from the paper's rule)" if optimiser != "paper" else ""
     print(f"block {block_name} {setup} seed {seed}: {iterations} iterations of {result.metadata['optimiser']}{note}, "

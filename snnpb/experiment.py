@@ -23,7 +23,7 @@ from .data import Dataset, generate_dataset
 from .episodes import EpisodeSettings
 from .imitation import ImitationConfig, SuccessTable, imitation_test, network_policy_for, still_policy_for
 from .interactions import ALL_INTERACTIONS, block, trained_mask
-from .learning import TrainConfig, TrainResult, train
+from .learning import TrainConfig, TrainResult, paper_train_config, train
 from .model import SNNPB, ModelConfig, encode_motor
 from .recognition import Recognition, RecognitionConfig, recognise, recognition_dataset
 
@@ -54,7 +54,7 @@ def train_network(
     model_config = model_config or ModelConfig(setup)
     if model_config.setup != setup:
         raise ValueError(f"model_config is for setup {model_config.setup!r}, not {setup!r}")
-    train_config = train_config or TrainConfig()
+    train_config = train_config or paper_train_config(setup)
     if train_config.seed != seed:
         train_config = TrainConfig(**{**train_config.__dict__, "seed": seed})
     dataset = generate_dataset(interactions, seed=seed, settings=settings, jobs=jobs)

@@ -100,6 +100,20 @@ class TrainConfig:
         return {"lr": self.adam_lr, "betas": list(self.adam_betas), "eps": self.adam_eps}
 
 
+# The learning coefficient of the shipped reproduction, per setup and the same for every block.
+# With the error averaged over samples, alpha = 2 (the SPEC 8 prototype) trains both linear setups
+# smoothly; the Gaussian motor code has 10 outputs of up to 1.33 each, its error starts about 35x
+# larger, and alpha = 2 diverges within 20 iterations (alpha = 1 already shows jumps of 3-7x in
+# Blocks 1-2). alpha = 0.5 trains it without a jump in Blocks 1, 2 and 4. eta stays 0.1.
+PAPER_ALPHA = {"hue-linear": 2.0, "rgb-linear": 2.0, "hue-gaussian": 0.5}
+
+
+def paper_train_config(setup: str, **overrides) -> TrainConfig:
+    """TrainConfig of the paper's rule with the calibrated alpha of this setup (PAPER_ALPHA)."""
+    alpha = PAPER_ALPHA[setup]
+    return TrainConfig(**{"alpha_w": alpha, "alpha_u": alpha, **overrides})
+
+
 @dataclass
 class TrainResult:
     """What `train` returns: the network W, the concept vectors U, the learning curve, metadata."""

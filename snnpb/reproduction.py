@@ -35,14 +35,14 @@ def _one(args) -> str:
     from .checkpoint import load_checkpoint
     from .experiment import evaluate_network, train_network
     from .imitation import save_json
-    from .learning import TrainConfig
+    from .learning import paper_train_config
 
     name = network_name(block_name, setup, seed)
     ckpt, result = Path(folder) / f"{name}.pt", Path(folder) / f"{name}.json"
     t0 = time.perf_counter()
     if not ckpt.exists():
         command = f"python -m snnpb train --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --out {ckpt.name}"
-        config = TrainConfig(iterations=iterations, seed=seed, threads=threads, progress=progress)
+        config = paper_train_config(setup, iterations=iterations, seed=seed, threads=threads, progress=progress)
         train_network(block_name, setup, seed, train_config=config, out=str(ckpt), command=command)
     net, _, meta, _ = load_checkpoint(ckpt, setup=setup)
     evaluation = evaluate_network(net, block_name, scenes=scenes, seed=seed, jobs=eval_jobs)
