@@ -404,44 +404,52 @@ def hue_distance_deg(colour_a: str, colour_b: str) -> float:
 
 
 def transfer_profile(success, colour: str = "cyan", offset_deg: int = 0, exclude=None):
-    """Mean success of the orientto cells grouped by hue distance from `colour` and by offset
-    distance from `offset_deg`; cells where `exclude` is True (e.g. the trained ones) are left out.
-    Returns (by_hue, by_offset), each {distance in degrees: mean success}."""
+    """Success along the two lines of the table through orientto-`colour`+`offset_deg`: the cells of
+    that offset's row grouped by hue distance from `colour`, and the cells of that colour's column
+    grouped by offset distance from `offset_deg` (mean within a group); cells where `exclude` is True
+    (e.g. the trained ones) are left out. Returns (by_hue, by_offset), {distance [deg]: success}."""
     from .interactions import OFFSETS_DEG
 
     success = np.asarray(success, dtype=float)
     keep = np.ones((6, 6), bool) if exclude is None else ~np.asarray(exclude)
+    row, column = 1 + OFFSETS_DEG.index(offset_deg), COLOURS.index(colour)
     hue_d = np.array([hue_distance_deg(c, colour) for c in COLOURS])
     off_d = np.abs(np.array(OFFSETS_DEG) - offset_deg)
     by_hue, by_offset = {}, {}
     for d in sorted(set(hue_d)):
-        cells = success[1:][:, hue_d == d][keep[1:][:, hue_d == d]]
+        cells = success[row][(hue_d == d) & keep[row]]
         if cells.size:
             by_hue[float(d)] = float(cells.mean())
     for d in sorted(set(off_d)):
-        cells = success[1:][off_d == d][keep[1:][off_d == d]]
+        cells = success[1:, column][(off_d == d) & keep[1:, column]]
         if cells.size:
             by_offset[float(d)] = float(cells.mean())
     return by_hue, by_offset
 
 
 def plot_transfer_profiles(axes, profiles: dict, chance_profile=None, colour: str = "cyan", offset_deg: int = 0):
-    """Two panels: mean success against hue distance and against offset distance. profiles:
+    """Two panels from `transfer_profile`: success against hue distance and against offset distance. profiles:
     {label: (by_hue, by_offset)} from `transfer_profile`; a label naming a setup ('hue + linear')
     takes that setup's colour, and one containing 'paper' is drawn dashed."""
     cmap = plt.get_cmap("tab10")
     for n, (label, (by_hue, by_offset)) in enumerate(profiles.items()):
-        colour = next((cmap(k) for k, t in enumerate(SETUP_TITLES.values()) if t in label), cmap(n))
-        style = dict(ls="--", marker="s", mfc="none", color=colour) if "paper" in label else dict(ls="-", marker="o", color=colour)
+        line_colour = next((cmap(k) for k, t in enumerate(SETUP_TITLES.values()) if t in label), cmap(n))
+        style = dict(ls="--", marker="s", mfc="none", color=line_colour) if "paper" in label else dict(ls="-", marker="o", color=line_colour)
         axes[0].plot(list(by_hue), [100 * v for v in by_hue.values()], label=label, **style)
         axes[1].plot(list(by_offset), [100 * v for v in by_offset.values()], label=label, **style)
     if chance_profile is not None:
         axes[0].plot(list(chance_profile[0]), [100 * v for v in chance_profile[0].values()], color="0.5", ls=":", label="chance")
         axes[1].plot(list(chance_profile[1]), [100 * v for v in chance_profile[1].values()], color="0.5", ls=":", label="chance")
+    hue_ticks = sorted({d for by_hue, _ in profiles.values() for d in by_hue})
+    offset_ticks = sorted({d for _, by_offset in profiles.values() for d in by_offset})
+    axes[0].set_xticks(hue_ticks, [f"{d:.0f}" for d in hue_ticks])
+    axes[1].set_xticks(offset_ticks, [f"{d:.0f}" for d in offset_ticks])
     axes[0].set_xlabel(f"hue distance from {colour} [°]")
+    axes[0].set_title(f"along the row orient{offset_deg:+d}")
     axes[1].set_xlabel(f"offset distance from {offset_deg:+d}° [°]")
+    axes[1].set_title(f"along the column {colour}")
     for ax in axes:
-        ax.set_ylabel("mean success of untrained orientto cells (%)")
+        ax.set_ylabel("success (%)")
         ax.set_ylim(0, 100)
         ax.grid(alpha=0.3)
     axes[1].legend(fontsize=8)
@@ -472,9 +480,10 @@ def plot_cells_by_setup(ax, block, cells, results: dict, chance: dict | None = N
     labels = [ALL_INTERACTIONS[6 * r + c].label for r, c in cells]
     ax.set_xticks(range(len(cells)), labels, rotation=20 if len(cells) > 3 else 0, ha="right" if len(cells) > 3 else "center")
     ax.set_ylabel("success (%)")
-    ax.set_ylim(0, 105)
+    ax.set_ylim(0, 122)
+    ax.set_yticks(range(0, 101, 20))
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=8, ncol=2)
+    ax.legend(fontsize=7.5, ncol=5, loc="upper center", columnspacing=1.0, handlelength=1.5)
     return ax
 
 
