@@ -114,12 +114,17 @@ def plot_length_histogram(ax, lengths: np.ndarray, paper_mean: float, title: str
 def plot_success_table(ax, success: np.ndarray, trained: np.ndarray | None = None, title: str = "", cmap: str = "viridis"):
     """A 6 x 6 success table as in Figs. 5-8: percent in each cell, trained cells framed."""
     pct = 100 * np.asarray(success, dtype=float)
-    ax.imshow(pct, vmin=0, vmax=100, cmap=cmap)
+    return _table_heatmap(ax, pct, 0, 100, cmap, "{:.0f}", lambda v: v < 60, trained, title)
+
+
+def _table_heatmap(ax, values, vmin, vmax, cmap, fmt: str, dark, trained, title: str):
+    """A 6 x 6 heatmap with a number in every cell (white where dark(v)), trained cells framed."""
+    ax.imshow(values, vmin=vmin, vmax=vmax, cmap=cmap)
     for r in range(6):
         for c in range(6):
-            v = pct[r, c]
-            text = "–" if np.isnan(v) else f"{v:.0f}"
-            ax.text(c, r, text, ha="center", va="center", fontsize=9, color="white" if not np.isnan(v) and v < 60 else "black")
+            v = values[r, c]
+            text = "–" if np.isnan(v) else fmt.format(v)
+            ax.text(c, r, text, ha="center", va="center", fontsize=9, color="white" if not np.isnan(v) and dark(v) else "black")
             if trained is not None and trained[r, c]:
                 ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, fill=False, edgecolor="black", lw=2.5))
     ax.set_xticks(range(6), COLOURS, rotation=45, ha="right")
@@ -293,18 +298,7 @@ def plot_difference_table(ax, diff, trained=None, title: str = "", limit: float 
     """A 6 x 6 table of differences (fractions, shown in percentage points, e.g. ours minus the
     paper's): blue where positive, red where negative, signed numbers, trained cells framed."""
     pts = 100 * np.asarray(diff, dtype=float)
-    ax.imshow(pts, vmin=-limit, vmax=limit, cmap="RdBu")
-    for r in range(6):
-        for c in range(6):
-            v = pts[r, c]
-            text = "–" if np.isnan(v) else f"{v:+.0f}"
-            ax.text(c, r, text, ha="center", va="center", fontsize=9, color="white" if not np.isnan(v) and abs(v) > 0.6 * limit else "black")
-            if trained is not None and trained[r, c]:
-                ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, fill=False, edgecolor="black", lw=2.5))
-    ax.set_xticks(range(6), COLOURS, rotation=45, ha="right")
-    ax.set_yticks(range(6), ROW_NAMES)
-    ax.set_title(title)
-    return ax
+    return _table_heatmap(ax, pts, -limit, limit, "RdBu", "{:+.0f}", lambda v: abs(v) > 0.6 * limit, trained, title)
 
 
 def plot_mean_table(ax, block, setup: str, results: dict, chance: dict | None = None, margin: float = CHANCE_MARGIN, title: str | None = None):
