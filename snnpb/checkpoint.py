@@ -21,13 +21,13 @@ from __future__ import annotations
 import os
 import shlex
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from . import __version__
+from .atomic import atomic_open
 from .model import SNNPB, ModelConfig, check_setup
 
 FORMAT = "snnpb-checkpoint"
@@ -94,18 +94,8 @@ def save_checkpoint(path, model: SNNPB, concept_vectors: torch.Tensor, metadata:
         },
         "metadata": _plain(meta),
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(contents, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, "wb") as f:
+        torch.save(contents, f)
     return path
 
 

@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from . import __version__
+from .atomic import atomic_open
 from .episodes import EpisodeSettings, TeacherPolicy, run_episodes
 from .interactions import COLOURS, HUES_DEG, Interaction, as_interaction
 from .teacher import at_rest
@@ -127,13 +126,8 @@ class Dataset:
     def save(self, path) -> None:
         """Write the dataset to `path` (.npz) atomically."""
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "metadata"}
-        directory = os.path.dirname(os.path.abspath(path)) or "."
-        os.makedirs(directory, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
-        os.close(fd)
-        with open(tmp, "wb") as f:
+        with atomic_open(path, "wb") as f:
             np.savez_compressed(f, metadata=np.array(json.dumps(self.metadata)), **arrays)
-        os.replace(tmp, path)
 
     @classmethod
     def load(cls, path, expect: dict | None = None) -> "Dataset":

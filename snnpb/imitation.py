@@ -184,13 +184,8 @@ def still_policy_for(episode_interactions: Sequence[Interaction]) -> Policy:
 
 def save_json(path, payload: dict) -> None:
     """Write JSON atomically (temporary file, then rename)."""
-    import os
-    import tempfile
+    from .atomic import atomic_open
 
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
+    with atomic_open(path, "w") as f:
         json.dump(payload, f, indent=1, sort_keys=False)
         f.write("\n")
-    os.replace(tmp, path)

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_open
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, trained_mask
 from .paper import paper_table
 
@@ -149,7 +149,6 @@ def write_summary(folder=PRETRAINED) -> Path:
         lines += _table_md("ours mean (range) / paper", cell)
         lines += [f"Untrained cells: mean {untrained.mean():.0f}%, lowest {untrained.min():.0f}%.", ""]
     path = Path(folder) / "SUMMARY.md"
-    tmp = path.with_suffix(".md.tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, path)
+    with atomic_open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
     return path
