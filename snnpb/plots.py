@@ -210,27 +210,10 @@ def plot_learning_curve(ax, iterations: np.ndarray, error: np.ndarray, label: st
 # `chance` is `reproduction.load_chance()`: {seed: (6, 6) success of a robot that never moves}.
 # A (block, setup) not yet in `results` is drawn as an empty panel saying so.
 
+from .reproduction import chance_mean, mean_table, seed_tables  # noqa: E402  (result tables, loaded there)
+
 SETUP_TITLES = {"hue-linear": "hue + linear", "rgb-linear": "RGB + linear", "hue-gaussian": "hue + Gaussian"}
 CHANCE_MARGIN = 0.05  # "above chance": the mean beats the still robot's mean by more than 5 points
-
-
-def seed_tables(results: dict, block, setup: str):
-    """(n_seeds, 6, 6) success of one (block, setup), seeds in ascending order; None if none yet."""
-    per_seed = results.get((str(block), setup))
-    if not per_seed:
-        return None
-    return np.stack([per_seed[k] for k in sorted(per_seed)])
-
-
-def mean_table(results: dict, block, setup: str):
-    """(6, 6) mean success over the seeds of one (block, setup); None if none yet."""
-    tables = seed_tables(results, block, setup)
-    return None if tables is None else tables.mean(0)
-
-
-def chance_mean(chance: dict):
-    """(6, 6) mean over seeds of the still robot's success; None before any chance file exists."""
-    return np.mean([chance[k] for k in sorted(chance)], axis=0) if chance else None
 
 
 def above_chance(success, chance_table, margin: float = CHANCE_MARGIN):
@@ -238,27 +221,6 @@ def above_chance(success, chance_table, margin: float = CHANCE_MARGIN):
     if chance_table is None:
         return None
     return np.asarray(success) > np.asarray(chance_table) + margin
-
-
-def load_cell_metric(key: str, block, setup: str, folder=None) -> dict:
-    """{seed: (6, 6)} of one per-cell number of the result files, e.g.
-    'median_abs_bearing_error_deg' (orientto cells) or 'median_final_distance_cm' (moveto cells);
-    NaN where a cell does not report it."""
-    import json
-    from pathlib import Path
-
-    from .interactions import ALL_INTERACTIONS
-    from .reproduction import PRETRAINED, network_name
-
-    out = {}
-    for path in sorted(Path(folder or PRETRAINED).glob(f"{network_name(block, setup, '*')}.json")):
-        payload = json.loads(path.read_text())
-        table = np.full((6, 6), np.nan)
-        for it in ALL_INTERACTIONS:
-            v = payload["cells"][it.label].get(key)
-            table[it.row, it.column] = np.nan if v is None else v
-        out[payload["train_seed"]] = table
-    return out
 
 
 def _blank_panel(ax, text: str, title: str = ""):

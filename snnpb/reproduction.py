@@ -103,12 +103,44 @@ def load_chance(folder=PRETRAINED) -> dict:
     return out
 
 
-def _cells_to_table(payload: dict) -> np.ndarray:
+def _cells_to_table(payload: dict, key: str = "success") -> np.ndarray:
+    """(6, 6) of one per-cell number of a result file; NaN where a cell does not report it."""
     table = np.full((6, 6), np.nan)
     for it in ALL_INTERACTIONS:
-        v = payload["cells"][it.label]["success"]
+        v = payload["cells"][it.label].get(key)
         table[it.row, it.column] = np.nan if v is None else v
     return table
+
+
+def load_cell_metric(key: str, block, setup: str, folder=None) -> dict:
+    """{seed: (6, 6)} of one per-cell number of the result files of a (block, setup), e.g.
+    'median_abs_bearing_error_deg' (orientto cells) or 'median_final_distance_cm' (moveto cells)."""
+    out = {}
+    for path in sorted(Path(folder or PRETRAINED).glob(f"{network_name(block, setup, '*')}.json")):
+        payload = json.loads(path.read_text())
+        out[payload["train_seed"]] = _cells_to_table(payload, key)
+    return out
+
+
+def seed_tables(results: dict, block, setup: str):
+    """(n_seeds, 6, 6) success of one (block, setup), seeds in ascending order; None if none yet."""
+    per_seed = results.get((str(block), setup))
+    if not per_seed:
+        return None
+    return np.stack([per_seed[k] for k in sorted(per_seed)])
+
+
+def mean_table(results: dict, block, setup: str):
+    """(6, 6) mean success over the seeds of one (block, setup); None if none yet."""
+    tables = seed_tables(results, block, setup)
+    return None if tables is None else tables.mean(0)
+
+
+def chance_mean(chance: dict):
+    """(6, 6) mean over seeds of the still robot's success; None before any chance file exists."""
+    return np.mean([chance[k] for k in sorted(chance)], axis=0) if chance else None
+
+
 
 
 def load_results(folder=PRETRAINED) -> dict:
@@ -135,7 +167,7 @@ def write_summary(folder=PRETRAINED) -> Path:
              "Cells: success in percent over 280 test scenes; ours is the mean over the seeds with the range",
              "over seeds in brackets, the paper's figure after the slash. **Bold**: trained interaction.", ""]
     for (b, setup), per_seed in sorted(results.items()):
-        tables = np.stack([per_seed[k] for k in sorted(per_seed)])
+        tables = seed_tables(results, b, setup)
         mean, lo, hi = 100 * tables.mean(0), 100 * tables.min(0), 100 * tables.max(0)
         paper = paper_table(b, setup)
         mask = trained_mask(b)

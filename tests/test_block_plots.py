@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from snnpb import plots
+from snnpb import plots, reproduction
 from snnpb.interactions import ALL_INTERACTIONS, trained_mask
 
 
@@ -18,16 +18,16 @@ def fake_results():
 
 def test_seed_tables_mean_and_missing():
     results = fake_results()
-    tables = plots.seed_tables(results, "3", "rgb-linear")
+    tables = reproduction.seed_tables(results, "3", "rgb-linear")
     assert tables.shape == (2, 6, 6) and tables[0, 0, 0] == 0.3  # seeds in ascending order
-    assert np.allclose(plots.mean_table(results, 3, "rgb-linear"), 0.4)
-    assert plots.seed_tables(results, "4", "hue-linear") is None and plots.mean_table(results, "4", "hue-linear") is None
+    assert np.allclose(reproduction.mean_table(results, 3, "rgb-linear"), 0.4)
+    assert reproduction.seed_tables(results, "4", "hue-linear") is None and reproduction.mean_table(results, "4", "hue-linear") is None
 
 
 def test_chance_and_above_chance():
     chance = {0: np.full((6, 6), 0.1), 1: np.full((6, 6), 0.2)}
-    floor = plots.chance_mean(chance)
-    assert np.allclose(floor, 0.15) and plots.chance_mean({}) is None
+    floor = reproduction.chance_mean(chance)
+    assert np.allclose(floor, 0.15) and reproduction.chance_mean({}) is None
     success = np.full((6, 6), 0.2)
     success[0, 0] = 0.21
     above = plots.above_chance(success, floor)
@@ -54,7 +54,7 @@ def test_load_cell_metric(tmp_path):
         cells["orientto-cyan-30"]["median_abs_bearing_error_deg"] = 3.0 + seed
         payload = {"cells": cells, "block": "4", "setup": "hue-linear", "train_seed": seed}
         (tmp_path / f"block4-hue-linear-seed{seed}.json").write_text(json.dumps(payload))
-    out = plots.load_cell_metric("median_abs_bearing_error_deg", "4", "hue-linear", tmp_path)
+    out = reproduction.load_cell_metric("median_abs_bearing_error_deg", "4", "hue-linear", tmp_path)
     assert sorted(out) == [0, 2]
     assert out[2][1, 1] == 5.0 and np.isnan(out[0][0, 0])
 

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt
 from snnpb import plots
 from snnpb.interactions import trained_mask
 from snnpb.paper import paper_table
+from snnpb import reproduction
 from snnpb.reproduction import PRETRAINED, load_chance, load_results
 """)
     load = ("code", rf"""
@@ -23,8 +24,8 @@ if RETRAIN:
     folder = tempfile.mkdtemp(prefix=f"snnpb-block{{BLOCK}}-")
     reproduce(blocks=(BLOCK,), folder=folder, progress=False)
 results, chance = load_results(folder), load_chance(folder)
-mean = {{setup: plots.mean_table(results, BLOCK, setup) for setup in plots.SETUP_TITLES}}
-floor, trained = plots.chance_mean(chance), trained_mask(BLOCK)
+mean = {{setup: reproduction.mean_table(results, BLOCK, setup) for setup in plots.SETUP_TITLES}}
+floor, trained = reproduction.chance_mean(chance), trained_mask(BLOCK)
 for setup in plots.SETUP_TITLES:
     print(f"Block {{BLOCK}}, {{setup:12s}}: seeds {{sorted(results.get((BLOCK, setup), {{}}))}}")
 print("chance tables for seeds", sorted(chance))

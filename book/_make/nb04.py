@@ -72,8 +72,8 @@ axes[0].set_title("Block 2: trained moveto-cyan")
 plots.plot_cells_by_setup(axes[1], "1", [(3, 1), (0, 1)], results, chance)
 axes[1].set_title("Block 1: trained orientto-cyan+0")
 for setup in plots.SETUP_TITLES:
-    forward = plots.mean_table(results, "2", setup)[3, 1]  # moveto-cyan -> orientto-cyan+0
-    backward = plots.mean_table(results, "1", setup)[0, 1]  # orientto-cyan+0 -> moveto-cyan
+    forward = reproduction.mean_table(results, "2", setup)[3, 1]  # moveto-cyan -> orientto-cyan+0
+    backward = reproduction.mean_table(results, "1", setup)[0, 1]  # orientto-cyan+0 -> moveto-cyan
     print(f"{setup:12s}: moveto -> orientto {100 * forward:.0f}%, orientto -> moveto {100 * backward:.0f}%")
 """),
 ("md", r"""
@@ -81,8 +81,8 @@ With either linear code the transfer runs one way. A network taught moveto-cyan 
 """),
 ("code", r"""
 for setup in ("hue-linear", "rgb-linear"):
-    assert plots.mean_table(results, "2", setup)[3, 1] > 0.7 > 0.1 > plots.mean_table(results, "1", setup)[0, 1]
-assert plots.mean_table(results, "2", "hue-gaussian")[3, 1] < 0.1 and plots.mean_table(results, "1", "hue-gaussian")[0, 1] < 0.1
+    assert reproduction.mean_table(results, "2", setup)[3, 1] > 0.7 > 0.1 > reproduction.mean_table(results, "1", setup)[0, 1]
+assert reproduction.mean_table(results, "2", "hue-gaussian")[3, 1] < 0.1 and reproduction.mean_table(results, "1", "hue-gaussian")[0, 1] < 0.1
 """),
 ("md", r"""
 ## What holds and what does not

@@ -45,7 +45,7 @@ With the RGB code the moveto row is lower and less even, 63-99%. Two of the netw
 """),
 ("code", r"""
 m_rgb = block3_numbers("rgb-linear")
-tables_rgb = plots.seed_tables(results, BLOCK, "rgb-linear")
+tables_rgb = reproduction.seed_tables(results, BLOCK, "rgb-linear")
 assert m_rgb[0, 1:].min() > 0.6
 assert all((t[0, 1:] < 0.15).sum() <= 2 and (t[0, 1:] > 0.85).sum() >= 3 for t in tables_rgb)  # mostly all or nothing
 """),
@@ -58,7 +58,7 @@ With the Gaussian motor code the trained cells are as good (93-98%), but moveto 
 """),
 ("code", r"""
 m_g = block3_numbers("hue-gaussian")
-tables_g = plots.seed_tables(results, BLOCK, "hue-gaussian")
+tables_g = reproduction.seed_tables(results, BLOCK, "hue-gaussian")
 assert m_g[0, 0] > 0.85 and m_g[3].min() > 0.85
 assert m_g[0, 1:].max() < 0.6 and m_g[0, 1:].mean() < 0.5 * m[0, 1:].mean()  # far lower than hue + linear
 assert tables_g[:, 0, 1:].max() < 0.7
@@ -73,7 +73,7 @@ fig, ax = plt.subplots(figsize=(11, 4), layout="constrained")
 plots.plot_cells_by_setup(ax, BLOCK, [(0, c) for c in range(6)], results, chance)
 ax.set_title("Block 3: moveto per colour (only moveto-blue trained)")
 for setup in plots.SETUP_TITLES:
-    tables = plots.seed_tables(results, BLOCK, setup)
+    tables = reproduction.seed_tables(results, BLOCK, setup)
     print(f"{setup:12s}: untrained moveto, mean {100 * tables[:, 0, 1:].mean():.0f}%, "
           f"per network {[round(100 * t[0, 1:].mean()) for t in tables]}")
 """),
@@ -81,7 +81,7 @@ for setup in plots.SETUP_TITLES:
 The linear motor codes recombine: a network that has driven up to blue objects only, and turned towards every colour, drives up to every colour. The Gaussian code does not, in our networks as in the paper's. Its partial successes broadly follow the hue circle: the nearer a colour is to blue, the better moveto works. That is what a moveto-blue skill widened by colour similarity would give, not a recombination of type and target.
 """),
 ("code", r"""
-untrained_moveto = {setup: plots.seed_tables(results, BLOCK, setup)[:, 0, 1:].mean() for setup in plots.SETUP_TITLES}
+untrained_moveto = {setup: reproduction.seed_tables(results, BLOCK, setup)[:, 0, 1:].mean() for setup in plots.SETUP_TITLES}
 assert untrained_moveto["hue-linear"] > 0.8 and untrained_moveto["rgb-linear"] > 0.7 and untrained_moveto["hue-gaussian"] < 0.4
 near, far = m_g[0, [1, 5]].mean(), m_g[0, [2, 3, 4]].mean()  # 60° from blue (cyan, magenta) vs 120-180°
 assert near > far + 0.15

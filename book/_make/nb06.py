@@ -78,7 +78,7 @@ A success percentage hides *how* the robot fails. For every orientto cell the re
 errors = {}
 fig, axes = plt.subplots(2, 3, figsize=(13, 8), layout="constrained", gridspec_kw={"height_ratios": [1, 0.9]})
 for n, (setup, title) in enumerate(plots.SETUP_TITLES.items()):
-    per_seed = plots.load_cell_metric("median_abs_bearing_error_deg", BLOCK, setup, folder)
+    per_seed = reproduction.load_cell_metric("median_abs_bearing_error_deg", BLOCK, setup, folder)
     errors[setup] = np.median(np.stack([per_seed[k] for k in sorted(per_seed)]), axis=0)
     plots.plot_bearing_error_table(axes[0, n], errors[setup], trained, f"{title}: median final |error| [°]")
     plots.plot_error_against_success(axes[1, n], errors[setup], mean[setup], trained)
