@@ -174,6 +174,14 @@ def _parser() -> argparse.ArgumentParser:
     sm = sub.add_parser("summary", help="rewrite SUMMARY.md of a results folder")
     sm.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
 
+    w = sub.add_parser("what-it-takes", help="the free choices varied one at a time (book/15); resumable")
+    w.add_argument("--variants", nargs="+", default=None, help="variant names (default: all; see snnpb.sensitivity.VARIANTS)")
+    w.add_argument("--blocks", nargs="+", default=["1", "2", "3"], choices=["1", "2", "3"])
+    w.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    w.add_argument("--scenes", type=_positive, default=140, help="test scenes per interaction")
+    w.add_argument("--hard", action="store_true", help="also the harder Block 4 (all orientto-blue withheld), seeds 0-2")
+    w.add_argument("--jobs", type=_positive, default=1, help="processes for the imitation test")
+
     f = sub.add_parser("scene-figure", help="draw the README's picture of a scene and its retina")
     f.add_argument("--out", required=True, help="output image path (.png)")
     f.add_argument("--seed", type=int, default=3)
@@ -209,6 +217,13 @@ def main(argv=None) -> int:
             from .reproduction import PRETRAINED, write_summary
 
             print(f"-> {write_summary(args.out or PRETRAINED)}")
+        elif args.command == "what-it-takes":
+            from .sensitivity import VARIANTS, run_grid, run_hard, variant
+
+            chosen = VARIANTS if args.variants is None else [variant(n) for n in args.variants]
+            run_grid(chosen, args.blocks, args.seeds, scenes=args.scenes, jobs=args.jobs)
+            if args.hard:
+                run_hard(jobs=args.jobs)
         elif args.command == "scene-figure":
             scene_figure(args.out, seed=args.seed)
     except (ValueError, FileNotFoundError, OSError, FloatingPointError) as e:

@@ -1,0 +1,238 @@
+"""What it takes: the free choices of SPEC varied one at a time, where a finding fails (SPEC 12).
+
+Three findings of the paper do not hold, or not robustly, with the shipped settings (book/03-05):
+
+- Block 1: transfer from orient+0-cyan to the other cyan offsets falls with the offset distance
+  (paper: 45-56% at +-18 deg, 4-17% at +-30 deg); ours stays near 80% at every offset.
+- Block 2: training moveto-cyan transfers to moveto with other colours only weakly in the paper
+  (3-38%, mean 18%); ours transfers much more broadly.
+- Block 3: every untrained moveto colour succeeds (paper 81-91%); ours does on the mean of three
+  seeds, but single networks fail one colour.
+
+`VARIANTS` are the choices the paper leaves open, each changed alone from the shipped settings
+(`snnpb.calibration`, `snnpb.vision.RetinaConfig`, `snnpb.model.ModelConfig`,
+`snnpb.learning.paper_train_config`, `snnpb.recognition.RecognitionConfig`). `run_grid` trains
+and evaluates hue-linear networks of Blocks 1-3 under each variant (a few seeds), writing one JSON
+result per network atomically and skipping finished ones, so it resumes after an interruption.
+A variant that changes only recognition reuses the shipped checkpoints. `findings` reduces a
+result table to the numbers the three findings are about; `grid_rows` makes the book's table.
+
+The harder Block 4 of SPEC 5 (every orientto-blue withheld, `block('4-hard')`) runs here too with
+the shipped settings: it tests interpolation in hue rather than the main reproduction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_open
+from .calibration import DEFAULT_CALIBRATION
+from .episodes import EpisodeSettings
+from .interactions import COLOURS, ROW_NAMES, block
+from .reproduction import PRETRAINED, _cells_to_table, network_name
+from .vision import RetinaConfig
+
+SETUP = "hue-linear"  # the grid varies one setup: the paper's main one
+GRID_BLOCKS = ("1", "2", "3")  # the blocks whose findings fail or swing
+GRID_SEEDS = (0, 1)  # seeds per variant: two, to see a swing without the cost of three
+GRID_SCENES = 140  # test scenes per interaction (shipped tables: 280); binomial SE <= 4.2 points
+HARD_SEEDS = (0, 1, 2)  # seeds of the harder Block 4
+HARD_SCENES = 280  # test scenes per interaction of the harder Block 4, as shipped
+RESULTS = Path(__file__).resolve().parent.parent / "results" / "what-it-takes"  # committed JSON results
+CHECKPOINTS = Path(__file__).resolve().parent.parent / "runs" / "what-it-takes"  # scratch, not committed
+
+CYAN, ROW = COLOURS.index("cyan"), {name: r for r, name in enumerate(ROW_NAMES)}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One choice changed from the shipped settings; every dict holds keyword overrides."""
+
+    name: str  # short id, the result folder's name
+    description: str  # what changes, in words
+    model: dict = field(default_factory=dict)  # ModelConfig overrides (n_h, n_pb)
+    train: dict = field(default_factory=dict)  # paper_train_config overrides (alpha_w/u, eta, iterations)
+    recognition: dict = field(default_factory=dict)  # RecognitionConfig overrides (iterations)
+    calibration: dict = field(default_factory=dict)  # Calibration overrides (placement, corridor)
+    retina: dict = field(default_factory=dict)  # RetinaConfig overrides (coverage)
+
+    @property
+    def retrains(self) -> bool:
+        """False when only recognition changes: the shipped networks are evaluated again."""
+        return bool(self.model or self.train or self.calibration or self.retina)
+
+    def settings(self) -> EpisodeSettings:
+        return EpisodeSettings(retina=RetinaConfig(**self.retina), calibration=dataclasses.replace(DEFAULT_CALIBRATION, **self.calibration))
+
+
+SHIPPED = Variant("shipped", "the shipped reproduction (snnpb/pretrained, 3 seeds, 280 scenes)")
+VARIANTS = (
+    Variant("recognition-30", "recognition stopped after 30 iterations (shipped: 10,000, converged)", recognition={"iterations": 30}),
+    Variant("recognition-100", "recognition stopped after 100 iterations", recognition={"iterations": 100}),
+    Variant("retina-angular", "retina counts a sector's angular coverage only (SPEC 3's alternative)", retina={"coverage": "angular"}),
+    Variant("no-corridor", "no clear-path corridor: the dummy may stand between robot and target", calibration={"corridor": 0.0}),
+    Variant("area-ahead", "placement area in front of the robot (robot at its near edge, not its centre)", calibration={"area_near": 0.0}),
+    Variant("near-30", "objects may stand 30 cm from the robot (shipped: 50 cm)", calibration={"min_object_distance": 30.0}),
+    Variant("pb-4", "4 PB nodes (shipped: 6)", model={"n_pb": 4}),
+    Variant("pb-10", "10 PB nodes", model={"n_pb": 10}),
+    Variant("h-10", "10 hidden nodes (shipped: 20)", model={"n_h": 10}),
+    Variant("h-40", "40 hidden nodes", model={"n_h": 40}),
+    Variant("alpha-1", "learning coefficient alpha = 1 for W and u (shipped: 2)", train={"alpha_w": 1.0, "alpha_u": 1.0}),
+    Variant("alpha-4", "alpha = 4", train={"alpha_w": 4.0, "alpha_u": 4.0}),
+    Variant("iterations-10k", "10,000 learning iterations (shipped: 30,000)", train={"iterations": 10_000}),
+)
+BY_NAME = {v.name: v for v in VARIANTS}  # the runnable variants ("shipped" is read from snnpb/pretrained)
+
+
+def variant(name: str) -> Variant:
+    if name not in BY_NAME:
+        raise ValueError(f"unknown variant {name!r}; valid: {', '.join(BY_NAME)}")
+    return BY_NAME[name]
+
+
+def result_path(variant_name: str, block_name, seed: int, folder=RESULTS) -> Path:
+    return Path(folder) / variant_name / f"block{block_name}-seed{seed}.json"
+
+
+def run_network(v: Variant, block_name, seed: int, scenes: int = GRID_SCENES, folder=RESULTS, jobs: int = 1, progress: bool = False) -> Path:
+    """Train (unless only recognition changes) and evaluate one hue-linear network under `v`.
+
+    Writes result_path(...) atomically. A variant whose training diverges writes a result with
+    `"diverged"` (the message) and no cells, so the grid records it rather than retrying forever.
+    """
+    from .checkpoint import load_checkpoint, save_result
+    from .experiment import evaluate_network, train_network
+    from .learning import TrainingDiverged, paper_train_config
+    from .model import ModelConfig
+    from .recognition import RecognitionConfig
+
+    out = result_path(v.name, block_name, seed, folder)
+    settings = v.settings()
+    t0 = time.perf_counter()
+    payload = {"variant": v.name, "description": v.description, "block": str(block_name), "setup": SETUP, "train_seed": seed,
+               "overrides": {k: getattr(v, k) for k in ("model", "train", "recognition", "calibration", "retina") if getattr(v, k)},
+               "command": f"python -m snnpb what-it-takes --variants {v.name} --blocks {block_name} --seeds {seed} --scenes {scenes}"}
+    if v.retrains:
+        ckpt = CHECKPOINTS / v.name / f"{network_name(block_name, SETUP, seed)}.pt"
+        ckpt.parent.mkdir(parents=True, exist_ok=True)
+        if not ckpt.exists():
+            config = paper_train_config(SETUP, seed=seed, threads=1, progress=progress, **v.train)
+            try:
+                result = train_network(block_name, SETUP, seed, train_config=config, model_config=ModelConfig(SETUP, **v.model), settings=settings)
+            except TrainingDiverged as e:
+                payload.update({"diverged": str(e), "seconds": round(time.perf_counter() - t0, 1)})
+                _write(out, payload)
+                return out
+            save_result(str(ckpt), result, block_name, [it.label for it in block(block_name)], command=payload["command"])
+    else:
+        ckpt = PRETRAINED / f"{network_name(block_name, SETUP, seed)}.pt"
+    net, _, meta, _ = load_checkpoint(ckpt, setup=SETUP)
+    evaluation = evaluate_network(net, block_name, scenes=scenes, seed=seed, recognition_config=RecognitionConfig(**v.recognition), settings=settings, jobs=jobs)
+    payload.update(evaluation.to_json_dict())
+    payload.update({"variant": v.name, "block": str(block_name), "setup": SETUP, "train_seed": seed,
+                    "final_training_error": meta["final_error"], "iterations": meta["iterations"], "seconds": round(time.perf_counter() - t0, 1)})
+    _write(out, payload)
+    return out
+
+
+def _write(path: Path, payload: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_open(path, "w") as f:
+        json.dump(payload, f, indent=1)
+
+
+def run_grid(variants=VARIANTS, blocks=GRID_BLOCKS, seeds=GRID_SEEDS, scenes: int = GRID_SCENES, folder=RESULTS, jobs: int = 1) -> list[Path]:
+    """Every missing (variant, block, seed) of the grid, cheapest variants first; resumable."""
+    from tqdm.auto import tqdm
+
+    todo = [(v, b, k) for v in variants for b in blocks for k in seeds if not result_path(v.name, b, k, folder).exists()]
+    todo.sort(key=lambda t: (t[0].retrains, VARIANTS.index(t[0]) if t[0] in VARIANTS else -1))
+    done = []
+    bar = tqdm(todo, desc="what it takes", unit="network")
+    for v, b, k in bar:
+        bar.set_postfix_str(f"{v.name} block {b} seed {k}")
+        done.append(run_network(v, b, k, scenes=scenes, folder=folder, jobs=jobs))
+    return done
+
+
+def run_hard(seeds=HARD_SEEDS, scenes: int = HARD_SCENES, folder=RESULTS, jobs: int = 1) -> list[Path]:
+    """The harder Block 4 (all orientto-blue withheld) with the shipped settings; resumable."""
+    hard = Variant("block4-hard", "Block 4 with every orientto-blue withheld (SPEC 5), shipped settings")
+    return [run_network(hard, "4-hard", k, scenes=scenes, folder=folder, jobs=jobs) for k in seeds if not result_path(hard.name, "4-hard", k, folder).exists()]
+
+
+# --- reading results ------------------------------------------------------------------------
+
+def load_variant(variant_name: str, block_name, folder=RESULTS) -> dict:
+    """{seed: (6, 6) success} of one variant and block; the shipped results for 'shipped'.
+    A diverged network maps to None."""
+    if variant_name == "shipped":
+        paths = sorted(PRETRAINED.glob(f"{network_name(block_name, SETUP, '*')}.json"))
+    else:
+        paths = sorted((Path(folder) / variant_name).glob(f"block{block_name}-seed*.json"))
+    out = {}
+    for path in paths:
+        payload = json.loads(path.read_text())
+        out[int(payload["train_seed"])] = None if "diverged" in payload else _cells_to_table(payload)
+    return out
+
+
+def findings(table: np.ndarray, block_name) -> dict:
+    """The numbers (percent) the failing findings are about, from one (6, 6) success table.
+
+    Block 1: cyan at +-18 deg and at +-30 deg (trained: orient+0-cyan); the paper's decay means
+    +-30 well below +-18. Block 2: moveto with the five untrained colours. Block 3: the five
+    untrained moveto colours, mean and worst.
+    """
+    t = 100 * np.asarray(table, dtype=float)
+    b = str(block_name)
+    if b == "1":
+        return {"cyan +-18": float(np.mean(t[[ROW["orient-18"], ROW["orient+18"]], CYAN])),
+                "cyan +-30": float(np.mean(t[[ROW["orient-30"], ROW["orient+30"]], CYAN])),
+                "trained": float(t[ROW["orient+0"], CYAN])}
+    if b == "2":
+        others = [c for c in range(6) if c != CYAN]
+        return {"moveto others": float(np.mean(t[ROW["moveto"], others])), "orient+0 cyan": float(t[ROW["orient+0"], CYAN]),
+                "trained": float(t[ROW["moveto"], CYAN])}
+    if b == "3":
+        untrained = t[ROW["moveto"], 1:]
+        return {"moveto untrained mean": float(untrained.mean()), "moveto untrained worst": float(untrained.min()),
+                "orientto untrained mean": float(np.mean(t[[ROW[r] for r in ROW_NAMES[1:] if r != "orient+0"], :]))}
+    raise ValueError(f"no findings defined for block {block_name!r}; the grid covers blocks {', '.join(GRID_BLOCKS)}")
+
+
+def paper_findings(block_name) -> dict:
+    """findings() of the paper's hue-linear table."""
+    from .paper import paper_table
+
+    return findings(paper_table(str(block_name), SETUP), block_name)
+
+
+def variant_findings(variant_name: str, block_name, folder=RESULTS) -> dict | None:
+    """{metric: (mean over seeds, min over seeds, max over seeds)}; None if nothing has run.
+    With a diverged seed the metric is NaN and `diverged` counts the seeds."""
+    per_seed = load_variant(variant_name, block_name, folder)
+    if not per_seed:
+        return None
+    ok = [findings(t, block_name) for t in per_seed.values() if t is not None]
+    out = {"seeds": len(per_seed), "diverged": sum(t is None for t in per_seed.values())}
+    for key in findings(np.zeros((6, 6)), block_name):
+        values = np.array([f[key] for f in ok]) if ok else np.array([np.nan])
+        out[key] = (float(values.mean()), float(values.min()), float(values.max()))
+    return out
+
+
+def grid_rows(variants=(SHIPPED,) + VARIANTS, blocks=GRID_BLOCKS, folder=RESULTS) -> list[dict]:
+    """One row per variant: its description and, per block, variant_findings (None if not run)."""
+    return [{"variant": v.name, "description": v.description, **{f"block{b}": variant_findings(v.name, b, folder) for b in blocks}} for v in variants]
+
+
+def hard_tables(folder=RESULTS) -> dict:
+    """{seed: (6, 6) success} of the harder Block 4."""
+    return load_variant("block4-hard", "4-hard", folder)

@@ -1,0 +1,87 @@
+"""The "what it takes" grid (snnpb.sensitivity): variants, findings, result reading."""
+
+import json
+
+import numpy as np
+import pytest
+
+from snnpb import sensitivity as S
+from snnpb.interactions import ALL_INTERACTIONS
+
+
+def table_with(cells: dict) -> np.ndarray:
+    """(6, 6) zeros with the given {(row, column): value}."""
+    t = np.zeros((6, 6))
+    for (r, c), v in cells.items():
+        t[r, c] = v
+    return t
+
+
+def test_block1_findings_pick_the_cyan_offsets():
+    # rows: moveto, -30, -18, +0, +18, +30; cyan is column 1
+    t = table_with({(1, 1): 0.1, (5, 1): 0.3, (2, 1): 0.5, (4, 1): 0.7, (3, 1): 0.9, (2, 2): 1.0})
+    f = S.findings(t, "1")
+    assert f["cyan +-30"] == pytest.approx(20.0)
+    assert f["cyan +-18"] == pytest.approx(60.0)
+    assert f["trained"] == pytest.approx(90.0)
+
+
+def test_block2_and_block3_findings():
+    t = table_with({(0, 1): 1.0, (0, 0): 0.2, (0, 2): 0.4, (3, 1): 0.8})
+    f2 = S.findings(t, "2")
+    assert f2["moveto others"] == pytest.approx(100 * 0.6 / 5)
+    assert f2["trained"] == 100.0 and f2["orient+0 cyan"] == pytest.approx(80.0)
+    f3 = S.findings(t, "3")  # untrained moveto: columns 1-5 = 1.0, 0.4, 0, 0, 0
+    assert f3["moveto untrained mean"] == pytest.approx(28.0)
+    assert f3["moveto untrained worst"] == 0.0
+    with pytest.raises(ValueError, match="no findings"):
+        S.findings(t, "4")
+
+
+def test_paper_findings_match_the_paper_table():
+    assert S.paper_findings("1") == pytest.approx({"cyan +-18": 50.5, "cyan +-30": 10.5, "trained": 89.0})
+    assert S.paper_findings("3")["moveto untrained worst"] == pytest.approx(81.0)
+
+
+def test_variants_change_what_they_say():
+    assert S.variant("no-corridor").settings().calibration.corridor == 0.0
+    assert S.variant("retina-angular").settings().retina.coverage == "angular"
+    assert S.variant("area-ahead").settings().calibration.area_near == 0.0
+    shipped = S.SHIPPED.settings()
+    assert shipped.calibration.corridor == 40.0 and shipped.retina.coverage == "area"
+    assert not S.variant("recognition-30").retrains and S.variant("pb-4").retrains
+    assert len({v.name for v in S.VARIANTS}) == len(S.VARIANTS)
+    with pytest.raises(ValueError, match="unknown variant"):
+        S.variant("shipped")  # read from snnpb/pretrained, never run
+
+
+def _write_result(folder, variant, block, seed, success=None, diverged=False):
+    payload = {"variant": variant, "block": block, "train_seed": seed}
+    if diverged:
+        payload["diverged"] = "training diverged at iteration 3"
+    else:
+        payload["cells"] = {it.label: {"success": success} for it in ALL_INTERACTIONS}
+    path = S.result_path(variant, block, seed, folder)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(payload))
+
+
+def test_variant_findings_summarise_seeds_and_count_divergence(tmp_path):
+    _write_result(tmp_path, "pb-4", "1", 0, success=0.2)
+    _write_result(tmp_path, "pb-4", "1", 1, success=0.6)
+    _write_result(tmp_path, "alpha-4", "1", 0, diverged=True)
+    f = S.variant_findings("pb-4", "1", tmp_path)
+    assert f["seeds"] == 2 and f["diverged"] == 0
+    assert f["cyan +-30"] == pytest.approx((40.0, 20.0, 60.0))
+    g = S.variant_findings("alpha-4", "1", tmp_path)
+    assert g["diverged"] == 1 and np.isnan(g["cyan +-30"][0])
+    assert S.variant_findings("h-10", "1", tmp_path) is None
+    rows = S.grid_rows([S.variant("pb-4"), S.variant("h-10")], blocks=("1",), folder=tmp_path)
+    assert rows[0]["block1"]["seeds"] == 2 and rows[1]["block1"] is None
+
+
+def test_shipped_findings_come_from_the_pretrained_tables():
+    f = S.variant_findings("shipped", "1")
+    assert f["seeds"] == 3
+    lo, hi = f["trained"][1], f["trained"][2]
+    assert 0 <= lo <= f["trained"][0] <= hi <= 100
