@@ -735,3 +735,34 @@ def plot_learning_curves(ax, curves: dict, scale: str = "log"):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return ax
+
+
+def plot_variant_findings(ax, rows: list[dict], block, metrics: list[str], paper: dict, title: str = "", labels: dict | None = None):
+    """The "what it takes" grid for one block: one line per variant (rows of
+    sensitivity.grid_rows), for each metric the mean over seeds (marker) and the min-max over
+    seeds (bar); the paper's value of each metric as a dashed vertical line. Percent."""
+    markers, cmap = ("o", "s", "^"), plt.get_cmap("tab10")
+    names = [r["variant"] for r in rows]
+    for m, metric in enumerate(metrics):
+        colour = cmap(m)
+        for y, row in enumerate(rows):
+            f = row.get(f"block{block}")
+            if f is None:
+                continue
+            if f["diverged"] == f["seeds"]:
+                ax.text(50, y, "diverged", ha="center", va="center", fontsize=7, color="0.4")
+                continue
+            mean, lo, hi = f[metric]
+            dy = (m - (len(metrics) - 1) / 2) * 0.22
+            ax.plot([lo, hi], [y + dy, y + dy], color=colour, lw=1.5, alpha=0.7)
+            ax.plot(mean, y + dy, marker=markers[m % 3], color=colour, ms=5, ls="none", label=(labels or {}).get(metric, metric) if y == 0 else None)
+        ax.axvline(paper[metric], color=colour, ls="--", lw=1)
+    ax.set_yticks(range(len(rows)), names, fontsize=8)
+    ax.invert_yaxis()
+    ax.axhspan(-0.5, 0.5, color="0.92", zorder=0)  # the shipped settings, first row
+    ax.set_xlim(-3, 103)
+    ax.set_xlabel("success [%]: marker mean over seeds, bar min-max; dashed: paper")
+    ax.set_title(title, fontsize=10)
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    return ax
