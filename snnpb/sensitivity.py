@@ -236,3 +236,33 @@ def grid_rows(variants=(SHIPPED,) + VARIANTS, blocks=GRID_BLOCKS, folder=RESULTS
 def hard_tables(folder=RESULTS) -> dict:
     """{seed: (6, 6) success} of the harder Block 4."""
     return load_variant("block4-hard", "4-hard", folder)
+
+
+GRID_COLUMNS = (  # (block, metric, header) of the book's grid table
+    ("1", "cyan +-18", "B1 cyan +-18"),
+    ("1", "cyan +-30", "B1 cyan +-30"),
+    ("2", "moveto others", "B2 moveto others"),
+    ("3", "moveto untrained mean", "B3 moveto mean"),
+    ("3", "moveto untrained worst", "B3 moveto worst"),
+)
+
+
+def grid_text(rows: list[dict], columns=GRID_COLUMNS) -> str:
+    """A fixed-width text table of grid_rows: per column the mean over seeds and (min-max);
+    '-' where a variant has not run, 'diverged' where every seed diverged; the paper's row last."""
+    width = max(len(r["variant"]) for r in rows) + 2
+    head = "".join(f"{h:>19s}" for _, _, h in columns)
+    lines = [f"{'variant':{width}s}{head}"]
+
+    def cell(f, metric):
+        if f is None:
+            return "-"
+        if f["diverged"] == f["seeds"]:
+            return "diverged"
+        mean, lo, hi = f[metric]
+        return f"{mean:3.0f} ({lo:3.0f}-{hi:3.0f})"
+
+    for r in rows:
+        lines.append(f"{r['variant']:{width}s}" + "".join(f"{cell(r[f'block{b}'], m):>19s}" for b, m, _ in columns))
+    lines.append(f"{'paper':{width}s}" + "".join(f"{paper_findings(b)[m]:>19.0f}" for b, m, _ in columns))
+    return "\n".join(lines)
