@@ -61,11 +61,12 @@ class Variant:
     recognition: dict = field(default_factory=dict)  # RecognitionConfig overrides (iterations)
     calibration: dict = field(default_factory=dict)  # Calibration overrides (placement, corridor)
     retina: dict = field(default_factory=dict)  # RetinaConfig overrides (coverage)
+    always_trains: bool = False  # train anew even without overrides (a block the shipped set lacks)
 
     @property
     def retrains(self) -> bool:
         """False when only recognition changes: the shipped networks are evaluated again."""
-        return bool(self.model or self.train or self.calibration or self.retina)
+        return bool(self.always_trains or self.model or self.train or self.calibration or self.retina)
 
     def settings(self) -> EpisodeSettings:
         return EpisodeSettings(retina=RetinaConfig(**self.retina), calibration=dataclasses.replace(DEFAULT_CALIBRATION, **self.calibration))
@@ -87,6 +88,7 @@ VARIANTS = (
     Variant("alpha-4", "alpha = 4", train={"alpha_w": 4.0, "alpha_u": 4.0}),
     Variant("iterations-10k", "10,000 learning iterations (shipped: 30,000)", train={"iterations": 10_000}),
 )
+HARD = Variant("block4-hard", "Block 4 with every orientto-blue withheld (SPEC 5), shipped settings", always_trains=True)
 BY_NAME = {v.name: v for v in VARIANTS}  # the runnable variants ("shipped" is read from snnpb/pretrained)
 
 
@@ -163,7 +165,7 @@ def run_grid(variants=VARIANTS, blocks=GRID_BLOCKS, seeds=GRID_SEEDS, scenes: in
 
 def run_hard(seeds=HARD_SEEDS, scenes: int = HARD_SCENES, folder=RESULTS, jobs: int = 1) -> list[Path]:
     """The harder Block 4 (all orientto-blue withheld) with the shipped settings; resumable."""
-    hard = Variant("block4-hard", "Block 4 with every orientto-blue withheld (SPEC 5), shipped settings")
+    hard = HARD
     return [run_network(hard, "4-hard", k, scenes=scenes, folder=folder, jobs=jobs) for k in seeds if not result_path(hard.name, "4-hard", k, folder).exists()]
 
 

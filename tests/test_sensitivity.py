@@ -95,3 +95,7 @@ def test_grid_text_marks_missing_and_diverged(tmp_path):
     assert lines[1].startswith("pb-4") and " 25 ( 25- 25)" in lines[1] and lines[1].rstrip().endswith("-")
     assert "diverged" in lines[2] and lines[3].split()[1:] == ["-"] * 5
     assert lines[-1].split()[1:] == ["50", "10", "18", "85", "81"]  # the paper's row
+
+
+def test_the_hard_block_is_trained_not_read_from_pretrained():
+    assert S.HARD.retrains and not S.HARD.train and not S.HARD.model
