@@ -24,6 +24,8 @@ exclude_patterns:
   - snnpb
   - data
   - runs
+  - book/_static
+  - book/_make
 
 # The notebooks carry their stored outputs; the build never runs them.
 # (The tests run them: pytest --nbval.)
@@ -61,11 +63,27 @@ html:
   home_page_in_navbar: true
 
 sphinx:
+  # book/_ext/dedupe_scripts.py: load each script once per page (see the file)
+  local_extensions:
+    dedupe_scripts: book/_ext
   # merge the options below into the ones Jupyter Book derives from this file
   # (without it, html_theme_options here would replace the launch and repository settings)
   recursive_update: true
   config:
     bibtex_reference_style: author_year
+    # Offline book (no CDN): the JavaScript comes from book/_static/vendor/, pinned and checked by
+    # `python -m snnpb.assets check` (see snnpb/assets.py; versions are part of the paths below).
+    # Keep the folder at book/_static: a `_static` at the repository root would make Jupyter Book
+    # add every .js file in it to every page.
+    html_static_path:
+      - book/_static
+    # MathJax 3; relative to _static/. Its fonts and TeX extensions are fetched next to this file.
+    mathjax_path: vendor/mathjax-3.2.2/es5/tex-mml-chtml.js
+    # MyST-NB loads these on pages whose notebook has saved widget state (replaces its CDN default).
+    nb_ipywidgets_js:
+      vendor/requirejs-2.3.8/require.js: {}
+      offline-widgets.js: {}  # book/_static/offline-widgets.js: where the manager finds its fonts
+      vendor/html-manager-1.0.15/dist/embed-amd.js: {}
     html_theme_options:
       # sphinx-book-theme header buttons: download the page (.ipynb / .md / .pdf), full screen
       use_download_button: true
