@@ -102,6 +102,19 @@ assert moved < 1e-6, "orientto turns in place"
 assert 35 <= record.target_distance[record.length[0] - 1, 0] < 36
 """),
 ("md", r"""
+### The moveto episode, step by step
+
+Press play to watch the teacher's moveto episode from above, with what the robot sees: on the left the robot, its field of view in nine sectors and its trail; on the right the nine sectors of the retina at that step (coverage and dominant colour) and the two wheel speeds over the whole episode, the cursor at the current step. The cyan target grows in the central sectors as the robot approaches, and both wheels slow down as it comes near 35 cm. (The player shows every third step; `snnpb.animation.playback` makes it from the recorded episode.)
+"""),
+("code", r"""
+from snnpb import animation
+
+shown = animation.frame_steps(record.length[0])
+print(f"{record.length[0]} steps, {len(shown)} frames")
+assert shown[-1] == record.length[0] - 1, "the player ends at the step where the teacher rests"
+animation.playback(demo, record, episode=0, title="the teacher, moveto-cyan")
+"""),
+("md", r"""
 ## Calibrating what the paper leaves open
 
 The paper gives the teacher's equations but not the robot's wheel separation $b$, where the placement area lies, nor exactly when an episode ends. It does report that a moveto episode lasts about 70 steps and an orientto episode about 20. The kit chose (all in `snnpb.calibration.Calibration`):
