@@ -197,13 +197,16 @@ def animate_episode(scene: Scene, record: Record, episode: int = 0, every: int =
 
 
 _PLAYER_ID = re.compile(r'id="_anim_img([0-9a-f]{32})"')
+_FRAME_DATA = re.compile(r"data:image/[a-z]+;base64,[A-Za-z0-9+/=\\\n]+")  # base64, split by backslash-newlines
 
 
 def animation_html(anim: FuncAnimation, frame_format: str = "png", default_mode: str = "once") -> str:
     """The animation as an HTML/JS player (`to_jshtml`) with a reproducible element id.
 
-    to_jshtml names the player's elements after a random uuid; it is replaced by a hash of the
-    frames, so the same episode gives the same HTML on every run.
+    to_jshtml names the player's elements after a random uuid. It is replaced by a hash of the
+    player without its frame images and, for an `animate_episode` animation, of the episode's
+    poses and shown steps: the same episode gives the same id on every run and every machine
+    (even where font rendering makes the frames differ), different episodes different ids.
     """
     with matplotlib.rc_context({"animation.frame_format": frame_format}):
         html = anim.to_jshtml(default_mode=default_mode)
@@ -211,8 +214,13 @@ def animation_html(anim: FuncAnimation, frame_format: str = "png", default_mode:
     if match is None:  # a future matplotlib may name the player differently: keep its html as it is
         return html
     random_id = match.group(1)
-    stable = hashlib.sha1(html.replace(random_id, "").encode()).hexdigest()[:32]
-    return html.replace(random_id, stable)
+    digest = hashlib.sha1(_FRAME_DATA.sub("", html.replace(random_id, "")).encode())
+    playback = getattr(anim, "playback", None)
+    if playback is not None:
+        digest.update(np.ascontiguousarray(playback.pose).tobytes())
+        digest.update(np.ascontiguousarray(playback.steps, dtype=np.int64).tobytes())
+        digest.update(repr(playback.ax_world.get_title()).encode())
+    return html.replace(random_id, digest.hexdigest()[:32])
 
 
 def playback_html(scene: Scene, record: Record, episode: int = 0, **kwargs) -> str:

@@ -220,6 +220,15 @@ def edited_scene(target_colour: str = "green", target_xy=(70.0, 30.0), dummy_col
 # The figures (pure functions of their parameters)
 
 
+class ViewFigure(Figure):
+    """A bare matplotlib Figure that a notebook shows as PNG even before pyplot has set up its
+    inline backend (IPython looks for `_repr_png_`). Not registered with pyplot: drawing one in a
+    widget callback leaves no figure behind."""
+
+    def _repr_png_(self) -> bytes:
+        return figure_png(self, dpi=100)
+
+
 def _scene_panel(ax, scene: Scene, record: Record, episode: int = 0, title: str = ""):
     """Top view of the episode's scene with the robot at its final pose and its trail."""
     plots.draw_scene(ax, scene, index=episode, pose=record.pose[-1, episode], trail=record.pose[:, episode, :2],
@@ -229,25 +238,29 @@ def _scene_panel(ax, scene: Scene, record: Record, episode: int = 0, title: str 
 
 
 def _map_panel(fig, ax, net: AnalysedNetwork, u, title: str):
-    speeds = hue_direction_speeds(net, u)
-    im = plots.plot_hue_direction_map(ax, speeds, HUES_40_DEG, DIRECTIONS_DEG, title=title, vmax=1.0)
+    """Turning speed vR - vL over object hue and direction (red: turns left, blue: turns right)."""
+    speeds = hue_direction_speeds(net, u)  # (n_hue, n_dir, 2)
+    turn = np.stack([speeds[..., 0], speeds[..., 1] - speeds[..., 0]], axis=-1)  # wheel 1 := vR - vL
+    im = plots.plot_hue_direction_map(ax, turn, HUES_40_DEG, DIRECTIONS_DEG, title=title, vmax=0.6)
     ax.set_title(title, fontsize=9)
-    fig.colorbar(im, ax=ax, shrink=0.85, label="vR [cm/step]")
+    fig.colorbar(im, ax=ax, shrink=0.85, label="vR - vL [cm/step] (+: turns left)")
     return ax
 
 
 def explorer_figure(space: ConceptSpace, u, scene: Scene, steps: int = STEPS, k_nearest: int = 6,
                     title: str = "") -> Figure:
     """The PB explorer's view of PB vector u (N_PB,): the robot's trajectory in `scene` driven by
-    the network with u (Eq. 7-9, closed loop), the hue x direction map of vR for one object 90 cm
-    away (Fig. 10), and the recognised concepts nearest to u in PB space."""
-    fig = Figure(figsize=(12.5, 4.0), layout="constrained")
+    the network with u (Eq. 7-9, closed loop), a hue x direction map for one object 90 cm away
+    as in Fig. 10 but of the turning speed vR - vL (Fig. 10 shows vR; for orientto, which turns
+    on the spot, vR - vL = 2 vR, and for moveto vR mixes turning with driving forward), and the
+    recognised concepts nearest to u in PB space."""
+    fig = ViewFigure(figsize=(12.5, 4.0), layout="constrained")
     ax_scene, ax_map, ax_near = fig.subplots(1, 3, width_ratios=(1.15, 1.1, 0.8))
     record = pb_episode(space.net, u, scene, steps)
     d = object_distances(record, scene)
     ends = ", ".join(f"{c} {v:.0f} cm" for c, v in zip(_object_names(scene), d) if not np.isnan(v))
     _scene_panel(ax_scene, scene, record, title=(title + "\n" if title else "") + f"after {steps} steps: {ends}")
-    _map_panel(fig, ax_map, space.net, u, f"vR, one object {MAP_DISTANCE:.0f} cm away (Fig. 10)")
+    _map_panel(fig, ax_map, space.net, u, f"turning, one object {MAP_DISTANCE:.0f} cm away (as Fig. 10)")
     near = space.nearest(u, k_nearest)
     plots.plot_nearest_concepts(ax_near, [lab for lab, _ in near], [dist for _, dist in near])
     return fig
@@ -280,7 +293,7 @@ def blend_figure(space: ConceptSpace, label_a: str, label_b: str, w: float, scen
     headings with u_a (w = 0), u_b (w = 1) and the blend in `scene`; the final heading and
     distances for a sweep of w (the current w marked); and where the blend lies on the first two
     principal axes of the 36 recognised vectors."""
-    fig = Figure(figsize=(13.5, 4.0), layout="constrained")
+    fig = ViewFigure(figsize=(13.5, 4.0), layout="constrained")
     ax_scene, ax_sweep, ax_pca = fig.subplots(1, 3, width_ratios=(1.1, 1, 1))
     record = blend_episodes(space, label_a, label_b, [0.0, 1.0, w], scene, steps)
     plots.draw_scene(ax_scene, scene, pose=record.pose[-1, 2], calibration=None, show_sectors=False)
@@ -323,7 +336,7 @@ def scene_editor_figure(space: ConceptSpace, kind: str = "moveto", target_colour
     net_record, net_hold = _scored_run(scene, NetworkPolicy(space.net.model, space.net.u(label)[None]), label, steps)
     teacher_record, teacher_hold = _scored_run(scene, TeacherPolicy.for_interactions([label]), label, steps)
     need = ImitationConfig().hold_steps
-    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+    fig = ViewFigure(figsize=(11.0, 4.2), layout="constrained")
     ax_scene, ax_retina = fig.subplots(1, 2, width_ratios=(1.3, 1))
     plots.draw_scene(ax_scene, scene, pose=net_record.pose[-1, 0], calibration=None)
     plots.plot_trails(ax_scene, [net_record.pose[:, 0, :2], teacher_record.pose[:, 0, :2]], colours=["crimson", "0.3"],
