@@ -63,9 +63,9 @@ html:
   home_page_in_navbar: true
 
 sphinx:
-  # book/_ext/dedupe_scripts.py: load each script once per page (see the file)
+  # book/_ext/offline_book.py: each script once per page, no CDN link from matplotlib's players
   local_extensions:
-    dedupe_scripts: book/_ext
+    offline_book: book/_ext
   # merge the options below into the ones Jupyter Book derives from this file
   # (without it, html_theme_options here would replace the launch and repository settings)
   recursive_update: true
