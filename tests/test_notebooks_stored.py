@@ -126,3 +126,14 @@ def test_output_rule_ignores_code_that_runs_only_when_called():
     assert must_have_output("for k in range(3):\n    print(k)") == "calls print()"
     assert must_have_output("plt.tight_layout()") is None  # a call: its value may well be None
     assert must_have_output("%matplotlib inline\nimport numpy") is None
+
+
+def test_notebook_tests_are_strict():
+    # `pytest --nbval` compares every stored output; --nbval-lax would only check for errors
+    root = BOOK.parent
+    for name in ("pytest.ini", "pyproject.toml", "conftest.py", ".ci/run"):
+        path = root / name
+        lines = path.read_text().splitlines() if path.exists() else []
+        code = "\n".join(l.split("#")[0] for l in lines)  # comments may name the option
+        assert "nbval-lax" not in code, f"{name} makes the notebook tests lax"
+    assert "pytest --nbval" in (root / ".ci" / "run").read_text()
