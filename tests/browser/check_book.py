@@ -286,6 +286,11 @@ def main(argv=None) -> int:
     if not Path(args.browser).exists():
         print(f"no Chromium at {args.browser}: apt-get install chromium (or pass --browser)", file=sys.stderr)
         return 2
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        print("Playwright for Python is missing: python -m pip install -r requirements.txt", file=sys.stderr)
+        return 2
     checker = Checker(Path(args.html), args.browser)
     checker.run(tuple(args.modes))
     summary = checker.summary()
