@@ -197,19 +197,22 @@ def animate_episode(scene: Scene, record: Record, episode: int = 0, every: int =
 
 
 _PLAYER_ID = re.compile(r'id="_anim_img([0-9a-f]{32})"')
+_CDN_LINK = re.compile(r'<link rel="stylesheet"\s+href="https?://[^"]*font-awesome[^"]*">\s*')  # to_jshtml's Font Awesome 4
 _FRAME_DATA = re.compile(r"data:image/[a-z]+;base64,[A-Za-z0-9+/=\\\n]+")  # base64, split by backslash-newlines
 
 
 def animation_html(anim: FuncAnimation, frame_format: str = "png", default_mode: str = "once") -> str:
     """The animation as an HTML/JS player (`to_jshtml`) with a reproducible element id.
 
+    to_jshtml links Font Awesome 4 (the icons of its buttons) from a CDN; the link is dropped, so
+    the page asks nothing of the network (the book theme and JupyterLab bring Font Awesome).
     to_jshtml names the player's elements after a random uuid. It is replaced by a hash of the
     player without its frame images and, for an `animate_episode` animation, of the episode's
     poses and shown steps: the same episode gives the same id on every run and every machine
     (even where font rendering makes the frames differ), different episodes different ids.
     """
     with matplotlib.rc_context({"animation.frame_format": frame_format}):
-        html = anim.to_jshtml(default_mode=default_mode)
+        html = _CDN_LINK.sub("", anim.to_jshtml(default_mode=default_mode))
     match = _PLAYER_ID.search(html)
     if match is None:  # a future matplotlib may name the player differently: keep its html as it is
         return html

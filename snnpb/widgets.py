@@ -485,10 +485,10 @@ class PBExplorer(_LiveFigure):
                                       continuous_update=False, style=style, layout=w.Layout(width="330px"))
                         for d in self.pc_labels]
         self.mode = w.ToggleButtons(options=["principal components", "raw PB dimensions"], value="principal components",
-                                    description="sliders", style={"button_width": "150px"})
+                                    description="sliders", style={"button_width": "190px", "description_width": "80px"})
         self.concept = w.Dropdown(options=[self.CUSTOM, *space.labels], value=concept, description="concept")
         self.scene = w.Dropdown(options=list(PRESET_SCENES), value=scene, description="scene")
-        self.play = w.Button(description="play the episode", icon="play")
+        self.play = w.Button(description="▶ play the episode")  # no icon: icons load fonts the static page lacks
         self.player = w.Output()
         self._syncing = False
         self._set_sliders()

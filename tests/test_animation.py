@@ -80,6 +80,7 @@ def test_teacher_episode_html_frames_size_and_reproducibility():
     assert len(FRAME.findall(html)) == len(steps) <= animation.MAX_FRAMES
     assert len(html) < 1.5e6, f"{len(html) / 1e6:.2f} MB is too much for a notebook"
     assert html == animation.playback_html(SCENE, rec, 0, title="moveto-cyan")  # same bytes on every run
+    assert "://" not in html, "the player asks nothing of the network (matplotlib links Font Awesome from a CDN)"
     other = animation.playback_html(SCENE, rec, 0, title="moveto-cyan", max_frames=5)
     ids = {re.search(r'id="_anim_img(\w+)"', h).group(1) for h in (html, other)}
     assert len(ids) == 2, "different animations get different player ids"
