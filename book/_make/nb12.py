@@ -97,13 +97,16 @@ print(f"moveto-cyan -> moveto-green: largest heading step {np.abs(np.diff(choice
 assert orient.heading_deg[0] < -20 and orient.heading_deg[-1] > 15 and np.abs(np.diff(orient.heading_deg)).max() < 20
 assert (np.diff(approach.distances[:, 0]) <= 0.5).all() and approach.distances[0, 0] - approach.distances[-1, 0] > 40
 assert np.abs(np.diff(choice.heading_deg)).max() > 60
+contact = choice.record.touching[-1].any(axis=1)  # (11,) pymunk reports a contact at the last step
+print("moveto blends that end touching an object: w =", choice.weights[contact].round(1).tolist())
+assert not contact[0] and not contact[-1] and contact.any()
 """),
 ("md", r"""
 The three pairs behave in three different ways:
 
 - **orientto-cyan+0 → orientto-green+0**: the robot's final heading swings step by step from facing the cyan object to facing the green one; halfway it settles looking between the two, at neither object. The hue the robot turns toward is a continuous function of $u$, as the hue ring of chapter 9 suggests.
 - **orientto-green+0 → moveto-green**: the type of interaction is continuous too: the further $w$ goes toward moveto, the further the robot drives toward the green object before it stops.
-- **moveto-cyan → moveto-green**: here the behaviour jumps. For small $w$ the robot drives to cyan, beyond about the middle to green, and no $w$ takes it between them: once one object is ahead, the robot keeps driving at it. A moveto toward "a colour between cyan and green" has no object to go to, so the closed loop picks one.
+- **moveto-cyan → moveto-green**: here the behaviour jumps. For small $w$ the robot drives to cyan, beyond about the middle to green, and none of the eleven blends takes it between them: once one object is ahead, the robot keeps driving at it. A moveto toward "a colour between cyan and green" has no object to go to, so the closed loop picks one. Just past the switch the blend even drives into the green object and stays in contact with it (18 cm between the centres; the two radii add up to 18.5 cm), which neither moveto-cyan nor moveto-green does: the braking near the target is weaker between the two concepts.
 
 The plain figure of the first pair at $w = 0.5$, and the blender widget:
 """),
