@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle, Wedge
 
 from .episodes import EpisodeSettings, Record
+from .plots import object_colour
 from .world import Scene
 
 EVERY = 2  # default: show every 2nd step (the robot moves at most 1 cm per step)
@@ -64,8 +65,6 @@ class EpisodePlayback:
     def __init__(self, scene: Scene, record: Record, episode: int, steps: np.ndarray,
                  settings: EpisodeSettings = EpisodeSettings(), title: str = "", dpi: float = DPI,
                  figsize=(9.5, 3.8), view_range: float = 140.0):
-        from .plots import object_colour
-
         n_steps = record.speeds.shape[0]
         _check_episode(scene, record, episode)
         if steps.min() < 0 or steps.max() >= n_steps:
@@ -124,7 +123,6 @@ class EpisodePlayback:
         ar.set_xticks([0, n / 2, n], [f"+{half:.0f}°", "0°", f"-{half:.0f}°"])
         ar.set_yticks([])
         ar.set_title("retina: coverage and dominant colour", fontsize=9)
-        self._object_colour = object_colour
 
         # wheel speeds: the whole episode, a cursor at step t
         asp = self.ax_speeds
@@ -162,7 +160,7 @@ class EpisodePlayback:
         for bar, text, f, h in zip(self.bars, self.values, fraction, hue):
             bar.set_y(0.5 - f / 2)
             bar.set_height(f)
-            bar.set_facecolor(self._object_colour(h) if f > 0 else "white")
+            bar.set_facecolor(object_colour(h) if f > 0 else "white")
             text.set_text(f"{f:.2f}")
         self.cursor.set_xdata([t, t])
         self.dots.set_data([t, t], self.speeds[t])
