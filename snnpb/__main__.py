@@ -20,6 +20,7 @@ from .imitation import ImitationConfig, imitation_test, save_json, teacher_polic
 from .interactions import ALL_INTERACTIONS, VALID_BLOCKS, block
 
 VALID_SETUPS = ("hue-linear", "rgb-linear", "hue-gaussian")  # as snnpb.model.VALID_SETUPS (importing it would load torch)
+VALID_MODELS = ("snnpb", "nnpb", "rnnpb")  # as snnpb.baselines.MODELS: the sNNPB and the first-order baselines
 
 
 def data(block_name: str, out: str, seed: int = 0, jobs: int = 1, progress: bool = True):
@@ -64,30 +65,44 @@ def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: in
     return result
 
 
-def train(block_name: str, setup: str, seed: int, out: str, iterations: int = 30_000, optimiser: str = "paper", jobs: int = 1, progress: bool = True):
-    """Train one sNNPB on a block with Algorithm 1 and save its checkpoint to `out`."""
+def train(block_name: str, setup: str, seed: int, out: str, iterations: int | None = None, optimiser: str = "paper", jobs: int = 1,
+          progress: bool = True, model: str = "snnpb"):
+    """Train one network (the sNNPB, or a baseline: model 'nnpb' / 'rnnpb') on a block with
+    Algorithm 1 and save its checkpoint to `out`. iterations: None for the model's default."""
     from .experiment import train_network
     from .learning import TrainConfig, paper_train_config
     from .model import check_setup
+    from .reproduction import default_iterations
 
     block(block_name), check_setup(setup)
+    iterations = iterations or default_iterations(model)
     _check_writable(out)
-    command = f"python -m snnpb train --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
-    config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress)
-    result = train_network(block_name, setup, seed, train_config=config, out=out, jobs=jobs, command=command)
+    flag = "" if model == "snnpb" else f" --model {model}"
+    command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
+    if model == "snnpb":
+        config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress)
+    else:
+        from .baselines import baseline_train_config
+
+        if optimiser != "paper":
+            raise ValueError(f"the {model} baseline is trained with the paper's rule only (--optimiser paper)")
+        config = baseline_train_config(model, setup, iterations=iterations, seed=seed, threads=1, progress=progress)
+    result = train_network(block_name, setup, seed, train_config=config, out=out, jobs=jobs, command=command, model=model)
     note = " (a deviation from the paper's rule)" if optimiser != "paper" else ""
-    print(f"block {block_name} {setup} seed {seed}: {iterations} iterations of {result.metadata['optimiser']}{note}, "
+    print(f"{'' if model == 'snnpb' else model + ' '}block {block_name} {setup} seed {seed}: {iterations} iterations of {result.metadata['optimiser']}{note}, "
           f"error {result.curve_error[0]:.4g} -> {result.final_error:.4g} in {result.metadata['seconds']:.0f} s -> {out}")
     return result
 
 
-def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, seed: int | None = None, jobs: int = 1, progress: bool = True) -> dict:
-    """Recognise all 36 interactions and run the imitation test for a saved network."""
+def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, seed: int | None = None, jobs: int = 1, progress: bool = True,
+             model: str | None = None) -> dict:
+    """Recognise all 36 interactions and run the imitation test for a saved network (any model;
+    `model`, when given, must be the checkpoint's)."""
     from .experiment import evaluate_checkpoint
 
     if json_path:
         _check_writable(json_path)
-    evaluation = evaluate_checkpoint(checkpoint, scenes=scenes, seed=seed, jobs=jobs, progress=progress)
+    evaluation = evaluate_checkpoint(checkpoint, scenes=scenes, seed=seed, jobs=jobs, progress=progress, model=model)
     payload = evaluation.to_json_dict()
     payload["command"] = f"python -m snnpb evaluate --checkpoint {checkpoint} --scenes {scenes} --seed {payload['seed']}" + (f" --json {json_path}" if json_path else "")
     meta = evaluation.metadata
@@ -152,8 +167,9 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--out", required=True, help="checkpoint path (.pt)")
-    tr.add_argument("--iterations", type=_positive, default=30_000)
+    tr.add_argument("--iterations", type=_positive, default=None, help="default: 30,000 (sNNPB), the recorded choice for a baseline")
     tr.add_argument("--optimiser", default="paper", choices=("paper", "adam"), help="adam is a deviation from the paper")
+    tr.add_argument("--model", default="snnpb", choices=VALID_MODELS, help="the sNNPB or a first-order baseline (snnpb.baselines)")
     tr.add_argument("--jobs", type=_positive, default=1, help="processes for data generation")
 
     ev = sub.add_parser("evaluate", help="recognition + imitation test of a saved network")
@@ -162,14 +178,16 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=None, help="test seed (default: the network's training seed)")
     ev.add_argument("--json", dest="json_path", help="write the result as JSON here")
     ev.add_argument("--jobs", type=_positive, default=1, help="processes")
+    ev.add_argument("--model", default=None, choices=VALID_MODELS, help="check that the checkpoint holds this model (default: any)")
 
     rp = sub.add_parser("reproduce", help="train and evaluate every (block, setup, seed); resumable")
     rp.add_argument("--blocks", nargs="+", default=["1", "2", "3", "4"], choices=VALID_BLOCKS)
     rp.add_argument("--setups", nargs="+", default=list(VALID_SETUPS), choices=VALID_SETUPS)
     rp.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     rp.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
-    rp.add_argument("--iterations", type=_positive, default=30_000)
+    rp.add_argument("--iterations", type=_positive, default=None, help="default: each model's (30,000 for the sNNPB)")
     rp.add_argument("--jobs", type=_positive, default=1, help="networks trained at once")
+    rp.add_argument("--model", nargs="+", default=["snnpb"], choices=VALID_MODELS, help="models to run (baselines: block<N>-<model>-<setup>-seed<K>)")
 
     sm = sub.add_parser("summary", help="rewrite SUMMARY.md of a results folder")
     sm.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
@@ -206,13 +224,13 @@ def main(argv=None) -> int:
         elif args.command == "teacher-check":
             teacher_check(args.json_path, scenes=args.scenes, sequences=args.sequences, seed=args.seed, jobs=args.jobs)
         elif args.command == "train":
-            train(args.block, args.setup, args.seed, args.out, iterations=args.iterations, optimiser=args.optimiser, jobs=args.jobs)
+            train(args.block, args.setup, args.seed, args.out, iterations=args.iterations, optimiser=args.optimiser, jobs=args.jobs, model=args.model)
         elif args.command == "evaluate":
-            evaluate(args.checkpoint, args.json_path, scenes=args.scenes, seed=args.seed, jobs=args.jobs)
+            evaluate(args.checkpoint, args.json_path, scenes=args.scenes, seed=args.seed, jobs=args.jobs, model=args.model)
         elif args.command == "reproduce":
             from .reproduction import PRETRAINED, reproduce
 
-            reproduce(args.blocks, args.setups, args.seeds, args.out or PRETRAINED, jobs=args.jobs, iterations=args.iterations)
+            reproduce(args.blocks, args.setups, args.seeds, args.out or PRETRAINED, jobs=args.jobs, iterations=args.iterations, models=args.model)
         elif args.command == "summary":
             from .reproduction import PRETRAINED, write_summary
 

@@ -10,6 +10,10 @@ bool, None), so `torch.load(..., weights_only=True)` reads it without running an
      "metadata": {setup, model_config, block, interactions, seed, optimiser,
                   optimiser_settings, iterations, final_error, version, command, ...}}
 
+A first-order baseline (`snnpb.baselines`: NNPB, RNNPB) is stored the same way, with its own
+weights {"w_h_in", "w_vr_h", "w_mo_vr"} and metadata["model"] = "nnpb" or "rnnpb"; a file
+without "model" holds an sNNPB (every file made before the baselines existed).
+
 Files are written atomically (a temporary file in the same folder, then os.replace), so a crash
 never leaves half a checkpoint under the real name. Loading checks the format, every key, the
 shapes against the setup, and the setup the caller asks for; any problem is a ValueError that
@@ -73,6 +77,8 @@ def save_checkpoint(path, model: SNNPB, concept_vectors: torch.Tensor, metadata:
     meta.setdefault("model_config", cfg.to_dict())
     meta.setdefault("version", __version__)
     meta.setdefault("command", default_command())
+    if getattr(model, "kind", "snnpb") == "baseline":
+        meta.setdefault("model", cfg.model)
     if meta["setup"] != cfg.setup:
         raise ValueError(f"metadata says setup {meta['setup']!r} but the model is {cfg.setup!r}")
     missing = [k for k in REQUIRED_METADATA if k not in meta]
@@ -112,12 +118,14 @@ def save_result(path, result, block, interactions=None, command: str | None = No
                            result.curve_iterations, result.curve_error)
 
 
-def load_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.float32):
+def load_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.float32, model: str | None = None):
     """Read a checkpoint: returns (model, concept_vectors, metadata, curve).
 
-    setup: when given, the file must hold a network of that setup. Raises FileNotFoundError for a
-    missing file and ValueError for anything else wrong (truncated, corrupt, not a checkpoint,
-    missing keys, wrong shapes, another setup).
+    setup: when given, the file must hold a network of that setup; model ('snnpb', 'nnpb',
+    'rnnpb'): when given, the file must hold that kind of network. The network comes back as
+    the class its metadata names (an `SNNPB`, or a `baselines.FirstOrderPB`). Raises
+    FileNotFoundError for a missing file and ValueError for anything else wrong (truncated,
+    corrupt, not a checkpoint, missing keys, wrong shapes, another setup or model).
     """
     path = Path(path)
     if setup is not None:
@@ -145,6 +153,11 @@ def load_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.f
         raise ValueError(f"{path}: metadata lacks {', '.join(missing)}")
     if setup is not None and meta["setup"] != setup:
         raise ValueError(f"{path} holds a {meta['setup']!r} network, not the {setup!r} one asked for")
+    kind = meta.get("model", "snnpb")
+    if model is not None and kind != model:
+        raise ValueError(f"{path} holds a {kind!r} network, not the {model!r} one asked for")
+    if kind != "snnpb":
+        return _load_baseline(path, contents, meta, dtype)
     try:
         cfg = ModelConfig(**meta["model_config"])
     except (TypeError, ValueError) as e:
@@ -165,3 +178,25 @@ def load_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.f
     model = SNNPB(cfg, dtype=dtype, weights=weights)
     curve = contents["curve"]
     return model, u.to(dtype), meta, curve
+
+
+def _load_baseline(path, contents: dict, meta: dict, dtype):
+    """The baseline branch of load_checkpoint (same checks, a FirstOrderPB)."""
+    from .baselines import BaselineConfig, FirstOrderPB
+
+    try:
+        cfg = BaselineConfig(**meta["model_config"])
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{path}: bad model_config {meta['model_config']!r}: {e}") from None
+    if cfg.model != meta["model"] or cfg.setup != meta["setup"]:
+        raise ValueError(f"{path}: model_config ({cfg.model}, {cfg.setup}) disagrees with metadata ({meta['model']}, {meta['setup']})")
+    weights = contents["weights"]
+    if not isinstance(weights, dict):
+        raise ValueError(f"{path}: weights is not a dict")
+    for name, shape in cfg.weight_shapes.items():
+        if name not in weights or not isinstance(weights[name], torch.Tensor) or tuple(weights[name].shape) != shape:
+            raise ValueError(f"{path}: weight {name!r} should be a {shape} tensor for a {cfg.model} {cfg.setup!r}")
+    u = contents["concept_vectors"]
+    if not isinstance(u, torch.Tensor) or u.dim() != 2 or u.shape[1] != cfg.n_pb:
+        raise ValueError(f"{path}: concept_vectors should be an (n_concepts, {cfg.n_pb}) tensor")
+    return FirstOrderPB(cfg, dtype=dtype, weights=weights), u.to(dtype), meta, contents["curve"]

@@ -48,8 +48,14 @@ def train_network(
     out: str | None = None,
     jobs: int = 1,
     command: str | None = None,
+    model: str = "snnpb",
 ) -> TrainResult:
-    """Generate the block's data (seed), run Algorithm 1 (seed), and save a checkpoint to `out`."""
+    """Generate the block's data (seed), run Algorithm 1 (seed), and save a checkpoint to `out`.
+
+    model: 'snnpb' (the paper's network), or a first-order baseline 'nnpb' / 'rnnpb'
+    (`snnpb.baselines`), trained on the same data with the same rule."""
+    if model != "snnpb":
+        return _train_baseline_network(block_name, setup, seed, train_config, settings, out, jobs, command, model)
     interactions = block(block_name)
     model_config = model_config or ModelConfig(setup)
     if model_config.setup != setup:
@@ -60,6 +66,25 @@ def train_network(
     dataset = generate_dataset(interactions, seed=seed, settings=settings, jobs=jobs)
     vi, target, concept = training_arrays(dataset, setup)
     result = train(vi, target, concept, model_config, train_config, n_concepts=len(interactions), labels=[i.label for i in interactions])
+    result.metadata.update({"block": str(block_name), "data_seed": seed, "data_steps": len(dataset), "mean_length": {"moveto": dataset.mean_length("moveto"), "orientto": dataset.mean_length("orientto")}})
+    if out is not None:
+        save_result(out, result, block_name, [i.label for i in interactions], command=command)
+    return result
+
+
+def _train_baseline_network(block_name, setup, seed, train_config, settings, out, jobs, command, model) -> TrainResult:
+    from .baselines import BaselineConfig, baseline_train_config, check_model, train_baseline
+
+    check_model(model)
+    interactions = block(block_name)
+    config = BaselineConfig(model, setup)
+    train_config = train_config or baseline_train_config(model, setup)
+    if train_config.seed != seed:
+        train_config = TrainConfig(**{**train_config.__dict__, "seed": seed})
+    dataset = generate_dataset(interactions, seed=seed, settings=settings, jobs=jobs)
+    vi, target, concept = training_arrays(dataset, setup)
+    result = train_baseline(vi, target, concept, dataset.sequence_length, config, train_config,
+                            n_concepts=len(interactions), labels=[i.label for i in interactions])
     result.metadata.update({"block": str(block_name), "data_seed": seed, "data_steps": len(dataset), "mean_length": {"moveto": dataset.mean_length("moveto"), "orientto": dataset.mean_length("orientto")}})
     if out is not None:
         save_result(out, result, block_name, [i.label for i in interactions], command=command)
@@ -103,17 +128,29 @@ def evaluate_network(
     """Recognise all 36 interactions from fresh examples (SPEC 9), then run the imitation test
     with the recognised concept vectors in `scenes` fresh scenes each (SPEC 10)."""
     examples = recognition_dataset(seed=seed, settings=settings, examples=recognition_config.examples, jobs=jobs)
-    rec = recognise(net, examples, recognition_config)
+    baseline = getattr(net, "kind", "snnpb") == "baseline"
+    if baseline:  # not quadratic in u: the momentum rule through autograd (snnpb.baselines)
+        from .baselines import BASELINE_RECOGNITION_ITERATIONS, recognise_baseline
+
+        if recognition_config == RecognitionConfig():
+            recognition_config = RecognitionConfig(iterations=BASELINE_RECOGNITION_ITERATIONS[net.model])
+        rec = recognise_baseline(net, examples, recognition_config)
+    else:
+        rec = recognise(net, examples, recognition_config)
     table = imitation_test(network_policy_for(net, rec.concept_vectors), ImitationConfig(scenes=scenes), seed=seed, settings=settings, jobs=jobs, progress="imitation test" if progress else None)
     if block_name is not None:
         table.trained = trained_mask(block_name)
     meta = {"seed": seed, "scenes": scenes, "recognition_config": recognition_config.to_dict(), "recognition_converged_gap": float((rec.error - rec.optimum_error).max())}
+    if baseline:  # no closed-form optimum: how much E_c still fell over the last 10% of the iterations
+        meta["recognition_converged_gap"] = float((rec.optimum_error - rec.error).max())
+        meta["recognition_converged_gap_meaning"] = "largest drop of an E_c over the last 10% of recognition iterations"
+        meta["model"] = net.model
     return Evaluation(table=table, recognition=rec, metadata=meta)
 
 
-def evaluate_checkpoint(path, scenes: int = 280, seed: int | None = None, setup: str | None = None, jobs: int = 1, progress: bool = False) -> Evaluation:
-    """evaluate_network for a saved network; seed defaults to the network's training seed."""
-    net, _, meta, _ = load_checkpoint(path, setup=setup)
+def evaluate_checkpoint(path, scenes: int = 280, seed: int | None = None, setup: str | None = None, jobs: int = 1, progress: bool = False, model: str | None = None) -> Evaluation:
+    """evaluate_network for a saved network (any model); seed defaults to its training seed."""
+    net, _, meta, _ = load_checkpoint(path, setup=setup, model=model)
     seed = int(meta["seed"]) if seed is None else seed
     evaluation = evaluate_network(net, meta["block"], scenes=scenes, seed=seed, jobs=jobs, progress=progress)
     evaluation.metadata.update({"checkpoint": str(path), "block": meta["block"], "setup": meta["setup"], "train_seed": meta["seed"]})

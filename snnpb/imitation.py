@@ -169,9 +169,10 @@ def network_policy_for(net, concept_vectors) -> Callable[[Sequence[Interaction]]
     import torch
 
     u = torch.as_tensor(concept_vectors)
+    make = getattr(net, "make_policy", None) or (lambda concepts: NetworkPolicy(net, concepts))  # baselines bring their own
 
     def policy_for(episode_interactions):
-        return NetworkPolicy(net, u[torch.tensor([i.index for i in episode_interactions])])
+        return make(u[torch.tensor([i.index for i in episode_interactions])])
 
     return policy_for
 

@@ -26,47 +26,71 @@ SEEDS = (0, 1, 2)
 PRETRAINED = Path(__file__).parent / "pretrained"
 
 
-def network_name(block_name, setup: str, seed: int) -> str:
-    return f"block{block_name}-{setup}-seed{seed}"
+def network_name(block_name, setup: str, seed: int, model: str = "snnpb") -> str:
+    """block<N>-<setup>-seed<K> for the sNNPB; block<N>-<model>-<setup>-seed<K> for a baseline."""
+    return f"block{block_name}-{setup}-seed{seed}" if model == "snnpb" else f"block{block_name}-{model}-{setup}-seed{seed}"
 
 
 def _one(args) -> str:
-    block_name, setup, seed, folder, iterations, threads, eval_jobs, progress, scenes = args
+    block_name, setup, seed, folder, iterations, threads, eval_jobs, progress, scenes, model = args
     from .checkpoint import load_checkpoint
     from .experiment import evaluate_network, train_network
     from .imitation import save_json
     from .learning import paper_train_config
 
-    name = network_name(block_name, setup, seed)
+    name = network_name(block_name, setup, seed, model)
     ckpt, result = Path(folder) / f"{name}.pt", Path(folder) / f"{name}.json"
     t0 = time.perf_counter()
+    flag = "" if model == "snnpb" else f" --model {model}"
     if not ckpt.exists():
-        command = f"python -m snnpb train --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --out {ckpt.name}"
-        config = paper_train_config(setup, iterations=iterations, seed=seed, threads=threads, progress=progress)
-        train_network(block_name, setup, seed, train_config=config, out=str(ckpt), command=command)
-    net, _, meta, _ = load_checkpoint(ckpt, setup=setup)
+        command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --out {ckpt.name}"
+        if model == "snnpb":
+            config = paper_train_config(setup, iterations=iterations, seed=seed, threads=threads, progress=progress)
+        else:
+            from .baselines import baseline_train_config
+
+            config = baseline_train_config(model, setup, iterations=iterations, seed=seed, threads=1, progress=progress)
+        train_network(block_name, setup, seed, train_config=config, out=str(ckpt), command=command, model=model)
+    net, _, meta, _ = load_checkpoint(ckpt, setup=setup, model=model)
     evaluation = evaluate_network(net, block_name, scenes=scenes, seed=seed, jobs=eval_jobs)
     payload = evaluation.to_json_dict()
     payload.update({"network": name, "block": str(block_name), "setup": setup, "train_seed": seed,
                     "final_training_error": meta["final_error"], "iterations": meta["iterations"], "optimiser": meta["optimiser"],
                     "command": f"python -m snnpb evaluate --checkpoint {ckpt.name} --scenes {scenes} --seed {seed} --json {result.name}"})
+    if model != "snnpb":
+        payload.update({"model": model, "train_seconds": meta.get("seconds"), "iterations_choice": meta.get("iterations_choice")})
     save_json(result, payload)
     return f"{name}: done in {time.perf_counter() - t0:.0f} s, mean success {100 * np.nanmean(evaluation.table.success):.0f}%"
 
 
-def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int = 30_000, progress: bool = True, scenes: int = 280) -> list[str]:
-    """Train and evaluate every missing network; returns one line per network run."""
+def default_iterations(model: str = "snnpb") -> int:
+    """30,000 (the paper) for the sNNPB; the recorded choice for a baseline (baselines.BASELINE_ITERATIONS)."""
+    if model == "snnpb":
+        return 30_000
+    from .baselines import BASELINE_ITERATIONS, check_model
+
+    return BASELINE_ITERATIONS[check_model(model)]
+
+
+def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int | None = None,
+              progress: bool = True, scenes: int = 280, models=("snnpb",)) -> list[str]:
+    """Train and evaluate every missing network; returns one line per network run.
+
+    models: any of 'snnpb', 'nnpb', 'rnnpb' (the baselines of `snnpb.baselines`); iterations:
+    None for each model's default (`default_iterations`)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    todo = [(b, s, k) for s in setups for b in blocks for k in seeds if not (folder / f"{network_name(b, s, k)}.json").exists()]
-    total = len(blocks) * len(setups) * len(seeds)
+    todo = [(b, s, k, m) for m in models for s in setups for b in blocks for k in seeds
+            if not (folder / f"{network_name(b, s, k, m)}.json").exists()]
+    total = len(blocks) * len(setups) * len(seeds) * len(models)
     print(f"{total - len(todo)} of {total} networks already done in {folder}; {len(todo)} to run, {jobs} at a time")
     threads = 2 if jobs == 1 else 1
-    tasks = [(b, s, k, str(folder), iterations, threads, 2 if jobs == 1 else 1, progress and jobs == 1, scenes) for b, s, k in todo]
+    tasks = [(b, s, k, str(folder), iterations or default_iterations(m), threads, 2 if jobs == 1 else 1, progress and jobs == 1, scenes, m)
+             for b, s, k, m in todo]
     lines = []
     if jobs == 1:
         for n, task in enumerate(tasks, 1):
-            print(f"[{n}/{len(tasks)}] {network_name(*task[:3])} ...", flush=True)
+            print(f"[{n}/{len(tasks)}] {network_name(*task[:3], task[-1])} ...", flush=True)
             lines.append(_one(task))
             print("   ", lines[-1], flush=True)
     else:
@@ -94,12 +118,13 @@ def write_chance(folder, seed: int, scenes: int = 280) -> Path:
     return path
 
 
-def load_chance(folder=PRETRAINED) -> dict:
-    """{seed: (6, 6) success} of the still robot."""
+def load_chance(folder=PRETRAINED, seeds=SEEDS) -> dict:
+    """{seed: (6, 6) success} of the still robot, for the given seeds (None: every file)."""
     out = {}
     for path in sorted(Path(folder).glob("chance-seed*.json")):
         payload = json.loads(path.read_text())
-        out[payload["seed"]] = _cells_to_table(payload)
+        if seeds is None or payload["seed"] in seeds:
+            out[payload["seed"]] = _cells_to_table(payload)
     return out
 
 
@@ -112,13 +137,15 @@ def _cells_to_table(payload: dict, key: str = "success") -> np.ndarray:
     return table
 
 
-def load_cell_metric(key: str, block, setup: str, folder=None) -> dict:
+def load_cell_metric(key: str, block, setup: str, folder=None, seeds=SEEDS, model: str = "snnpb") -> dict:
     """{seed: (6, 6)} of one per-cell number of the result files of a (block, setup), e.g.
-    'median_abs_bearing_error_deg' (orientto cells) or 'median_final_distance_cm' (moveto cells)."""
+    'median_abs_bearing_error_deg' (orientto cells) or 'median_final_distance_cm' (moveto cells).
+    seeds: the seeds to read (default 0-2, the shipped tables; None: every seed)."""
     out = {}
-    for path in sorted(Path(folder or PRETRAINED).glob(f"{network_name(block, setup, '*')}.json")):
+    for path in sorted(Path(folder or PRETRAINED).glob(f"{network_name(block, setup, '*', model)}.json")):
         payload = json.loads(path.read_text())
-        out[payload["train_seed"]] = _cells_to_table(payload, key)
+        if seeds is None or payload["train_seed"] in seeds:
+            out[payload["train_seed"]] = _cells_to_table(payload, key)
     return out
 
 
@@ -143,11 +170,17 @@ def chance_mean(chance: dict):
 
 
 
-def load_results(folder=PRETRAINED) -> dict:
-    """{(block, setup): {seed: (6, 6) success}} of every result file in the folder."""
+def load_results(folder=PRETRAINED, seeds=SEEDS, model: str = "snnpb") -> dict:
+    """{(block, setup): {seed: (6, 6) success}} of the result files of one model in the folder.
+
+    seeds: the seeds to read; the default, 0-2, gives the shipped three-seed tables of the book
+    even where more seeds exist (Block 4 hue-linear has ten); None reads every seed. model:
+    'snnpb' (files without a "model" entry) or a baseline, 'nnpb' / 'rnnpb'."""
     out: dict = {}
     for path in sorted(Path(folder).glob("block*-seed*.json")):
         payload = json.loads(path.read_text())
+        if payload.get("model", "snnpb") != model or (seeds is not None and payload["train_seed"] not in seeds):
+            continue
         out.setdefault((payload["block"], payload["setup"]), {})[payload["train_seed"]] = _cells_to_table(payload)
     return out
 
@@ -159,17 +192,12 @@ def _table_md(title: str, cells) -> list[str]:
     return lines + [""]
 
 
-def write_summary(folder=PRETRAINED) -> Path:
-    """SUMMARY.md: per (block, setup), our mean (min-max over seeds) beside the paper, cell by cell."""
-    results = load_results(folder)
-    lines = ["# Reproduction summary", "",
-             "Generated by `python -m snnpb reproduce` (or `python -m snnpb summary`) from the result files in this folder.",
-             "Cells: success in percent over 280 test scenes; ours is the mean over the seeds with the range",
-             "over seeds in brackets, the paper's figure after the slash. **Bold**: trained interaction.", ""]
+def _summary_sections(results: dict, title: str = "", with_paper: bool = True) -> list[str]:
+    lines = []
     for (b, setup), per_seed in sorted(results.items()):
         tables = seed_tables(results, b, setup)
         mean, lo, hi = 100 * tables.mean(0), 100 * tables.min(0), 100 * tables.max(0)
-        paper = paper_table(b, setup)
+        paper = paper_table(b, setup) if with_paper else None
         mask = trained_mask(b)
 
         def cell(r, c):
@@ -177,9 +205,33 @@ def write_summary(folder=PRETRAINED) -> Path:
             return f"**{text}**" if mask[r, c] else text
 
         untrained = mean[~mask]
-        lines += [f"## Block {b}, {setup} ({len(per_seed)} seeds: {sorted(per_seed)})", ""]
-        lines += _table_md("ours mean (range) / paper", cell)
+        lines += [f"## {title}Block {b}, {setup} ({len(per_seed)} seeds: {sorted(per_seed)})", ""]
+        lines += _table_md("ours mean (range) / paper" if paper is not None or with_paper else "mean (range); the paper has no table", cell)
         lines += [f"Untrained cells: mean {untrained.mean():.0f}%, lowest {untrained.min():.0f}%.", ""]
+    return lines
+
+
+def write_summary(folder=PRETRAINED) -> Path:
+    """SUMMARY.md: per (block, setup), our mean (min-max over seeds 0-2) beside the paper, cell by
+    cell; then, where they exist, every seed of a (block, setup) that has more than three, and
+    the first-order baselines (`snnpb.baselines`) on their own."""
+    results = load_results(folder)
+    lines = ["# Reproduction summary", "",
+             "Generated by `python -m snnpb reproduce` (or `python -m snnpb summary`) from the result files in this folder.",
+             "Cells: success in percent over 280 test scenes; ours is the mean over the seeds with the range",
+             "over seeds in brackets, the paper's figure after the slash. **Bold**: trained interaction.", ""]
+    lines += _summary_sections(results)
+    every = load_results(folder, seeds=None)
+    more = {key: per_seed for key, per_seed in every.items() if len(per_seed) > len(results.get(key, {}))}
+    if more:
+        lines += ["# sNNPB, every seed", "", "The tables above use seeds 0-2, as the book's block chapters do. These use every seed there is.", ""]
+        lines += _summary_sections(more, "every seed: ")
+    for model in ("nnpb", "rnnpb"):
+        base = load_results(folder, seeds=None, model=model)
+        if base:
+            lines += [f"# First-order baseline: {model}", "",
+                      "Same data, learning rule, recognition and test as the sNNPB (`snnpb.baselines`); the paper has no numbers for it.", ""]
+            lines += _summary_sections(base, f"{model}: ", with_paper=False)
     path = Path(folder) / "SUMMARY.md"
     with atomic_open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
