@@ -34,8 +34,25 @@ def test_every_exercise_has_a_solution():
     assert all(sum(n.split(".")[0] == c for n in names) >= 2 for c in chapters), "2 or more exercises per chapter"
 
 
+@pytest.fixture
+def global_state_kept():
+    """A solution runs in this process: whatever global state it changes must not leak into the
+    tests that follow (torch's autograd switch, default dtype and thread count, numpy printing)."""
+    import numpy as np
+    import torch
+
+    before = torch.is_grad_enabled(), torch.get_default_dtype(), torch.get_num_threads(), np.get_printoptions()
+    yield
+    after = torch.is_grad_enabled(), torch.get_default_dtype(), torch.get_num_threads(), np.get_printoptions()
+    torch.set_grad_enabled(before[0])
+    torch.set_default_dtype(before[1])
+    torch.set_num_threads(before[2])
+    np.set_printoptions(**before[3])
+    assert after == before, "the solution changed global state; change it inside a `with` block instead"
+
+
 @pytest.mark.parametrize("name,code", solutions(), ids=[name for name, _ in solutions()])
-def test_solution_runs(name, code, capsys):
+def test_solution_runs(name, code, capsys, global_state_kept):
     matplotlib.use("Agg")
     exec(compile(code, f"{PAGE.name}, exercise {name}", "exec"), {"__name__": f"exercise_{name}"})
     assert capsys.readouterr().out.strip(), f"exercise {name}: the solution prints nothing to compare with the text"
