@@ -188,6 +188,8 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--iterations", type=_positive, default=None, help="default: each model's (30,000 for the sNNPB)")
     rp.add_argument("--jobs", type=_positive, default=1, help="networks trained at once")
     rp.add_argument("--model", nargs="+", default=["snnpb"], choices=VALID_MODELS, help="models to run (baselines: block<N>-<model>-<setup>-seed<K>)")
+    rp.add_argument("--recognition-restarts", action="store_true",
+                    help="baselines only: re-evaluate trained networks with recognition restarted from their trained concept vectors (writes <out>/restarts/)")
 
     sm = sub.add_parser("summary", help="rewrite SUMMARY.md of a results folder")
     sm.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
@@ -230,7 +232,14 @@ def main(argv=None) -> int:
         elif args.command == "reproduce":
             from .reproduction import PRETRAINED, reproduce
 
-            reproduce(args.blocks, args.setups, args.seeds, args.out or PRETRAINED, jobs=args.jobs, iterations=args.iterations, models=args.model)
+            if args.recognition_restarts:
+                from .reproduction import evaluate_restarts
+
+                if "snnpb" in args.model:
+                    raise ValueError("--recognition-restarts is for the baselines (--model nnpb rnnpb); the sNNPB's recognition is exact")
+                evaluate_restarts(args.blocks, args.setups, args.seeds, args.model, args.out or PRETRAINED)
+            else:
+                reproduce(args.blocks, args.setups, args.seeds, args.out or PRETRAINED, jobs=args.jobs, iterations=args.iterations, models=args.model)
         elif args.command == "summary":
             from .reproduction import PRETRAINED, write_summary
 

@@ -555,7 +555,7 @@ _ITERATIONS_NOTE = {
 # ---------------------------------------------------------------------------------------------
 
 
-def recognise_baseline(net: FirstOrderPB, dataset, config=None):
+def recognise_baseline(net: FirstOrderPB, dataset, config=None, starts=None, start_iterations: int = 300):
     """Fit one concept vector per interaction of `dataset` with W frozen, u from zero (SPEC 9).
 
     E_c(u_c) = mean over the steps of interaction c's examples of |MO - MO_hat|^2; all u_c are
@@ -564,7 +564,13 @@ def recognise_baseline(net: FirstOrderPB, dataset, config=None):
     so dE_c/du_c = (S / S_c) dE/du_c of the error averaged over all S samples. Returns a
     `recognition.Recognition`; there is no closed-form optimum here, so `optimum` holds the
     final u and `optimum_error` the E_c the last 10% of the iterations started from (their gap
-    shows how far from flat the curve still was)."""
+    shows how far from flat the curve still was).
+
+    starts (K, N_PB), optional: a DEVIATION from the paper's protocol (u from zero), for the
+    book's diagnosis of the baselines, whose error is not convex in u. Every interaction is
+    first fitted for `start_iterations` from zero and from each of the K starts (e.g. the
+    network's trained concept vectors); the main iterations then continue from the start that
+    reached the lowest E_c, for that interaction."""
     from .interactions import ALL_INTERACTIONS
     from .recognition import Recognition, RecognitionConfig
 
@@ -594,7 +600,23 @@ def recognise_baseline(net: FirstOrderPB, dataset, config=None):
             per_sample = ((net.forward_prepared(data, torch.as_tensor(u, dtype=dtype), w) - data.target) ** 2).sum(-1)  # (S,)
             return torch.zeros(n_c, dtype=dtype).index_add(0, data.row_concept, per_sample) / counts_t
 
+    def descend(u, iterations):
+        delta = np.zeros_like(u)
+        for _ in range(iterations):
+            _, _, g_u = engine.error_and_gradients(*weights, u, 1.0 / s)
+            delta = (1.0 - config.eta) * delta + config.eta * (-g_u * (s / counts)[:, None])  # Eq. (13)
+            u = u + config.alpha * delta  # Eq. (14)
+        return u
+
     u = np.zeros((n_c, cfg.n_pb), ndtype)
+    chosen = np.zeros(n_c, np.int64)  # 0: from zero; k: from starts[k - 1]
+    if starts is not None:
+        with single_threaded_libraries():
+            candidates = [np.zeros((n_c, cfg.n_pb), ndtype)] + [np.tile(np.asarray(v, ndtype), (n_c, 1)) for v in np.asarray(starts)]
+            ends = [descend(c0, start_iterations) for c0 in candidates]
+            errs = np.stack([errors(e).numpy() for e in ends])  # (K+1, C)
+            chosen = errs.argmin(0)
+            u = np.stack([candidates[k][c] for c, k in enumerate(chosen)])
     delta = np.zeros_like(u)
     curve, mark = [], None
     with single_threaded_libraries():
@@ -615,6 +637,8 @@ def recognise_baseline(net: FirstOrderPB, dataset, config=None):
         final = errors(u)
     engine.close()
     u_t = torch.as_tensor(u, dtype=dtype)
-    return Recognition(concept_vectors=u_t, optimum=u_t.clone(), error=final,
-                       optimum_error=mark if mark is not None else final.clone(), curve=np.array(curve),
-                       interactions=[ALL_INTERACTIONS[c] for c in present])
+    rec = Recognition(concept_vectors=u_t, optimum=u_t.clone(), error=final,
+                      optimum_error=mark if mark is not None else final.clone(), curve=np.array(curve),
+                      interactions=[ALL_INTERACTIONS[c] for c in present])
+    rec.chosen_start = chosen  # (C,) the start each interaction continued from (0: zero)
+    return rec

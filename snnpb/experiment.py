@@ -124,9 +124,13 @@ def evaluate_network(
     settings: EpisodeSettings = EpisodeSettings(),
     jobs: int = 1,
     progress: bool = False,
+    recognition_starts=None,
 ) -> Evaluation:
     """Recognise all 36 interactions from fresh examples (SPEC 9), then run the imitation test
-    with the recognised concept vectors in `scenes` fresh scenes each (SPEC 10)."""
+    with the recognised concept vectors in `scenes` fresh scenes each (SPEC 10).
+
+    recognition_starts (K, N_PB): baselines only, a deviation from the paper's protocol (see
+    `baselines.recognise_baseline`): recognition also tries these starting points."""
     examples = recognition_dataset(seed=seed, settings=settings, examples=recognition_config.examples, jobs=jobs)
     baseline = getattr(net, "kind", "snnpb") == "baseline"
     if baseline:  # not quadratic in u: the momentum rule through autograd (snnpb.baselines)
@@ -134,8 +138,10 @@ def evaluate_network(
 
         if recognition_config == RecognitionConfig():
             recognition_config = RecognitionConfig(iterations=BASELINE_RECOGNITION_ITERATIONS[net.model])
-        rec = recognise_baseline(net, examples, recognition_config)
+        rec = recognise_baseline(net, examples, recognition_config, starts=recognition_starts)
     else:
+        if recognition_starts is not None:
+            raise ValueError("recognition_starts is for the baselines; the sNNPB's recognition is exact (a quadratic in u)")
         rec = recognise(net, examples, recognition_config)
     table = imitation_test(network_policy_for(net, rec.concept_vectors), ImitationConfig(scenes=scenes), seed=seed, settings=settings, jobs=jobs, progress="imitation test" if progress else None)
     if block_name is not None:
@@ -145,6 +151,9 @@ def evaluate_network(
         meta["recognition_converged_gap"] = float((rec.optimum_error - rec.error).max())
         meta["recognition_converged_gap_meaning"] = "largest drop of an E_c over the last 10% of recognition iterations"
         meta["model"] = net.model
+        if recognition_starts is not None:
+            meta["recognition_starts"] = int(len(recognition_starts))
+            meta["recognition_chosen_start"] = {it.label: int(k) for it, k in zip(rec.interactions, rec.chosen_start)}
     return Evaluation(table=table, recognition=rec, metadata=meta)
 
 

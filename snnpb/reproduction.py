@@ -63,6 +63,41 @@ def _one(args) -> str:
     return f"{name}: done in {time.perf_counter() - t0:.0f} s, mean success {100 * np.nanmean(evaluation.table.success):.0f}%"
 
 
+RESTARTS = "restarts"  # subfolder of the baselines' evaluations with recognition restarts
+
+
+def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, models=("nnpb", "rnnpb"), folder=PRETRAINED, scenes: int = 280) -> list[str]:
+    """Re-evaluate trained baselines with recognition restarted from zero and from each of the
+    network's trained concept vectors (`baselines.recognise_baseline`, a deviation from the
+    paper's protocol, kept apart): writes <folder>/restarts/<name>.json; resumable, atomic."""
+    from .checkpoint import load_checkpoint
+    from .experiment import evaluate_network
+    from .imitation import save_json
+
+    out = Path(folder) / RESTARTS
+    out.mkdir(parents=True, exist_ok=True)
+    lines = []
+    for m in models:
+        for b in blocks:
+            for setup in setups:
+                for k in seeds:
+                    name = network_name(b, setup, k, m)
+                    ckpt, result = Path(folder) / f"{name}.pt", out / f"{name}.json"
+                    if result.exists() or not ckpt.exists():
+                        continue
+                    t0 = time.perf_counter()
+                    net, u, meta, _ = load_checkpoint(ckpt, setup=setup, model=m)
+                    evaluation = evaluate_network(net, b, scenes=scenes, seed=k, jobs=2, recognition_starts=u)
+                    payload = evaluation.to_json_dict()
+                    payload.update({"network": name, "block": str(b), "setup": setup, "train_seed": k, "model": m,
+                                    "recognition": "restarts: from zero and from each trained concept vector (a deviation from the paper's protocol)",
+                                    "command": f"python -m snnpb reproduce --model {m} --blocks {b} --setups {setup} --seeds {k} --recognition-restarts"})
+                    save_json(result, payload)
+                    lines.append(f"{name} (restarts): done in {time.perf_counter() - t0:.0f} s, mean success {100 * np.nanmean(evaluation.table.success):.0f}%")
+                    print(lines[-1], flush=True)
+    return lines
+
+
 def default_iterations(model: str = "snnpb") -> int:
     """30,000 (the paper) for the sNNPB; the recorded choice for a baseline (baselines.BASELINE_ITERATIONS)."""
     if model == "snnpb":
