@@ -268,3 +268,9 @@ def grid_text(rows: list[dict], columns=GRID_COLUMNS) -> str:
         lines.append(f"{r['variant']:{width}s}" + "".join(f"{cell(r[f'block{b}'], m):>19s}" for b, m, _ in columns))
     lines.append(f"{'paper':{width}s}" + "".join(f"{paper_findings(b)[m]:>19.0f}" for b, m, _ in columns))
     return "\n".join(lines)
+
+
+def variant_mean(variant_name: str, block_name, folder=RESULTS):
+    """(6, 6) mean success over the seeds of one variant and block that did not diverge; None if none."""
+    tables = [t for t in load_variant(variant_name, block_name, folder).values() if t is not None]
+    return np.mean(tables, axis=0) if tables else None

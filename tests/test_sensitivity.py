@@ -99,3 +99,10 @@ def test_grid_text_marks_missing_and_diverged(tmp_path):
 
 def test_the_hard_block_is_trained_not_read_from_pretrained():
     assert S.HARD.retrains and not S.HARD.train and not S.HARD.model
+
+
+def test_variant_mean_skips_diverged_seeds(tmp_path):
+    _write_result(tmp_path, "alpha-4", "2", 0, success=0.5)
+    _write_result(tmp_path, "alpha-4", "2", 1, diverged=True)
+    assert np.allclose(S.variant_mean("alpha-4", "2", tmp_path), 0.5)
+    assert S.variant_mean("alpha-4", "3", tmp_path) is None
