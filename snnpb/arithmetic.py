@@ -1,0 +1,263 @@
+"""Concept arithmetic: the concept vector of an untrained interaction built from trained ones.
+
+If the sNNPB's concept space is compositional (Sugita, Tani & Butz 2011, Figs. 12-13: a type
+axis, an offset continuum, a hue ring), the difference between two interactions that differ
+only in their target colour should not depend on the rest of the interaction. Then the vector of
+an interaction never trained can be written down without recognition, as a parallelogram:
+
+    u(role-tau)  ~  u(role-sigma) + u(X-tau) - u(X-sigma)
+
+where "role" is the type and offset of the target (moveto, or orientto with an offset phi), sigma
+another colour, and X another role ("carrier") in which both colours were trained. In Block 3
+the only parallelogram for moveto-green is
+
+    u(moveto-green) ~ u(moveto-blue) + u(orientto-green+0) - u(orientto-blue+0),
+
+in Block 4 an untrained orientto-tau-phi has several: the offset step phi' -> phi of a colour
+sigma carried over to tau (X = orientto at phi'), or the colour step sigma -> tau read off the
+moveto vectors (X = moveto). `synthesise` averages every parallelogram the trained set allows
+(or those of one kind of carrier). The vectors are the *trained* concept vectors u_i of the
+checkpoint (learned with W by Algorithm 1), not recognised ones: no example of the untrained
+interaction is used. `arithmetic_test` then runs the imitation test (SPEC 10) with them, on the
+same test scenes as the network's recognised evaluation (same test seed), so the two compare
+scene by scene. All of this is the kit's own test; the paper does not do it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .interactions import ALL_INTERACTIONS, ALL_LABELS, COLOURS, Interaction, as_interaction, trained_mask
+
+CARRIERS = ("any", "moveto", "orientto")  # which roles X may carry a colour step (see synthesise)
+ARITHMETIC = "arithmetic"  # subfolder of the shipped results
+
+
+def _role(it: Interaction):
+    return (it.kind, it.offset_deg)
+
+
+def _label(role, colour: str) -> str:
+    kind, offset = role
+    return f"moveto-{colour}" if kind == "moveto" else f"orientto-{colour}{offset:+d}"
+
+
+@dataclass(frozen=True)
+class Parallelogram:
+    """u(target) ~ u(base) + u(plus) - u(minus): base = role-sigma, plus = X-tau, minus = X-sigma."""
+
+    target: str
+    base: str
+    plus: str
+    minus: str
+
+    def vector(self, concepts: dict) -> np.ndarray:
+        return np.asarray(concepts[self.base], float) + np.asarray(concepts[self.plus], float) - np.asarray(concepts[self.minus], float)
+
+    def __str__(self) -> str:
+        return f"u({self.base}) + u({self.plus}) - u({self.minus})"
+
+
+def parallelograms(target, trained, carriers: str = "any") -> list[Parallelogram]:
+    """Every parallelogram for `target` whose three corners are in `trained` (labels).
+
+    carriers: 'any'; 'moveto' (the colour step read off moveto vectors); 'orientto' (off another
+    offset: an offset step carried across colours)."""
+    if carriers not in CARRIERS:
+        raise ValueError(f"carriers must be one of {', '.join(CARRIERS)}, got {carriers!r}")
+    t = as_interaction(target)
+    have = {as_interaction(x).label for x in trained}
+    roles = sorted({_role(as_interaction(x)) for x in have}, key=lambda r: (r[0], -999 if r[1] is None else r[1]))
+    out = []
+    for sigma in COLOURS:
+        if sigma == t.colour or _label(_role(t), sigma) not in have:
+            continue
+        for x in roles:
+            if x == _role(t) or (carriers != "any" and x[0] != carriers):
+                continue
+            plus, minus = _label(x, t.colour), _label(x, sigma)
+            if plus in have and minus in have:
+                out.append(Parallelogram(t.label, _label(_role(t), sigma), plus, minus))
+    return out
+
+
+def synthesise(target, concepts: dict, trained=None, carriers: str = "any"):
+    """(u, terms): the mean of every parallelogram for `target` over the trained concepts
+    (`concepts`: label -> (N_PB,) vector; `trained`: labels allowed as corners, default all keys).
+    u is None when no parallelogram exists."""
+    terms = parallelograms(target, list(concepts) if trained is None else trained, carriers)
+    if not terms:
+        return None, []
+    return np.mean([p.vector(concepts) for p in terms], axis=0), terms
+
+
+def trained_concepts(checkpoint) -> tuple:
+    """(net, {label: u_i}) of a checkpoint: W and the trained concept vectors (rows of U)."""
+    from .checkpoint import load_checkpoint
+
+    net, u, meta, _ = load_checkpoint(checkpoint)
+    return net, {lab: u[k].numpy().astype(np.float64) for k, lab in enumerate(meta["interactions"])}, meta
+
+
+def synthesised_vectors(concepts: dict, block, carriers: str = "any"):
+    """(vectors (36, N_PB) canonical order, tested labels, terms per label): every untrained
+    interaction of the block with at least one parallelogram gets its synthesised vector;
+    trained rows hold the trained vectors, the rest NaN."""
+    mask = trained_mask(block)
+    n_pb = len(next(iter(concepts.values())))
+    vectors = np.full((36, n_pb), np.nan)
+    terms = {}
+    for it in ALL_INTERACTIONS:
+        if mask[it.row, it.column]:
+            vectors[it.index] = concepts[it.label]
+            continue
+        u, t = synthesise(it, concepts, carriers=carriers)
+        if u is not None:
+            vectors[it.index], terms[it.label] = u, t
+    return vectors, list(terms), terms
+
+
+def arithmetic_test(checkpoint, scenes: int = 280, seed: int | None = None, carriers: str = "any", jobs: int = 1) -> dict:
+    """Imitation test (SPEC 10) of the untrained interactions of a network's block with
+    synthesised concept vectors. Returns a JSON-ready dict (cells, terms, vectors)."""
+    import torch
+
+    from .imitation import ImitationConfig, imitation_test, network_policy_for
+
+    net, concepts, meta = trained_concepts(checkpoint)
+    seed = int(meta["seed"]) if seed is None else seed
+    vectors, tested, terms = synthesised_vectors(concepts, meta["block"], carriers)
+    table = imitation_test(network_policy_for(net, torch.as_tensor(np.nan_to_num(vectors), dtype=torch.float32)),
+                           ImitationConfig(scenes=scenes), seed=seed, interactions=tested, jobs=jobs)
+    return {
+        "cells": {lab: {"success": round(table.cell(lab), 4), "terms": [str(p) for p in terms[lab]]} for lab in tested},
+        "synthesised_vectors": {lab: [round(float(x), 6) for x in vectors[as_interaction(lab).index]] for lab in tested},
+        "block": str(meta["block"]), "setup": meta["setup"], "model": meta.get("model", "snnpb"), "train_seed": int(meta["seed"]),
+        "seed": seed, "scenes": scenes, "carriers": carriers,
+    }
+
+
+def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2), folder=None, scenes: int = 280,
+                   carriers: str = "any", model: str = "snnpb", jobs: int = 2) -> list[str]:
+    """arithmetic_test for each shipped network; writes <folder>/arithmetic/<name>.json (atomic,
+    skipped when present). Returns one line per network run."""
+    from .imitation import save_json
+    from .reproduction import PRETRAINED, network_name
+
+    folder = Path(folder or PRETRAINED)
+    out = folder / ARITHMETIC
+    out.mkdir(parents=True, exist_ok=True)
+    lines = []
+    for b in blocks:
+        for k in seeds:
+            name = network_name(b, setup, k, model)
+            path = out / f"{name}{'' if carriers == 'any' else '-' + carriers}.json"
+            if path.exists() or not (folder / f"{name}.pt").exists():
+                continue
+            t0 = time.perf_counter()
+            payload = arithmetic_test(folder / f"{name}.pt", scenes=scenes, carriers=carriers, jobs=jobs)
+            payload["network"] = name
+            payload["command"] = f"snnpb.arithmetic.run_arithmetic(blocks=({b!r},), seeds=({k},), carriers={carriers!r})"
+            save_json(path, payload)
+            lines.append(f"{path.name}: {len(payload['cells'])} cells in {time.perf_counter() - t0:.0f} s")
+    return lines
+
+
+def load_arithmetic(block, setup: str = "hue-linear", folder=None, carriers: str = "any", model: str = "snnpb", seeds=(0, 1, 2)) -> dict:
+    """{seed: (6, 6) success with synthesised vectors}, NaN where a cell was not tested."""
+    from .reproduction import PRETRAINED, network_name
+
+    out = {}
+    for k in seeds:
+        path = Path(folder or PRETRAINED) / ARITHMETIC / f"{network_name(block, setup, k, model)}{'' if carriers == 'any' else '-' + carriers}.json"
+        if not path.exists():
+            continue
+        payload = json.loads(path.read_text())
+        table = np.full((6, 6), np.nan)
+        for lab, cell in payload["cells"].items():
+            it = as_interaction(lab)
+            table[it.row, it.column] = cell["success"]
+        out[k] = table
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Composing a vector by hand, and watching the robot (book/14)
+
+
+def compose(concepts: dict, base: str, plus: str | None = None, minus: str | None = None, weight: float = 1.0) -> np.ndarray:
+    """u(base) + weight * (u(plus) - u(minus)): a parallelogram, or a walk part of the way along it."""
+    u = np.asarray(concepts[base], float).copy()
+    if plus and minus:
+        u += weight * (np.asarray(concepts[plus], float) - np.asarray(concepts[minus], float))
+    return u
+
+
+def composition_figure(net, concepts: dict, base: str, plus: str | None, minus: str | None, weight: float = 1.0,
+                       scene: str = "green left, cyan right", compare: str | None = None, steps: int = 250):
+    """The robot driven by the composed vector (solid) and, for comparison, by the trained or
+    recognised vector of `compare` (dashed), in one of the preset scenes of `snnpb.widgets`.
+    net: an `analysis.AnalysedNetwork`. Returns a matplotlib Figure."""
+    from matplotlib.figure import Figure
+
+    from . import plots
+    from .widgets import pb_episodes, preset_scene
+
+    sc = preset_scene(scene)
+    vecs = [compose(concepts, base, plus, minus, weight)]
+    names = [f"{base}" + (f" + {weight:g} (u({plus}) - u({minus}))" if plus and minus else "")]
+    if compare:
+        vecs.append(np.asarray(concepts[compare], float))
+        names.append(f"u({compare})")
+    record = pb_episodes(net, np.stack(vecs), sc, steps)
+    fig = Figure(figsize=(7.5, 5.2), layout="constrained")
+    ax = fig.subplots()
+    plots.draw_scene(ax, sc, pose=record.pose[-1, 0], calibration=None, show_sectors=False)
+    plots.plot_trails(ax, [record.pose[:, e, :3] for e in range(len(vecs))], labels=names,
+                      styles=["-", "--"][: len(vecs)], heading_ray=25.0)
+    ax.set_title(f"scene: {scene}", fontsize=9)
+    return fig
+
+
+class Composer:
+    """Drop-downs for u(base) + w (u(plus) - u(minus)) and a comparison concept, a weight slider
+    and a scene menu; every change redraws `composition_figure` (an ipywidgets Image, as the
+    widgets of `snnpb.widgets`, so the static book shows it too)."""
+
+    def __init__(self, net, concepts: dict, base="moveto-blue", plus="orientto-green+0", minus="orientto-blue+0",
+                 compare="moveto-green", scene="green left, cyan right", render: bool = True):
+        import ipywidgets as w
+
+        from .widgets import PRESET_SCENES, _LiveFigure
+
+        self.net, self.concepts = net, concepts
+        labels = list(concepts)
+        self.base = w.Dropdown(options=labels, value=base, description="u(base)")
+        self.plus = w.Dropdown(options=labels, value=plus, description="+ u(...)")
+        self.minus = w.Dropdown(options=labels, value=minus, description="- u(...)")
+        self.weight = w.FloatSlider(value=1.0, min=-0.5, max=2.0, step=0.05, description="weight", continuous_update=False)
+        self.compare = w.Dropdown(options=["(none)", *labels], value=compare or "(none)", description="compare")
+        self.scene = w.Dropdown(options=list(PRESET_SCENES), value=scene, description="scene")
+        composer = self
+
+        class _View(_LiveFigure):
+            title = "concept arithmetic"
+
+            def figure(self):
+                return composer.figure()
+
+        self.view = _View([self.base, self.plus, self.minus, self.weight, self.compare, self.scene], render=render)
+        self.widget = self.view.widget
+
+    def figure(self):
+        compare = None if self.compare.value == "(none)" else self.compare.value
+        return composition_figure(self.net, self.concepts, self.base.value, self.plus.value, self.minus.value,
+                                  self.weight.value, self.scene.value, compare)
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.view._repr_mimebundle_(**kwargs)

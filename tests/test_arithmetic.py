@@ -1,0 +1,56 @@
+"""Concept arithmetic (snnpb.arithmetic): exactly the stated combinations."""
+
+import numpy as np
+import pytest
+
+from snnpb import arithmetic as ar
+from snnpb.interactions import ALL_LABELS, block, trained_mask
+
+RNG = np.random.default_rng(0)
+CONCEPTS = {lab: RNG.normal(size=6) for lab in ALL_LABELS}
+
+
+def _trained(b):
+    return [i.label for i in block(b)]
+
+
+def test_block3_moveto_is_the_stated_parallelogram():
+    terms = ar.parallelograms("moveto-green", _trained("3"))
+    assert [str(t) for t in terms] == ["u(moveto-blue) + u(orientto-green+0) - u(orientto-blue+0)"]
+    concepts = {lab: CONCEPTS[lab] for lab in _trained("3")}
+    u, used = ar.synthesise("moveto-green", concepts)
+    assert np.array_equal(u, concepts["moveto-blue"] + concepts["orientto-green+0"] - concepts["orientto-blue+0"])
+    assert used == terms
+    assert ar.synthesise("orientto-green+18", concepts) == (None, [])  # no offset but 0 was trained: nothing to carry
+
+
+def test_block4_offset_steps_and_colour_steps():
+    trained = _trained("4")
+    concepts = {lab: CONCEPTS[lab] for lab in trained}
+    # orientto-cyan-30: colours with -30 trained are blue, green, yellow; cyan has -18, 0, +30
+    by_offset = ar.parallelograms("orientto-cyan-30", trained, carriers="orientto")
+    expected = {("orientto-green-30", "orientto-cyan+0", "orientto-green+0"),
+                ("orientto-yellow-30", "orientto-cyan-18", "orientto-yellow-18"),
+                ("orientto-yellow-30", "orientto-cyan+30", "orientto-yellow+30")}
+    assert {(p.base, p.plus, p.minus) for p in by_offset} == expected
+    by_moveto = ar.parallelograms("orientto-cyan-30", trained, carriers="moveto")
+    assert {(p.base, p.plus, p.minus) for p in by_moveto} == {(f"orientto-{c}-30", "moveto-cyan", f"moveto-{c}") for c in ("blue", "green", "yellow")}
+    u, terms = ar.synthesise("orientto-cyan-30", concepts)
+    assert len(terms) == 6
+    hand = np.mean([concepts[a] + concepts[b] - concepts[c] for a, b, c in expected | {(p.base, p.plus, p.minus) for p in by_moveto}], axis=0)
+    np.testing.assert_allclose(u, hand, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="carriers"):
+        ar.parallelograms("orientto-cyan-30", trained, carriers="colour")
+
+
+def test_synthesised_vectors_cover_the_untrained_cells():
+    for b, n_untrained in (("3", 5), ("4", 15)):
+        concepts = {lab: CONCEPTS[lab] for lab in _trained(b)}
+        vectors, tested, terms = ar.synthesised_vectors(concepts, b)
+        mask = trained_mask(b)
+        assert len(tested) == n_untrained and all(terms[lab] for lab in tested)
+        for lab in _trained(b):
+            assert np.array_equal(vectors[ALL_LABELS.index(lab)], concepts[lab])
+        assert np.isnan(vectors).any(axis=1).sum() == 36 - mask.sum() - n_untrained
+    assert np.array_equal(ar.compose(CONCEPTS, "moveto-blue", "orientto-green+0", "orientto-blue+0", 0.5),
+                          CONCEPTS["moveto-blue"] + 0.5 * (CONCEPTS["orientto-green+0"] - CONCEPTS["orientto-blue+0"]))
