@@ -807,3 +807,46 @@ def plot_trails(ax, trails, labels=None, colours=None, styles=None, start: bool 
     if labels is not None:
         ax.legend(fontsize=7, loc="lower right")
     return ax
+
+
+# ---------------------------------------------------------------------------------------------
+# Why second order (book/13): the sNNPB beside the first-order baselines (snnpb.baselines)
+
+MODEL_TITLES = {"snnpb": "sNNPB (second order)", "nnpb": "NNPB (first order)", "rnnpb": "RNNPB (first order, recurrent)"}
+
+
+def plot_model_tables(block, results_by_model: dict, chance: dict | None = None, setup: str = "hue-linear",
+                      margin: float = CHANCE_MARGIN, titles: dict | None = None):
+    """One mean table per model for a block, side by side (pale: not more than `margin` above
+    the still robot). results_by_model: {model: reproduction.load_results(model=...)}."""
+    titles = titles or MODEL_TITLES
+    fig, axes = plt.subplots(1, len(results_by_model), figsize=(5.2 * len(results_by_model), 4.6), layout="constrained")
+    for ax, (model, results) in zip(np.atleast_1d(axes), results_by_model.items()):
+        tables = seed_tables(results, block, setup)
+        title = f"{titles.get(model, model)}" + ("" if tables is None else f", {len(tables)} seeds (%)")
+        plot_mean_table(ax, block, setup, results, chance, margin, title=title)
+    fig.suptitle(f"Block {block}, {SETUP_TITLES[setup]}: success per cell, trained cells framed")
+    return fig
+
+
+def plot_group_intervals(ax, rows: list[dict], chance: float | None = None, title: str = ""):
+    """Mean success of a group of cells per model (bars), each network (dots, with its 95% Wilson
+    interval over scenes) and the 95% t-interval of the mean over networks (black bar).
+    rows: [{"label": str, "summary": intervals.GroupSummary}]."""
+    for x, row in enumerate(rows):
+        s = row["summary"]
+        ax.bar(x, 100 * s.mean, color="0.8", width=0.6)
+        if np.isfinite(s.seed_lo):
+            ax.errorbar(x, 100 * s.mean, yerr=[[100 * (s.mean - s.seed_lo)], [100 * (s.seed_hi - s.mean)]], color="k", capsize=6, lw=2)
+        offsets = np.linspace(-0.15, 0.15, len(s.per_network)) if len(s.per_network) > 1 else [0.0]
+        for dx, v, lo, hi in zip(offsets, s.per_network, s.scene_lo, s.scene_hi):
+            ax.errorbar(x + dx, 100 * v, yerr=[[100 * (v - lo)], [100 * (hi - v)]], fmt="o", color="tab:blue", ms=4, capsize=2, lw=1)
+    if chance is not None:
+        ax.axhline(100 * chance, color="0.4", ls=":", lw=1.2, label=f"robot that never moves ({100 * chance:.0f}%)")
+        ax.legend(fontsize=8, loc="upper right")
+    ax.set_xticks(range(len(rows)), [r["label"] for r in rows], fontsize=8)
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("success (%)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(axis="y", alpha=0.3)
+    return ax
