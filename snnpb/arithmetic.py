@@ -56,8 +56,10 @@ class Parallelogram:
     plus: str
     minus: str
 
-    def vector(self, concepts: dict) -> np.ndarray:
-        return np.asarray(concepts[self.base], float) + np.asarray(concepts[self.plus], float) - np.asarray(concepts[self.minus], float)
+    def vector(self, concepts: dict, step_scale: float = 1.0) -> np.ndarray:
+        """u(base) + step_scale * (u(plus) - u(minus)); step_scale 1 is the parallelogram."""
+        step = np.asarray(concepts[self.plus], float) - np.asarray(concepts[self.minus], float)
+        return np.asarray(concepts[self.base], float) + step_scale * step
 
     def __str__(self) -> str:
         return f"u({self.base}) + u({self.plus}) - u({self.minus})"
@@ -86,14 +88,15 @@ def parallelograms(target, trained, carriers: str = "any") -> list[Parallelogram
     return out
 
 
-def synthesise(target, concepts: dict, trained=None, carriers: str = "any"):
+def synthesise(target, concepts: dict, trained=None, carriers: str = "any", step_scale: float = 1.0):
     """(u, terms): the mean of every parallelogram for `target` over the trained concepts
     (`concepts`: label -> (N_PB,) vector; `trained`: labels allowed as corners, default all keys).
-    u is None when no parallelogram exists."""
+    u is None when no parallelogram exists. step_scale multiplies each colour step (1: the
+    parallelogram; book/14 uses 2 for moveto carriers, whose colour steps are half as long)."""
     terms = parallelograms(target, list(concepts) if trained is None else trained, carriers)
     if not terms:
         return None, []
-    return np.mean([p.vector(concepts) for p in terms], axis=0), terms
+    return np.mean([p.vector(concepts, step_scale) for p in terms], axis=0), terms
 
 
 def trained_concepts(checkpoint) -> tuple:
@@ -104,7 +107,7 @@ def trained_concepts(checkpoint) -> tuple:
     return net, {lab: u[k].numpy().astype(np.float64) for k, lab in enumerate(meta["interactions"])}, meta
 
 
-def synthesised_vectors(concepts: dict, block, carriers: str = "any"):
+def synthesised_vectors(concepts: dict, block, carriers: str = "any", step_scale: float = 1.0):
     """(vectors (36, N_PB) canonical order, tested labels, terms per label): every untrained
     interaction of the block with at least one parallelogram gets its synthesised vector;
     trained rows hold the trained vectors, the rest NaN."""
@@ -116,13 +119,18 @@ def synthesised_vectors(concepts: dict, block, carriers: str = "any"):
         if mask[it.row, it.column]:
             vectors[it.index] = concepts[it.label]
             continue
-        u, t = synthesise(it, concepts, carriers=carriers)
+        u, t = synthesise(it, concepts, carriers=carriers, step_scale=step_scale)
         if u is not None:
             vectors[it.index], terms[it.label] = u, t
     return vectors, list(terms), terms
 
 
-def arithmetic_test(checkpoint, scenes: int = 280, seed: int | None = None, carriers: str = "any", jobs: int = 1) -> dict:
+def _suffix(carriers: str, step_scale: float) -> str:
+    return ("" if carriers == "any" else f"-{carriers}") + ("" if step_scale == 1.0 else f"-x{step_scale:g}")
+
+
+def arithmetic_test(checkpoint, scenes: int = 280, seed: int | None = None, carriers: str = "any", jobs: int = 1,
+                    step_scale: float = 1.0) -> dict:
     """Imitation test (SPEC 10) of the untrained interactions of a network's block with
     synthesised concept vectors. Returns a JSON-ready dict (cells, terms, vectors)."""
     import torch
@@ -131,19 +139,19 @@ def arithmetic_test(checkpoint, scenes: int = 280, seed: int | None = None, carr
 
     net, concepts, meta = trained_concepts(checkpoint)
     seed = int(meta["seed"]) if seed is None else seed
-    vectors, tested, terms = synthesised_vectors(concepts, meta["block"], carriers)
+    vectors, tested, terms = synthesised_vectors(concepts, meta["block"], carriers, step_scale)
     table = imitation_test(network_policy_for(net, torch.as_tensor(np.nan_to_num(vectors), dtype=torch.float32)),
                            ImitationConfig(scenes=scenes), seed=seed, interactions=tested, jobs=jobs)
     return {
         "cells": {lab: {"success": round(table.cell(lab), 4), "terms": [str(p) for p in terms[lab]]} for lab in tested},
         "synthesised_vectors": {lab: [round(float(x), 6) for x in vectors[as_interaction(lab).index]] for lab in tested},
         "block": str(meta["block"]), "setup": meta["setup"], "model": meta.get("model", "snnpb"), "train_seed": int(meta["seed"]),
-        "seed": seed, "scenes": scenes, "carriers": carriers,
+        "seed": seed, "scenes": scenes, "carriers": carriers, "step_scale": step_scale,
     }
 
 
 def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2), folder=None, scenes: int = 280,
-                   carriers: str = "any", model: str = "snnpb", jobs: int = 2) -> list[str]:
+                   carriers: str = "any", model: str = "snnpb", jobs: int = 2, step_scale: float = 1.0) -> list[str]:
     """arithmetic_test for each shipped network; writes <folder>/arithmetic/<name>.json (atomic,
     skipped when present). Returns one line per network run."""
     from .imitation import save_json
@@ -156,25 +164,26 @@ def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2)
     for b in blocks:
         for k in seeds:
             name = network_name(b, setup, k, model)
-            path = out / f"{name}{'' if carriers == 'any' else '-' + carriers}.json"
+            path = out / f"{name}{_suffix(carriers, step_scale)}.json"
             if path.exists() or not (folder / f"{name}.pt").exists():
                 continue
             t0 = time.perf_counter()
-            payload = arithmetic_test(folder / f"{name}.pt", scenes=scenes, carriers=carriers, jobs=jobs)
+            payload = arithmetic_test(folder / f"{name}.pt", scenes=scenes, carriers=carriers, jobs=jobs, step_scale=step_scale)
             payload["network"] = name
-            payload["command"] = f"snnpb.arithmetic.run_arithmetic(blocks=({b!r},), seeds=({k},), carriers={carriers!r})"
+            payload["command"] = f"snnpb.arithmetic.run_arithmetic(blocks=({b!r},), seeds=({k},), carriers={carriers!r}, step_scale={step_scale!r})"
             save_json(path, payload)
             lines.append(f"{path.name}: {len(payload['cells'])} cells in {time.perf_counter() - t0:.0f} s")
     return lines
 
 
-def load_arithmetic(block, setup: str = "hue-linear", folder=None, carriers: str = "any", model: str = "snnpb", seeds=(0, 1, 2)) -> dict:
+def load_arithmetic(block, setup: str = "hue-linear", folder=None, carriers: str = "any", model: str = "snnpb", seeds=(0, 1, 2),
+                    step_scale: float = 1.0) -> dict:
     """{seed: (6, 6) success with synthesised vectors}, NaN where a cell was not tested."""
     from .reproduction import PRETRAINED, network_name
 
     out = {}
     for k in seeds:
-        path = Path(folder or PRETRAINED) / ARITHMETIC / f"{network_name(block, setup, k, model)}{'' if carriers == 'any' else '-' + carriers}.json"
+        path = Path(folder or PRETRAINED) / ARITHMETIC / f"{network_name(block, setup, k, model)}{_suffix(carriers, step_scale)}.json"
         if not path.exists():
             continue
         payload = json.loads(path.read_text())
@@ -184,6 +193,54 @@ def load_arithmetic(block, setup: str = "hue-linear", folder=None, carriers: str
             table[it.row, it.column] = cell["success"]
         out[k] = table
     return out
+
+
+def compare_with_recognition(block, carriers: str = "any", setup: str = "hue-linear", folder=None, seeds=(0, 1, 2),
+                             step_scale: float = 1.0) -> dict:
+    """The untrained cells a block's synthesis covers, three ways, per network: synthesised
+    vectors, recognised vectors (the shipped evaluation, same test scenes) and the still robot.
+    Returns {"mask": (6, 6), "synthesised"/"recognised": intervals.GroupSummary, "chance": float,
+    "paired": (mean, lo, hi) of synthesised minus recognised over networks}."""
+    from . import intervals
+    from .reproduction import PRETRAINED, chance_mean, load_chance, load_results, seed_tables
+
+    synth = load_arithmetic(block, setup, folder, carriers, seeds=seeds, step_scale=step_scale)
+    if not synth:
+        raise FileNotFoundError(f"no arithmetic results for Block {block} ({carriers}); run snnpb.arithmetic.run_arithmetic")
+    ks = sorted(synth)
+    s_tab = np.stack([synth[k] for k in ks])  # (n, 6, 6), NaN where not tested
+    r_all = load_results(folder or PRETRAINED, seeds=ks)[(str(block), setup)]
+    r_tab = np.stack([r_all[k] for k in ks])
+    mask = ~np.isnan(s_tab[0])
+    s_sum, r_sum = intervals.summarise_group(np.nan_to_num(s_tab), mask), intervals.summarise_group(r_tab, mask)
+    paired = intervals.t_interval(s_sum.per_network - r_sum.per_network)
+    floor = chance_mean(load_chance(folder or PRETRAINED, seeds=ks))
+    return {"mask": mask, "synthesised": s_sum, "recognised": r_sum, "chance": float(floor[mask].mean()),
+            "paired": tuple(float(x) for x in paired), "tables": s_tab, "recognised_tables": r_tab}
+
+
+def colour_step_agreement(concepts: dict, trained=None) -> dict:
+    """How parallel the colour steps are: for every pair of colours (sigma, tau) and every two
+    roles X, Y in which both colours are trained, the cosine between u(X-tau) - u(X-sigma) and
+    u(Y-tau) - u(Y-sigma). Returned per kind of role pair: 'orientto/orientto' (two offsets) and
+    'moveto/orientto', with the length ratio |step X| / |step Y| (X the moveto role where there is
+    one). A compositional space has cosines and ratios near 1 for both."""
+    have = set(concepts if trained is None else trained)
+    roles = sorted({_role(as_interaction(x)) for x in have}, key=lambda r: (r[0], -999 if r[1] is None else r[1]))
+    out = {"orientto/orientto": [], "moveto/orientto": []}
+    ratio = {"orientto/orientto": [], "moveto/orientto": []}
+    for i, sigma in enumerate(COLOURS):
+        for tau in COLOURS[i + 1 :]:
+            steps = {x: np.asarray(concepts[_label(x, tau)]) - np.asarray(concepts[_label(x, sigma)])
+                     for x in roles if _label(x, tau) in have and _label(x, sigma) in have}
+            keys = list(steps)
+            for a in range(len(keys)):
+                for b in range(a + 1, len(keys)):
+                    va, vb = steps[keys[a]], steps[keys[b]]
+                    kind = "orientto/orientto" if keys[a][0] == keys[b][0] == "orientto" else "moveto/orientto"
+                    out[kind].append(float(va @ vb / (np.linalg.norm(va) * np.linalg.norm(vb))))
+                    ratio[kind].append(float(np.linalg.norm(va) / np.linalg.norm(vb)))
+    return {k: (np.array(v), np.array(ratio[k])) for k, v in out.items()}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -144,3 +144,47 @@ def format_interval(mean, lo, hi, digits: int = 0) -> str:
     """'83 [71, 95]' in percent."""
     f = f"{{:.{digits}f}}"
     return f"{f.format(100 * mean)} [{f.format(100 * lo)}, {f.format(100 * hi)}]"
+
+
+def group_means(tables, mask) -> np.ndarray:
+    """(n_seeds,) each network's mean success over the cells where mask (6, 6) is True."""
+    t = np.asarray(tables, dtype=float)
+    return t[:, np.asarray(mask, bool)].mean(1)
+
+
+@dataclass
+class GroupSummary:
+    """A group of cells (e.g. Block 3's untrained moveto row) over the networks of one setup."""
+
+    per_network: np.ndarray  # (n_seeds,) mean success of the group in each network
+    mean: float  # mean over networks
+    seed_lo: float  # 95% t-interval of the mean over networks (seed-to-seed spread); NaN for one seed
+    seed_hi: float
+    scene_lo: np.ndarray  # (n_seeds,) 95% Wilson interval of each network (scenes of all cells pooled)
+    scene_hi: np.ndarray
+    cells: int  # cells in the group
+
+
+def summarise_group(tables, mask, scenes: int = SCENES, confidence: float = CONFIDENCE) -> GroupSummary:
+    """Mean success of a group of cells per network, with both kinds of interval (the t-interval
+    clipped to [0, 1], the range of a success fraction)."""
+    mask = np.asarray(mask, bool)
+    per = group_means(tables, mask)
+    mean, lo, hi = t_interval(per, confidence=confidence)
+    lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
+    n = int(mask.sum()) * scenes
+    s_lo, s_hi = wilson_interval(np.rint(per * n), n, confidence)
+    return GroupSummary(per, float(mean), float(lo), float(hi), s_lo, s_hi, int(mask.sum()))
+
+
+def compare_groups(a_tables, b_tables, mask, confidence: float = CONFIDENCE):
+    """(d, lo, hi, significant) for the difference of two setups' group means (cells where mask
+    is True): Welch over the networks' group means, or Newcombe with one network on a side."""
+    a, b = group_means(a_tables, mask), group_means(b_tables, mask)
+    if len(a) >= 2 and len(b) >= 2:
+        d, lo, hi = welch_difference(a, b, confidence=confidence)
+    else:
+        n = int(np.asarray(mask, bool).sum()) * SCENES
+        d, lo, hi = newcombe_difference(np.rint(a * n).sum(), len(a) * n, np.rint(b * n).sum(), len(b) * n, confidence)
+    d, lo, hi = float(d), float(lo), float(hi)
+    return d, lo, hi, bool(lo > 0 or hi < 0)

@@ -54,3 +54,25 @@ def test_synthesised_vectors_cover_the_untrained_cells():
         assert np.isnan(vectors).any(axis=1).sum() == 36 - mask.sum() - n_untrained
     assert np.array_equal(ar.compose(CONCEPTS, "moveto-blue", "orientto-green+0", "orientto-blue+0", 0.5),
                           CONCEPTS["moveto-blue"] + 0.5 * (CONCEPTS["orientto-green+0"] - CONCEPTS["orientto-blue+0"]))
+
+
+def test_additive_space_is_recovered_exactly():
+    """In a perfectly compositional space, u = role vector + colour vector, every parallelogram is
+    exact and every colour step is parallel and of equal length."""
+    from snnpb.interactions import as_interaction
+
+    roles = {r: RNG.normal(size=6) for r in [("moveto", None)] + [("orientto", o) for o in (-30, -18, 0, 18, 30)]}
+    colours = {c: RNG.normal(size=6) for c in ("blue", "cyan", "green", "yellow", "orange", "magenta")}
+    space = {lab: roles[(as_interaction(lab).kind, as_interaction(lab).offset_deg)] + colours[as_interaction(lab).colour] for lab in ALL_LABELS}
+    trained = {lab: space[lab] for lab in _trained("4")}
+    vectors, tested, _ = ar.synthesised_vectors(trained, "4")
+    for lab in tested:
+        np.testing.assert_allclose(vectors[ALL_LABELS.index(lab)], space[lab], atol=1e-12)
+    for cosines, ratios in ar.colour_step_agreement(trained).values():
+        assert len(cosines) and np.allclose(cosines, 1.0) and np.allclose(ratios, 1.0)
+
+
+def test_step_scale_multiplies_the_colour_step():
+    concepts = {lab: CONCEPTS[lab] for lab in _trained("3")}
+    u, _ = ar.synthesise("moveto-green", concepts, step_scale=2.0)
+    assert np.array_equal(u, concepts["moveto-blue"] + 2.0 * (concepts["orientto-green+0"] - concepts["orientto-blue+0"]))

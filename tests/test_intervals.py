@@ -67,3 +67,20 @@ def test_compare_marks_only_differences_beyond_the_noise():
     r = compare_to_reference(a, ref)
     assert r.significant[1, 1] and not r.significant[2, 2]
     assert format_interval(0.834, 0.71, 0.952) == "83 [71, 95]"
+
+
+def test_group_summary_and_comparison():
+    from snnpb.intervals import compare_groups, summarise_group
+
+    mask = np.zeros((6, 6), bool)
+    mask[0, 1:] = True
+    a = np.zeros((3, 6, 6))
+    a[:, 0, 1:] = np.array([0.9, 0.8, 1.0])[:, None]
+    b = np.zeros((3, 6, 6))
+    b[:, 0, 1:] = np.array([0.2, 0.5, 0.3])[:, None]
+    s = summarise_group(a, mask)
+    assert s.cells == 5 and s.per_network == pytest.approx([0.9, 0.8, 1.0]) and s.mean == pytest.approx(0.9)
+    assert s.seed_lo < 0.9 < s.seed_hi and (s.scene_lo < s.per_network).all()
+    d, lo, hi, sig = compare_groups(a, b, mask)
+    assert d == pytest.approx(0.9 - 1.0 / 3) and sig and lo > 0
+    assert not compare_groups(a, a[::-1], mask)[3]

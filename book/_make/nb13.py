@@ -1,0 +1,251 @@
+import pathlib, sys; sys.path.insert(0, str(pathlib.Path(__file__).parent)); BOOK = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(BOOK.parent))
+import numpy as np
+from blocknb import finish
+from snnpb import intervals
+from snnpb.baselines import BASELINE_ITERATIONS, BASELINE_RECOGNITION_ITERATIONS, MODELS
+from snnpb.interactions import trained_mask
+from snnpb.reproduction import PRETRAINED, RESTARTS, load_results, seed_tables
+
+# Numbers the prose quotes, read from the shipped files when the notebook is made (the cells
+# below recompute and assert them).
+R = {m: load_results(model=m) for m in MODELS}
+RS = {m: load_results(PRETRAINED / RESTARTS, model=m) for m in ("nnpb", "rnnpb")}
+M3 = np.zeros((6, 6), bool); M3[0, 1:] = True
+M4 = ~trained_mask("4"); M4[0] = False
+
+
+def g(res, b, mask):
+    t = seed_tables(res, b, "hue-linear")
+    return None if t is None else intervals.summarise_group(t, mask)
+
+
+def pct(s):
+    return "–" if s is None else f"{100 * s.mean:.0f}%"
+
+
+def nets(s):
+    return "–" if s is None else ", ".join(f"{100 * v:.0f}" for v in s.per_network)
+
+
+S = {(m, b): g(R[m], b, mask) for m in MODELS for b, mask in (("3", M3), ("4", M4))}
+SR = {(m, b): g(RS[m], b, mask) for m in RS for b, mask in (("3", M3), ("4", M4))}
+missing = [f"{m} Block {b}" for (m, b), s in S.items() if s is None or len(s.per_network) < 3]
+missing_r = [f"{m} Block {b}" for (m, b), s in SR.items() if s is None or len(s.per_network) < 3]
+
+cells = [
+("md", rf"""
+# 13. Why second order? The ablation the paper claims
+
+**What you will learn**
+- what two first-order networks with parametric biases, trained on exactly the same data with the same learning rule, do on the test of Blocks 3 and 4;
+- how to read a success cell with its noise: a 95% interval for the 280 scenes of one network and one for the spread between networks, and which differences are larger than both;
+- why recognition, the step that finds a concept vector from examples, is easy for the sNNPB and hard for a first-order net.
+
+## The claim
+
+{{cite:t}}`sugita2011` argue in their discussion that the second-order structure is what makes the concept vectors compositional: an ordinary network with parametric biases, or Tani's recurrent RNNPB, would not learn to recombine a type and a target it never saw together. They show no numbers for it. This chapter runs that comparison. The two baselines live in `snnpb/baselines.py`:
+
+- **NNPB** (first order): the concept vector u is one more *input* of the sem-net, next to the retina, so it only shifts the hidden layer's inputs; the readout VR → MO is one fixed weight matrix for every interaction. In the sNNPB, u instead sets the readout weights themselves (Eq. 9).
+- **RNNPB** (first order, recurrent): an Elman network. The hidden layer also sees its own previous state through a context layer; it is trained by backpropagation through time over each whole sequence. Tani's RNNPB also predicts the next sensory input; ours predicts only the wheel speeds, like the sNNPB.
+
+Layer sizes are the sNNPB's (H 20, VR 12, PB 6), the data are the shipped datasets of seeds 0-2, the learning rule is Algorithm 1 (Eq. 13-16, α = 2, η = 0.1), and recognition and imitation are the test of the block chapters. Two things differ and are stated where they matter. First, the iterations: the NNPB gets the paper's 30,000, the RNNPB {BASELINE_ITERATIONS['rnnpb']:,} (one BPTT iteration over all 2,520 Block 4 sequences costs about 25 times an sNNPB iteration). Second, recognition: for the sNNPB the error is a quadratic in u (chapter 2) and has one minimum. For the baselines it is not, so recognition runs the same momentum rule by backpropagation, {BASELINE_RECOGNITION_ITERATIONS['nnpb']:,} iterations (NNPB) and {BASELINE_RECOGNITION_ITERATIONS['rnnpb']:,} (RNNPB) from u = 0, and it can end in a poor local minimum.
+"""),
+("code", r"""
+import numpy as np
+import matplotlib.pyplot as plt
+
+from snnpb import intervals, plots
+from snnpb.baselines import BASELINE_ITERATIONS, BaselineConfig, MODELS
+from snnpb.interactions import trained_mask
+from snnpb.model import ModelConfig
+from snnpb.reproduction import PRETRAINED, RESTARTS, chance_mean, load_chance, load_results, seed_tables
+
+results = {m: load_results(model=m) for m in MODELS}  # seeds 0-2, hue + linear
+restarts = {m: load_results(PRETRAINED / RESTARTS, model=m) for m in ("nnpb", "rnnpb")}
+chance = load_chance()
+floor = chance_mean(chance)
+for m in MODELS:
+    print(f"{m:6s}", {b: sorted(results[m].get((b, "hue-linear"), {})) for b in ("3", "4")},
+          "restarts:", {b: sorted(restarts.get(m, {}).get((b, "hue-linear"), {})) for b in ("3", "4")} if m != "snnpb" else "-")
+n_weights = {"snnpb": sum(a * b for a, b in ModelConfig().weight_shapes.values()),
+             **{m: sum(a * b for a, b in BaselineConfig(m).weight_shapes.values()) for m in ("nnpb", "rnnpb")}}
+print("weights (biases included):", n_weights)
+"""),
+("md", rf"""
+The sNNPB has more weights (its pb-net makes 2 × 13 readout weights from 7 inputs); the NNPB has fewer and the RNNPB, with its 20 context inputs, about as many. {"Not every network has landed yet: " + ", ".join(missing) + " are missing or incomplete; the tables below use what is shipped." if missing else "All twelve baseline networks are shipped beside the sNNPB's."}
+
+## Block 3: moveto with colours never approached
+
+Block 3 trains moveto-blue and orientto+0 for every colour; the test asks for moveto with the five other colours. Same heatmaps as chapter 5, one per network type (pale cells: not more than 5 points above the robot that never moves).
+"""),
+("code", r"""
+fig = plots.plot_model_tables("3", results, chance)
+"""),
+("code", r"""
+untrained_moveto = np.zeros((6, 6), bool)
+untrained_moveto[0, 1:] = True  # Block 3's test of recombination: moveto, colours other than blue
+rows3 = [{"label": plots.MODEL_TITLES[m], "summary": intervals.summarise_group(seed_tables(results[m], "3", "hue-linear"), untrained_moveto)}
+         for m in MODELS if seed_tables(results[m], "3", "hue-linear") is not None]
+fig, ax = plt.subplots(figsize=(8, 3.6), layout="constrained")
+plots.plot_group_intervals(ax, rows3, chance=floor[untrained_moveto].mean(), title="Block 3: untrained moveto (5 colours), mean per network")
+for r in rows3:
+    s = r["summary"]
+    print(f"{r['label']:32s} mean {intervals.format_interval(s.mean, s.seed_lo, s.seed_hi)} over seeds; "
+          f"networks {[round(100 * v) for v in s.per_network]}")
+"""),
+("md", rf"""
+Bars are the mean over the three networks, with the 95% t-interval over networks (black). Dots are the single networks, each with the 95% Wilson interval of its 5 × 280 scenes. The scene intervals are a few points wide. The seed intervals are far wider, because networks of one kind differ from each other far more than one network differs from itself between two draws of scenes.
+
+The sNNPB recombines in most cells (mean {pct(S['snnpb', '3'])}; networks {nets(S['snnpb', '3'])}). The first-order networks do too, but less reliably: NNPB {pct(S['nnpb', '3'])} (networks {nets(S['nnpb', '3'])}), RNNPB {pct(S['rnnpb', '3'])} (networks {nets(S['rnnpb', '3'])}). So the claim is not that a first-order network *cannot* drive up to a colour it was never taught to approach: some of ours do in most scenes. The next cell asks whether the sNNPB's advantage is larger than the seed-to-seed noise.
+"""),
+("code", r"""
+def compare_to_snnpb(block, mask):
+    a = seed_tables(results["snnpb"], block, "hue-linear")
+    for m in ("nnpb", "rnnpb"):
+        b = seed_tables(results[m], block, "hue-linear")
+        if b is None:
+            print(f"{m}: no networks yet")
+            continue
+        d, lo, hi, sig = intervals.compare_groups(a, b, mask)
+        print(f"sNNPB - {m}: {intervals.format_interval(d, lo, hi)} points, "
+              f"{'larger than the noise' if sig else 'within the seed-to-seed noise'} (Welch, {len(a)} vs {len(b)} networks)")
+
+compare_to_snnpb("3", untrained_moveto)
+"""),
+("md", r"""
+## Block 4: every untrained orientto cell
+
+Block 4 trains 21 interactions (all six moveto and 15 orientto cells, SPEC 5). The 15 untrained orientto cells test whether offset and colour combine freely.
+"""),
+("code", r"""
+fig = plots.plot_model_tables("4", results, chance)
+"""),
+("code", r"""
+untrained_orient = ~trained_mask("4")
+untrained_orient[0] = False  # every moveto is trained in Block 4
+rows4 = [{"label": plots.MODEL_TITLES[m], "summary": intervals.summarise_group(seed_tables(results[m], "4", "hue-linear"), untrained_orient)}
+         for m in MODELS if seed_tables(results[m], "4", "hue-linear") is not None]
+fig, ax = plt.subplots(figsize=(8, 3.6), layout="constrained")
+plots.plot_group_intervals(ax, rows4, chance=floor[untrained_orient].mean(), title="Block 4: untrained orientto (15 cells), mean per network")
+for r in rows4:
+    s = r["summary"]
+    print(f"{r['label']:32s} mean {intervals.format_interval(s.mean, s.seed_lo, s.seed_hi)}; networks {[round(100 * v) for v in s.per_network]}")
+compare_to_snnpb("4", untrained_orient)
+"""),
+("md", rf"""
+In Block 4 the sNNPB reaches {pct(S['snnpb', '4'])} on the 15 untrained orientto cells (networks {nets(S['snnpb', '4'])}); the NNPB {pct(S['nnpb', '4'])} ({nets(S['nnpb', '4'])}) and the RNNPB {pct(S['rnnpb', '4'])} ({nets(S['rnnpb', '4'])}).
+
+## Is it the network or the recognition?
+
+A low cell can mean two things: the network cannot produce the behaviour for any u, or recognition did not find the u that produces it. For the sNNPB the second cannot happen (the error is a quadratic in u, with a single minimum, computed exactly alongside the iterations). For the baselines it can: in the Block 3 NNPB of seed 0, recognition of the *trained* moveto-blue from zero ends at an error of 0.26, while the trained vector of the same network gives 0.003 on the same examples.
+
+To separate the two, each baseline is also evaluated with recognition started from zero *and* from each of the network's trained concept vectors, keeping the start that ends lowest (`python -m snnpb reproduce --model nnpb rnnpb --recognition-restarts`, files in `snnpb/pretrained/restarts/`). This departs from the paper's recognition, which always starts from zero, and it gives the baselines the benefit of the doubt. {("Not yet shipped: " + ", ".join(missing_r) + ".") if missing_r else ""}
+"""),
+("code", r"""
+for block, mask, name in (("3", untrained_moveto, "untrained moveto"), ("4", untrained_orient, "untrained orientto")):
+    for m in ("nnpb", "rnnpb"):
+        plain, again = seed_tables(results[m], block, "hue-linear"), seed_tables(restarts[m], block, "hue-linear")
+        if plain is None or again is None:
+            print(f"Block {block} {m}: restarts not shipped yet")
+            continue
+        a, b = intervals.summarise_group(plain, mask), intervals.summarise_group(again, mask)
+        print(f"Block {block} {name:18s} {m:5s}: from zero {100 * a.mean:3.0f}% {[round(100 * v) for v in a.per_network]}, "
+              f"with restarts {100 * b.mean:3.0f}% {[round(100 * v) for v in b.per_network]}")
+"""),
+("md", rf"""
+With restarts the Block 3 NNPB reaches {pct(SR.get(('nnpb', '3')))} (networks {nets(SR.get(('nnpb', '3')))}) and the RNNPB {pct(SR.get(('rnnpb', '3')))} ({nets(SR.get(('rnnpb', '3')))}); in Block 4 {pct(SR.get(('nnpb', '4')))} and {pct(SR.get(('rnnpb', '4')))}. Part of the gap in the tables above is therefore recognition, not the network: a first-order net often *can* produce the untrained behaviour, but gradient descent from zero does not reliably find the vector that does. That is a real difference between the architectures, only not the one the paper names. The sNNPB's concept vector enters linearly (Eq. 8-9), so recognising a concept is a least-squares problem; a first-order net passes u through a squashing function, and recognition becomes a search.
+
+## Learning curves
+
+The same data and rule, one network of each kind on Block 4 (seed 0). The RNNPB stops at {BASELINE_ITERATIONS['rnnpb']:,} iterations.
+"""),
+("code", r"""
+from snnpb.checkpoint import load_checkpoint
+from snnpb.reproduction import network_name
+
+curves, final = {}, {}
+for m in MODELS:
+    path = PRETRAINED / f"{network_name('4', 'hue-linear', 0, m)}.pt"
+    if path.exists():
+        curve = load_checkpoint(path)[3]
+        curves[plots.MODEL_TITLES[m]] = [curve]
+        it, err = np.asarray(curve["iteration"]), np.asarray(curve["error"])
+        final[m] = (float(err[it == 3000][0]), float(err[-1]), int(it[-1]))
+fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
+plots.plot_learning_curves(ax, curves)
+for m, (e3, e, n) in final.items():
+    print(f"{m:6s}: error {e3:.4f} at iteration 3,000, {e:.4f} at {n:,}")
+"""),
+("md", r"""
+At iteration 3,000 the three errors are close; the RNNPB would keep improving with more iterations, so its numbers here are a lower bound on what the recurrent family can do.
+
+## Error bars against the paper: Block 4 with more seeds
+
+Chapter 6 compares our Block 4 (hue + linear) with Fig. 8 on three networks. Here the same setup has more networks, made by the same command (`python -m snnpb reproduce --blocks 4 --setups hue-linear --seeds 0 1 2 3 4 5 6 7 8 9`). The book's block chapters keep their three-seed tables; this is a result of its own. Each cell's difference from the paper gets a 95% interval that adds our seed-to-seed spread and the binomial noise of the paper's number (one network of 280 scenes assumed, since the paper does not say). Pale cells: the difference is within that noise.
+"""),
+("code", r"""
+from snnpb.paper import paper_table
+
+all_seeds = load_results(seeds=None)[("4", "hue-linear")]
+t10 = np.stack([all_seeds[k] for k in sorted(all_seeds)])  # (n_seeds, 6, 6)
+vs_paper = intervals.compare_to_reference(t10, paper_table("4", "hue-linear"))
+mask4 = trained_mask("4")
+fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), layout="constrained")
+plots.plot_success_table(axes[0], t10.mean(0), mask4, f"ours, mean of {len(t10)} seeds (%)")
+plots.plot_difference_table(axes[1], vs_paper.difference, mask4, "ours minus paper (points); pale: within the noise")
+plots.grey_out(axes[1], ~vs_paper.significant)
+m, lo, hi = intervals.t_interval(t10[:, ~mask4].mean(1))
+print(f"seeds {sorted(all_seeds)}; untrained cells: mean {intervals.format_interval(m, lo, hi)} over networks")
+print(f"cells different from the paper beyond the noise: {int(vs_paper.significant.sum())} of 36, "
+      f"{int((vs_paper.significant & (vs_paper.difference > 0)).sum())} of them above it")
+"""),
+("md", r"""
+With more networks the interval of the untrained mean narrows, and the cells where we differ from the paper beyond the noise are almost all cells where our networks do *better* than Fig. 8 (SPEC 12 asks for every untrained cell above 73%; chapter 6 discusses why our Block 4 is easier than the paper's). The weakest cells are the ones where single networks settle a few degrees off the asked bearing (chapter 6), which is why their seed intervals are the widest.
+"""),
+("code", r"""
+assert len(t10) >= 3 and lo > 0.8  # the Block 4 claim: untrained cells high, with the seed interval above 80%
+assert (vs_paper.significant & (vs_paper.difference < 0)).sum() <= 3  # hardly any cell significantly below the paper
+"""),
+("md", r"""
+## What holds and what does not
+"""),
+]
+
+
+def verdict():
+    lines = ["| | sNNPB | NNPB | RNNPB |", "|---|---|---|---|"]
+    for b, name in (("3", "Block 3, untrained moveto (5 cells)"), ("4", "Block 4, untrained orientto (15 cells)")):
+        lines.append(f"| {name}, recognition from zero | {pct(S['snnpb', b])} | {pct(S['nnpb', b])} | {pct(S['rnnpb', b])} |")
+        lines.append(f"| {name}, recognition with restarts | (same: exact) | {pct(SR.get(('nnpb', b)))} | {pct(SR.get(('rnnpb', b)))} |")
+    return "\n".join(lines)
+
+
+cells += [
+("md", verdict() + r"""
+
+Means over three networks each; the per-network numbers and intervals are above.
+
+- The paper's claim, read strictly ("first-order networks could not learn this compositionality"), does not hold here: first-order networks with parametric biases, trained on the same data, sometimes recombine type and target, and more often do once recognition is given several starting points.
+- What holds is weaker and still useful: with the paper's protocol (recognition from zero) the sNNPB is the more reliable learner, and its recognition is exact. In the first-order nets the concept vector passes through a squashing layer, recognition is a search, and it often fails.
+- Three networks per kind are few. Where the Welch interval above includes zero, the difference is not established; ten seeds (chapter 6's Block 4 now has ten sNNPB networks) would be needed to settle it.
+"""),
+("code", r"""
+s3 = {r["label"]: r["summary"] for r in rows3}
+sn = s3[plots.MODEL_TITLES["snnpb"]]
+assert sn.mean > 0.7 and len(sn.per_network) == 3  # the sNNPB recombines in Block 3
+assert all(s.mean > floor[untrained_moveto].mean() + 0.05 for s in s3.values())  # every kind is above the still robot
+assert max(v for s in s3.values() for v in s.scene_hi - s.scene_lo) < 0.07  # scene noise of a 5-cell group: a few points
+assert max(s.seed_hi - s.seed_lo for s in s3.values()) > 0.3  # the seed spread is far larger
+"""),
+("md", r"""
+## Summary
+
+- Two first-order baselines, trained like the sNNPB, test the paper's untested claim. They do recombine in some networks, so "cannot" is too strong.
+- Recognition makes the difference visible: the sNNPB's error is quadratic in the concept vector, a first-order net's is not. From zero, recognition often misses vectors that the network could use.
+- Every comparison carries two intervals: scene noise (small, a few points) and seed-to-seed spread (large). Only differences beyond the second are findings.
+
+Next: building concept vectors by arithmetic instead of recognition.
+"""),
+]
+finish(str(BOOK / "13_why_second_order.ipynb"), cells)
