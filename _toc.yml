@@ -26,6 +26,8 @@ parts:
   - caption: Exploring
     chapters:
       - file: book/12_pb_explorer
+      - file: book/13_why_second_order
+      - file: book/14_concept_arithmetic
   - caption: For the course
     chapters:
       - file: book/exercises
