@@ -269,3 +269,15 @@ def test_names_and_results_keep_the_snnpb_apart(tmp_path):
     assert load_results(tmp_path, seeds=None)[("3", "hue-linear")].keys() == {0, 7}
     with pytest.raises(ValueError, match="valid models"):
         bl.check_model("cnn")
+
+
+def test_cli_trains_a_baseline(tmp_path, capsys):
+    from snnpb.__main__ import main
+
+    out = tmp_path / "b1.pt"
+    assert main(["train", "--model", "rnnpb", "--block", "1", "--iterations", "2", "--out", str(out)]) == 0
+    net, u, meta, _ = load_checkpoint(out, model="rnnpb")
+    assert isinstance(net, bl.FirstOrderPB) and net.config.recurrent and meta["iterations"] == 2
+    assert meta["command"].startswith("python -m snnpb train --model rnnpb") and u.shape == (1, 6)
+    assert "rnnpb block 1" in capsys.readouterr().out
+    assert main(["train", "--model", "nnpb", "--optimiser", "adam", "--block", "1", "--iterations", "2", "--out", str(out)]) == 2

@@ -31,6 +31,43 @@ def nets(s):
 S = {(m, b): g(R[m], b, mask) for m in MODELS for b, mask in (("3", M3), ("4", M4))}
 SR = {(m, b): g(RS[m], b, mask) for m in RS for b, mask in (("3", M3), ("4", M4))}
 missing = [f"{m} Block {b}" for (m, b), s in S.items() if s is None or len(s.per_network) < 3]
+
+
+def curve_at(m, it=3000):
+    """(error at iteration `it`, final error, last iteration) of the Block 4 seed-0 network of a model."""
+    from snnpb.checkpoint import load_checkpoint
+    from snnpb.reproduction import network_name
+
+    path = PRETRAINED / f"{network_name('4', 'hue-linear', 0, m)}.pt"
+    if not path.exists():
+        return None
+    c = load_checkpoint(path)[3]
+    i, e = np.asarray(c["iteration"]), np.asarray(c["error"])
+    return float(e[i == it][0]), float(e[-1]), int(i[-1])
+
+
+CURVES = {m: curve_at(m) for m in MODELS}
+
+
+def curve_text():
+    have = {m: v for m, v in CURVES.items() if v is not None}
+    if "rnnpb" not in have:
+        return "The Block 4 RNNPB is not shipped yet; the figure shows the others."
+    at = ", ".join(f"{m} {v[0]:.4f}" for m, v in have.items())
+    fin = ", ".join(f"{m} {v[1]:.4f} at {v[2]:,}" for m, v in have.items())
+    return (f"At iteration 3,000 the errors are {at}; at the end {fin}. The RNNPB stops where the others still have "
+            "most of their training ahead, so its numbers here are a lower bound on what the recurrent family can do.")
+
+
+def restart_text():
+    pairs = [(m, b) for m in ("nnpb", "rnnpb") for b in ("3", "4") if SR.get((m, b)) is not None and S.get((m, b)) is not None]
+    if not pairs:
+        return "The restart evaluations are not shipped yet."
+    parts = [f"{m.upper()} Block {b}: {pct(S[m, b])} from zero, {pct(SR[m, b])} with restarts (networks {nets(SR[m, b])})" for m, b in pairs]
+    better = [SR[m, b].mean - S[m, b].mean for m, b in pairs]
+    verdict = ("Restarts raise the first-order nets" if np.mean(better) > 0.05 else
+               "Restarts change the first-order nets' results little")
+    return "; ".join(parts) + f". {verdict} (mean change {100 * np.mean(better):+.0f} points)."
 missing_r = [f"{m} Block {b}" for (m, b), s in SR.items() if s is None or len(s.per_network) < 3]
 
 cells = [
@@ -108,8 +145,9 @@ def compare_to_snnpb(block, mask):
             print(f"{m}: no networks yet")
             continue
         d, lo, hi, sig = intervals.compare_groups(a, b, mask)
+        method = "Welch over networks" if len(a) >= 2 and len(b) >= 2 else "Newcombe, scenes pooled: scene noise only"
         print(f"sNNPB - {m}: {intervals.format_interval(d, lo, hi)} points, "
-              f"{'larger than the noise' if sig else 'within the seed-to-seed noise'} (Welch, {len(a)} vs {len(b)} networks)")
+              f"{'larger than the noise' if sig else 'within the noise'} ({method}, {len(a)} vs {len(b)} networks)")
 
 compare_to_snnpb("3", untrained_moveto)
 """),
@@ -143,6 +181,22 @@ A low cell can mean two things: the network cannot produce the behaviour for any
 To separate the two, each baseline is also evaluated with recognition started from zero *and* from each of the network's trained concept vectors, keeping the start that ends lowest (`python -m snnpb reproduce --model nnpb rnnpb --recognition-restarts`, files in `snnpb/pretrained/restarts/`). This departs from the paper's recognition, which always starts from zero, and it gives the baselines the benefit of the doubt. {("Not yet shipped: " + ", ".join(missing_r) + ".") if missing_r else ""}
 """),
 ("code", r"""
+import json
+import torch
+from snnpb.checkpoint import load_checkpoint
+from snnpb.recognition import recognition_dataset
+
+nnpb0, u_trained, meta0, _ = load_checkpoint(PRETRAINED / "block3-nnpb-hue-linear-seed0.pt")
+recognised_error = json.loads((PRETRAINED / "block3-nnpb-hue-linear-seed0.json").read_text())["recognition_error"]["moveto-blue"]
+examples = recognition_dataset(seed=0)  # the 12 examples per interaction that recognition saw
+rows = examples.step_interaction() == 0  # moveto-blue is interaction 0
+with torch.no_grad():
+    mo = nnpb0.forward_samples(examples.vision("hue")[rows], u_trained[meta0["interactions"].index("moveto-blue")])
+trained_error = float(((mo - torch.as_tensor(examples.speeds[rows])) ** 2).sum(-1).mean())
+print(f"moveto-blue, Block 3 NNPB seed 0: error {recognised_error:.3f} with the recognised vector, {trained_error:.4f} with the trained one")
+assert recognised_error > 20 * trained_error
+"""),
+("code", r"""
 for block, mask, name in (("3", untrained_moveto, "untrained moveto"), ("4", untrained_orient, "untrained orientto")):
     for m in ("nnpb", "rnnpb"):
         plain, again = seed_tables(results[m], block, "hue-linear"), seed_tables(restarts[m], block, "hue-linear")
@@ -154,7 +208,7 @@ for block, mask, name in (("3", untrained_moveto, "untrained moveto"), ("4", unt
               f"with restarts {100 * b.mean:3.0f}% {[round(100 * v) for v in b.per_network]}")
 """),
 ("md", rf"""
-With restarts the Block 3 NNPB reaches {pct(SR.get(('nnpb', '3')))} (networks {nets(SR.get(('nnpb', '3')))}) and the RNNPB {pct(SR.get(('rnnpb', '3')))} ({nets(SR.get(('rnnpb', '3')))}); in Block 4 {pct(SR.get(('nnpb', '4')))} and {pct(SR.get(('rnnpb', '4')))}. Part of the gap in the tables above is therefore recognition, not the network: a first-order net often *can* produce the untrained behaviour, but gradient descent from zero does not reliably find the vector that does. That is a real difference between the architectures, only not the one the paper names. The sNNPB's concept vector enters linearly (Eq. 8-9), so recognising a concept is a least-squares problem; a first-order net passes u through a squashing function, and recognition becomes a search.
+{restart_text()} Where restarts help, part of the gap in the tables above is recognition, not the network: the first-order net *can* produce the untrained behaviour, but gradient descent from zero does not find the vector that does. That is a real difference between the architectures, only not the one the paper names. In the sNNPB the concept vector enters the output linearly (Eq. 8-9), so recognising a concept is a least-squares problem. A first-order net passes u through a squashing function, and recognition becomes a search.
 
 ## Learning curves
 
@@ -177,8 +231,7 @@ plots.plot_learning_curves(ax, curves)
 for m, (e3, e, n) in final.items():
     print(f"{m:6s}: error {e3:.4f} at iteration 3,000, {e:.4f} at {n:,}")
 """),
-("md", r"""
-At iteration 3,000 the three errors are close; the RNNPB would keep improving with more iterations, so its numbers here are a lower bound on what the recurrent family can do.
+("md", curve_text() + r"""
 
 ## Error bars against the paper: Block 4 with more seeds
 
@@ -221,15 +274,37 @@ def verdict():
     return "\n".join(lines)
 
 
+def verdict_bullets():
+    best = max(((v, m, b, k) for (m, b), g_ in S.items() if m != "snnpb" and g_ is not None for k, v in enumerate(g_.per_network)), default=None)
+    out = []
+    if best is not None and best[0] > 0.5:
+        v, m, b, k = best
+        out.append(f"- The paper's claim read strictly, that first-order networks *cannot* learn this compositionality, does not hold here. "
+                   f"Some first-order networks trained on the same data recombine type and target; the best, the {m.upper()} of seed {k} "
+                   f"in Block {b}, passes {100 * v:.0f}% of the untrained cells' scenes with recognition from zero.")
+    else:
+        out.append("- No first-order network here recombines type and target in most scenes: the paper's claim holds on these networks.")
+    sig = []
+    for b, mask in (("3", M3), ("4", M4)):
+        a_ = seed_tables(R["snnpb"], b, "hue-linear")
+        for m in ("nnpb", "rnnpb"):
+            t = seed_tables(R[m], b, "hue-linear")
+            if a_ is not None and t is not None and len(t) >= 2:
+                d, lo, hi, yes = intervals.compare_groups(a_, t, mask)
+                sig.append(f"Block {b} {m.upper()} {100 * d:+.0f} points ({'beyond' if yes else 'within'} the seed noise)")
+    beyond = [x for x in sig if "beyond" in x]
+    out.append("- sNNPB minus baseline, on the group means with recognition from zero: " + "; ".join(sig) + ". "
+               + ("Only " + ", ".join(b_.split(" (")[0] for b_ in beyond) + " exceed the seed noise." if beyond else
+                  "None of these exceeds the seed-to-seed noise of three networks per kind.")
+               + " What the sNNPB has for certain is an exact recognition (a quadratic in u).")
+    out.append("- " + restart_text())
+    out.append("- Three networks per kind are few: where a Welch interval includes zero, the difference is not established. "
+               "Ten networks per kind, as for the sNNPB's Block 4 above, would settle it.")
+    return "\n".join(out)
+
+
 cells += [
-("md", verdict() + r"""
-
-Means over three networks each; the per-network numbers and intervals are above.
-
-- The paper's claim, read strictly ("first-order networks could not learn this compositionality"), does not hold here: first-order networks with parametric biases, trained on the same data, sometimes recombine type and target, and more often do once recognition is given several starting points.
-- What holds is weaker and still useful: with the paper's protocol (recognition from zero) the sNNPB is the more reliable learner, and its recognition is exact. In the first-order nets the concept vector passes through a squashing layer, recognition is a search, and it often fails.
-- Three networks per kind are few. Where the Welch interval above includes zero, the difference is not established; ten seeds (chapter 6's Block 4 now has ten sNNPB networks) would be needed to settle it.
-"""),
+("md", verdict() + "\n\nMeans over the networks of each kind; the per-network numbers and intervals are above.\n\n" + verdict_bullets()),
 ("code", r"""
 s3 = {r["label"]: r["summary"] for r in rows3}
 sn = s3[plots.MODEL_TITLES["snnpb"]]
