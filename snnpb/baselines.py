@@ -46,9 +46,11 @@ BASELINE_WEIGHT_NAMES = ("w_h_in", "w_vr_h", "w_mo_vr")
 # 12 networks < ~60 core-minutes, one RNNPB <= ~6 min on one core). One NNPB iteration on the
 # blocked engine costs ~3 ms on Block 3 and ~10 ms on Block 4 (one core; up to ~45 ms when the
 # shared machine is busy), so the NNPB gets the paper's 30,000. One RNNPB iteration, a full BPTT
-# pass over every sequence (Block 4: 2,520 sequences of up to 126 steps), costs ~70 ms on a free
-# core (~150 ms busy): 3,000 iterations, a tenth of the paper's; book/13 sets its learning
-# curve beside the sNNPB's at the same iteration.
+# pass over every sequence (Block 4: 2,520 sequences of up to 126 steps), was measured at
+# 100-150 ms while the machine was busy, and 3,000 iterations (a tenth of the paper's) were
+# chosen against that figure. The shipped runs then took 81-86 s per Block 4 network (~28 ms per
+# iteration, recorded in each checkpoint's "seconds"): the budget would allow about 12,000.
+# book/13 sets the learning curve beside the sNNPB's at the same iteration.
 BASELINE_ITERATIONS = {"nnpb": 30_000, "rnnpb": 3_000}
 # The learning coefficient alpha (Eq. 14, 16) of the baselines: the sNNPB's alpha = 2 (error
 # averaged over samples) trains both smoothly on Block 4 (seed 0, first 1,500 / 300 iterations

@@ -33,6 +33,12 @@ SR = {(m, b): g(RS[m], b, mask) for m in RS for b, mask in (("3", M3), ("4", M4)
 missing = [f"{m} Block {b}" for (m, b), s in S.items() if s is None or len(s.per_network) < 3]
 
 
+def load_checkpoint_meta(path):
+    from snnpb.checkpoint import load_checkpoint
+
+    return load_checkpoint(path)[2]
+
+
 def curve_at(m, it=3000):
     """(error at iteration `it`, final error, last iteration) of the Block 4 seed-0 network of a model."""
     from snnpb.checkpoint import load_checkpoint
@@ -47,6 +53,12 @@ def curve_at(m, it=3000):
 
 
 CURVES = {m: curve_at(m) for m in MODELS}
+_rnn = [load_checkpoint_meta(PRETRAINED / f"block4-rnnpb-hue-linear-seed{k}.pt") for k in range(3)]
+_b4 = sorted(load_results(seeds=None)[("4", "hue-linear")])
+SEED_NOTE = ("" if len(_b4) >= 10 else f"This page was made with seeds {_b4[0]}-{_b4[-1]}; the rest of the ten were still training. "
+             "The command above is resumable and finishes them. ")
+RNN_SECONDS = float(np.mean([m_["seconds"] for m_ in _rnn]))
+RNN_MS = float(np.mean([m_["ms_per_iteration"] for m_ in _rnn]))
 
 
 def curve_text():
@@ -54,9 +66,21 @@ def curve_text():
     if "rnnpb" not in have:
         return "The Block 4 RNNPB is not shipped yet; the figure shows the others."
     at = ", ".join(f"{m} {v[0]:.4f}" for m, v in have.items())
-    fin = ", ".join(f"{m} {v[1]:.4f} at {v[2]:,}" for m, v in have.items())
-    return (f"At iteration 3,000 the errors are {at}; at the end {fin}. The RNNPB stops where the others still have "
-            "most of their training ahead, so its numbers here are a lower bound on what the recurrent family can do.")
+    fin = ", ".join(f"{m} {v[1]:.4f}" for m, v in have.items() if v[2] > 3000)
+    return (f"At iteration 3,000 the errors are {at}: the RNNPB has learned as fast as the others, per iteration. "
+            f"The others go on to 30,000 iterations and end at {fin}, about half their error at 3,000. The RNNPB stops "
+            "at 3,000, so its numbers here are a lower bound on what the recurrent family can do.")
+
+
+def moveto_text():
+    t = {m: seed_tables(R[m], "4", "hue-linear") for m in MODELS}
+    mv = {m: 100 * v[:, 0].mean() for m, v in t.items() if v is not None}
+    weak = [m for m, v in mv.items() if v < 60]
+    if not weak:
+        return ""
+    return (f"But look at the moveto rows: these six interactions are *trained* in Block 4, and the sNNPB passes {mv['snnpb']:.0f}% of their scenes, "
+            + " and ".join(f"the {m.upper()} only {mv[m]:.0f}%" for m in weak)
+            + ". A network that learned moveto and then fails it in the test points at the step between, recognition, which is the next section's subject.")
 
 
 def restart_text():
@@ -86,7 +110,7 @@ cells = [
 - **NNPB** (first order): the concept vector u is one more *input* of the sem-net, next to the retina, so it only shifts the hidden layer's inputs; the readout VR → MO is one fixed weight matrix for every interaction. In the sNNPB, u instead sets the readout weights themselves (Eq. 9).
 - **RNNPB** (first order, recurrent): an Elman network. The hidden layer also sees its own previous state through a context layer; it is trained by backpropagation through time over each whole sequence. Tani's RNNPB also predicts the next sensory input; ours predicts only the wheel speeds, like the sNNPB.
 
-Layer sizes are the sNNPB's (H 20, VR 12, PB 6), the data are the shipped datasets of seeds 0-2, the learning rule is Algorithm 1 (Eq. 13-16, α = 2, η = 0.1), and recognition and imitation are the test of the block chapters. Two things differ and are stated where they matter. First, the iterations: the NNPB gets the paper's 30,000, the RNNPB {BASELINE_ITERATIONS['rnnpb']:,} (one BPTT iteration over all 2,520 Block 4 sequences costs about 25 times an sNNPB iteration). Second, recognition: for the sNNPB the error is a quadratic in u (chapter 2) and has one minimum. For the baselines it is not, so recognition runs the same momentum rule by backpropagation, {BASELINE_RECOGNITION_ITERATIONS['nnpb']:,} iterations (NNPB) and {BASELINE_RECOGNITION_ITERATIONS['rnnpb']:,} (RNNPB) from u = 0, and it can end in a poor local minimum.
+Layer sizes are the sNNPB's (H 20, VR 12, PB 6), the data are the shipped datasets of seeds 0-2, the learning rule is Algorithm 1 (Eq. 13-16, α = 2, η = 0.1), and recognition and imitation are the test of the block chapters. Two things differ and are stated where they matter. First, the iterations: the NNPB gets the paper's 30,000, the RNNPB {BASELINE_ITERATIONS['rnnpb']:,}. That number was chosen from a timing taken while the shared machine was busy (100-150 ms per Block 4 iteration of backpropagation through time); the shipped runs then took {RNN_SECONDS:.0f} s per Block 4 network, about {RNN_MS:.0f} ms per iteration, so about four times as many iterations would have fit the budget of six minutes per network. Keep that in mind when reading the RNNPB's numbers. Second, recognition: for the sNNPB the error is a quadratic in u (chapter 2) and has one minimum. For the baselines it is not, so recognition runs the same momentum rule by backpropagation, {BASELINE_RECOGNITION_ITERATIONS['nnpb']:,} iterations (NNPB) and {BASELINE_RECOGNITION_ITERATIONS['rnnpb']:,} (RNNPB) from u = 0, and it can end in a poor local minimum.
 """),
 ("code", r"""
 import numpy as np
@@ -172,8 +196,16 @@ for r in rows4:
 compare_to_snnpb("4", untrained_orient)
 """),
 ("md", rf"""
-In Block 4 the sNNPB reaches {pct(S['snnpb', '4'])} on the 15 untrained orientto cells (networks {nets(S['snnpb', '4'])}); the NNPB {pct(S['nnpb', '4'])} ({nets(S['nnpb', '4'])}) and the RNNPB {pct(S['rnnpb', '4'])} ({nets(S['rnnpb', '4'])}).
+In Block 4 the sNNPB reaches {pct(S['snnpb', '4'])} on the 15 untrained orientto cells (networks {nets(S['snnpb', '4'])}); the NNPB {pct(S['nnpb', '4'])} ({nets(S['nnpb', '4'])}) and the RNNPB {pct(S['rnnpb', '4'])} ({nets(S['rnnpb', '4'])}). The NNPB recombines offsets and colours about as well as the sNNPB. {moveto_text()}
 
+"""),
+("code", r"""
+t4 = {m: seed_tables(results[m], "4", "hue-linear") for m in MODELS}
+d, lo, hi, beyond = intervals.compare_groups(t4["snnpb"], t4["nnpb"], untrained_orient)
+assert not beyond and intervals.group_means(t4["nnpb"], untrained_orient).mean() > 0.75  # the NNPB recombines too, within the noise of the sNNPB
+assert t4["snnpb"][:, 0].mean() > 0.95 and t4["nnpb"][:, 0].mean() < 0.6  # but fails its trained moveto cells
+"""),
+("md", rf"""
 ## Is it the network or the recognition?
 
 A low cell can mean two things: the network cannot produce the behaviour for any u, or recognition did not find the u that produces it. For the sNNPB the second cannot happen (the error is a quadratic in u, with a single minimum, computed exactly alongside the iterations). For the baselines it can: in the Block 3 NNPB of seed 0, recognition of the *trained* moveto-blue from zero ends at an error of 0.26, while the trained vector of the same network gives 0.003 on the same examples.
@@ -253,8 +285,8 @@ print(f"seeds {sorted(all_seeds)}; untrained cells: mean {intervals.format_inter
 print(f"cells different from the paper beyond the noise: {int(vs_paper.significant.sum())} of 36, "
       f"{int((vs_paper.significant & (vs_paper.difference > 0)).sum())} of them above it")
 """),
-("md", r"""
-With more networks the interval of the untrained mean narrows, and the cells where we differ from the paper beyond the noise are almost all cells where our networks do *better* than Fig. 8 (SPEC 12 asks for every untrained cell above 73%; chapter 6 discusses why our Block 4 is easier than the paper's). The weakest cells are the ones where single networks settle a few degrees off the asked bearing (chapter 6), which is why their seed intervals are the widest.
+("md", rf"""
+{SEED_NOTE}With more networks the interval of the untrained mean narrows to a few points. Where our cells differ from the paper's by more than the noise, ours are almost always the higher ones (the cell above counts them). SPEC 12 asks for every untrained cell above 73%.
 """),
 ("code", r"""
 assert len(t10) >= 3 and lo > 0.8  # the Block 4 claim: untrained cells high, with the seed interval above 80%
@@ -294,7 +326,7 @@ def verdict_bullets():
                 sig.append(f"Block {b} {m.upper()} {100 * d:+.0f} points ({'beyond' if yes else 'within'} the seed noise)")
     beyond = [x for x in sig if "beyond" in x]
     out.append("- sNNPB minus baseline, on the group means with recognition from zero: " + "; ".join(sig) + ". "
-               + ("Only " + ", ".join(b_.split(" (")[0] for b_ in beyond) + " exceed the seed noise." if beyond else
+               + ("Only " + " and ".join(b_.split(" (")[0] for b_ in beyond) + (" exceeds" if len(beyond) == 1 else " exceed") + " the seed noise." if beyond else
                   "None of these exceeds the seed-to-seed noise of three networks per kind.")
                + " What the sNNPB has for certain is an exact recognition (a quadratic in u).")
     out.append("- " + restart_text())
@@ -316,9 +348,10 @@ assert max(s.seed_hi - s.seed_lo for s in s3.values()) > 0.3  # the seed spread 
 ("md", r"""
 ## Summary
 
-- Two first-order baselines, trained like the sNNPB, test the paper's untested claim. They do recombine in some networks, so "cannot" is too strong.
-- Recognition makes the difference visible: the sNNPB's error is quadratic in the concept vector, a first-order net's is not. From zero, recognition often misses vectors that the network could use.
-- Every comparison carries two intervals: scene noise (small, a few points) and seed-to-seed spread (large). Only differences beyond the second are findings.
+- Two first-order baselines, trained like the sNNPB, test the paper's untested claim. In Block 4 the feed-forward NNPB recombines offsets and colours about as well as the sNNPB, and in Block 3 single first-order networks drive up to colours never approached. "Cannot" is too strong.
+- The clearest difference is recognition. The sNNPB's error is quadratic in the concept vector; a first-order net's is not, and from zero its recognition misses vectors the network can use, even for trained interactions. Started from the trained vectors as well, the first-order nets come much closer to the sNNPB.
+- The RNNPB had a tenth of the iterations; its results are a lower bound.
+- Every comparison carries two intervals: scene noise (small, a few points) and seed-to-seed spread (large). Only differences beyond the second are findings; with three networks per kind few of them are.
 
 Next: building concept vectors by arithmetic instead of recognition.
 """),
