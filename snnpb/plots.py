@@ -761,7 +761,7 @@ def plot_variant_findings(ax, rows: list[dict], block, metrics: list[str], paper
     ax.invert_yaxis()
     ax.axhspan(-0.5, 0.5, color="0.92", zorder=0)  # the shipped settings, first row
     ax.set_xlim(-3, 103)
-    ax.set_xlabel("success [%]: marker mean over seeds, bar min-max; dashed: paper")
+    ax.set_xlabel("success [%] (marker: mean over seeds; bar: min-max; dashed: paper)", fontsize=8)
     ax.set_title(title, fontsize=10)
     ax.grid(axis="x", alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
