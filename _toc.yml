@@ -21,13 +21,12 @@ parts:
       - file: book/09_concept_space
       - file: book/10_second_order_weights
       - file: book/11_braitenberg_codes
-  # Exploring: add the others when their notebooks exist, in this order:
-  #   book/12_pb_explorer, book/13_why_second_order, book/14_concept_arithmetic, book/15_what_it_takes
   - caption: Exploring
     chapters:
       - file: book/12_pb_explorer
       - file: book/13_why_second_order
       - file: book/14_concept_arithmetic
+      - file: book/15_what_it_takes
   - caption: For the course
     chapters:
       - file: book/exercises

@@ -123,6 +123,7 @@ Our networks transfer more broadly than the paper's with the linear motor codes,
 - One trained interaction, orientto-cyan+0, is imitated at 90-94% in every setup; the untrained moveto row stays low, since turning towards an object contains no driving up to it.
 - With a linear motor code the skill carries to every offset of cyan and, patchily, to other colours, much further than in Fig. 5. With the Gaussian code it reaches only the neighbouring colours at the same offset.
 - Read each cell against chance: a robot that never moves scores 5-13% on orientto, and a wrong policy can score less than that.
+- {doc}`Chapter 15 <15_what_it_takes>` varies the kit's free choices one at a time: recognition stopped after 30 iterations brings back the paper's decay along the offsets on these same networks.
 
 Next: the opposite experiment, a single moveto interaction.
 """),

@@ -101,6 +101,7 @@ Where we differ from Fig. 6 is, again, breadth. Our linear networks also carry m
 - A single moveto interaction teaches the network to turn: with a linear motor code, orientto-cyan+0 is imitated at about 80% without ever being shown.
 - The reverse transfer, from orientto to moveto, does not happen. This is the paper's asymmetry: the richer skill contains the poorer one.
 - The Gaussian motor code learns moveto-cyan just as well but does not split it into turning and driving, so no orientto transfer appears.
+- {doc}`Chapter 15 <15_what_it_takes>` looks for what narrows moveto's transfer to other colours to the paper's level: an angular-only retina or a smaller hidden layer does, and both break Block 3.
 
 Next: Block 3, where a type and a colour taught separately must be combined.
 """),

@@ -101,6 +101,7 @@ Two differences from Fig. 7 need saying. First, the mean row hides how individua
 - Trained on moveto with one colour and on orientto+0 with all six, a network with a linear motor code drives up to colours it has never approached: type and target are recombined.
 - A network gets most colours right and may get one or two wrong; the mean over three networks is at 66-99% (hue) and 63-99% (RGB).
 - With the Gaussian motor code the recombination fails, as in the paper; what remains is moveto-blue leaking to nearby hues.
+- {doc}`Chapter 15 <15_what_it_takes>` shows what recombination needs (the area retina, the clear-path corridor) and what makes it hold on every network (10 PB nodes, or objects allowed nearer the robot).
 
 Next: Block 4, with 21 trained interactions.
 """),
