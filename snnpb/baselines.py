@@ -26,7 +26,6 @@ momentum rule (Eq. 13-14), since the error is not quadratic in u here (it is for
 from __future__ import annotations
 
 import contextlib
-import math
 import time
 from dataclasses import asdict, dataclass
 
@@ -35,8 +34,8 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from .learning import BlockedGradients, PaperMomentum, TrainConfig, TrainingDiverged, TrainResult, error_scale, single_threaded_libraries
-from .model import SETUPS, check_setup, decode_motor, encode_motor, with_bias
+from .learning import BlockedGradients, PaperMomentum, TrainConfig, TrainResult, algorithm1_iterations, error_scale, single_threaded_libraries
+from .model import SETUPS, check_setup, decode_motor, encode_motor, register_weights, with_bias
 
 BASELINE_MODELS = ("nnpb", "rnnpb")
 MODELS = ("snnpb",) + BASELINE_MODELS  # every model `--model` accepts
@@ -188,13 +187,7 @@ class FirstOrderPB(nn.Module):
         super().__init__()
         self.config = config
         weights = init_baseline_weights(config, seed, dtype) if weights is None else weights
-        for name, shape in config.weight_shapes.items():
-            if name not in weights:
-                raise ValueError(f"missing weight {name!r}")
-            w = torch.as_tensor(weights[name])
-            if tuple(w.shape) != shape:
-                raise ValueError(f"weight {name!r} has shape {tuple(w.shape)}, {config.model} {config.setup!r} needs {shape}")
-            self.register_parameter(name, nn.Parameter(w.detach().clone().to(dtype)))
+        register_weights(self, config.weight_shapes, weights, dtype, f"{config.model} {config.setup!r}")
 
     @property
     def model(self) -> str:
@@ -488,27 +481,13 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
         e, gw, gu = baseline_error_and_gradients(net, w, torch.from_numpy(params[3]), data, scale)
         return e, [gw[k].numpy() for k in BASELINE_WEIGHT_NAMES] + [gu.numpy()]
 
-    rec_t, rec_e, e0 = [], [], None
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the RNNPB's BPTT on one core (issue 7 budget)
     t_start = time.perf_counter()
     bar = tqdm(total=cfg.iterations, disable=not cfg.progress, desc=f"Algorithm 1 ({config.model})", leave=False)
     try:
         with single_threaded_libraries() if blocked else contextlib.nullcontext():
-            for it in range(cfg.iterations + 1):
-                e, grads = gradients()
-                e0 = e if e0 is None else e0
-                if not math.isfinite(e) or e > cfg.explode_factor * max(e0, 1e-300):
-                    raise TrainingDiverged(f"{config.model} training diverged at iteration {it} of {cfg.iterations}: error E = {e!r} "
-                                           f"(initial {e0:.6g}); optimiser settings {cfg.optimiser_settings}: try a smaller alpha")
-                if it % cfg.record_every == 0 or it == cfg.iterations:
-                    rec_t.append(it)
-                    rec_e.append(e)
-                    bar.set_postfix(error=f"{e:.5g}", refresh=False)
-                if it == cfg.iterations:
-                    break
-                opt.step(grads)
-                bar.update(1)
+            rec_t, rec_e, e0 = algorithm1_iterations(gradients, opt, cfg, bar, what=f"{config.model} training")
     finally:
         bar.close()
         if blocked:

@@ -456,6 +456,31 @@ def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts)
     return vi, mo_target, concept_index.long(), n_concepts
 
 
+
+def algorithm1_iterations(gradients, opt, cfg: TrainConfig, bar, what: str = "training"):
+    """The loop of Algorithm 1: per iteration E and its gradients (`gradients()` -> (E, grads)),
+    the divergence check, the learning curve, one update of W and every u_i (`opt.step`). The last
+    pass only measures E(W^iterations). Returns (recorded iterations, recorded errors, initial E)."""
+    rec_t, rec_e, e0 = [], [], None
+    for it in range(cfg.iterations + 1):
+        e, grads = gradients()
+        if e0 is None:
+            e0 = e
+        if not math.isfinite(e) or e > cfg.explode_factor * max(e0, 1e-300):
+            raise TrainingDiverged(
+                f"{what} diverged at iteration {it} of {cfg.iterations}: error E = {e!r} "
+                f"(initial {e0:.6g}, limit {cfg.explode_factor:g} x initial); "
+                f"optimiser {cfg.optimiser} {cfg.optimiser_settings}: try smaller learning rates")
+        if it % cfg.record_every == 0 or it == cfg.iterations:
+            rec_t.append(it)
+            rec_e.append(e)
+            bar.set_postfix(error=f"{e:.5g}", refresh=False)
+        if it == cfg.iterations:
+            break
+        opt.step(grads)
+        bar.update(1)
+    return rec_t, rec_e, e0
+
 def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(),
           train_config: TrainConfig = TrainConfig(), n_concepts: int | None = None,
           labels: list[str] | None = None, metadata: dict | None = None) -> TrainResult:
@@ -507,29 +532,11 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
                                                      model_config.n_mo, scale)
             return e, [gw[k].numpy() for k in WEIGHT_NAMES] + [gu.numpy()]
 
-    rec_t, rec_e = [], []
-    e0 = None
     t_start = time.perf_counter()
     bar = tqdm(total=cfg.iterations, disable=not cfg.progress, desc=f"Algorithm 1 ({cfg.optimiser})", leave=False)
     try:
         with engine, single_threaded_libraries() if cfg.engine == "blocked" else contextlib.nullcontext():
-            for it in range(cfg.iterations + 1):  # the last pass only measures E(W^iterations)
-                e, grads = gradients()
-                if e0 is None:
-                    e0 = e
-                if not math.isfinite(e) or e > cfg.explode_factor * max(e0, 1e-300):
-                    raise TrainingDiverged(
-                        f"training diverged at iteration {it} of {cfg.iterations}: error E = {e!r} "
-                        f"(initial {e0:.6g}, limit {cfg.explode_factor:g} x initial); "
-                        f"optimiser {cfg.optimiser} {cfg.optimiser_settings}: try smaller learning rates")
-                if it % cfg.record_every == 0 or it == cfg.iterations:
-                    rec_t.append(it)
-                    rec_e.append(e)
-                    bar.set_postfix(error=f"{e:.5g}", refresh=False)
-                if it == cfg.iterations:
-                    break
-                opt.step(grads)
-                bar.update(1)
+            rec_t, rec_e, e0 = algorithm1_iterations(gradients, opt, cfg, bar)
     finally:
         bar.close()
     elapsed = time.perf_counter() - t_start

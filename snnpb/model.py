@@ -228,6 +228,18 @@ def initial_concept_vectors(n_concepts: int, config: ModelConfig, dtype: torch.d
     return torch.zeros(n_concepts, config.n_pb, dtype=dtype)
 
 
+def register_weights(module: nn.Module, shapes: dict, weights: dict, dtype: torch.dtype, what: str) -> None:
+    """Register every weight named in `shapes` as a parameter of `module` (a copy, in `dtype`);
+    ValueError for a missing weight or a wrong shape, naming `what` needs it."""
+    for name, shape in shapes.items():
+        if name not in weights:
+            raise ValueError(f"missing weight {name!r}")
+        w = torch.as_tensor(weights[name])
+        if tuple(w.shape) != shape:
+            raise ValueError(f"weight {name!r} has shape {tuple(w.shape)}, {what} needs {shape}")
+        module.register_parameter(name, nn.Parameter(w.detach().clone().to(dtype)))
+
+
 class SNNPB(nn.Module):
     """sem-net + pb-net, Eq. (7)-(9). Holds W only; concept vectors u_i are passed in.
 
@@ -240,13 +252,7 @@ class SNNPB(nn.Module):
         super().__init__()
         self.config = config
         weights = init_weights(config, seed, dtype) if weights is None else weights
-        for name, shape in config.weight_shapes.items():
-            if name not in weights:
-                raise ValueError(f"missing weight {name!r}")
-            w = torch.as_tensor(weights[name])
-            if tuple(w.shape) != shape:
-                raise ValueError(f"weight {name!r} has shape {tuple(w.shape)}, setup {config.setup!r} needs {shape}")
-            self.register_parameter(name, nn.Parameter(w.detach().clone().to(dtype)))
+        register_weights(self, config.weight_shapes, weights, dtype, f"setup {config.setup!r}")
 
     # the paper's sub-networks ------------------------------------------------------------------
     def sem_net(self, vi: torch.Tensor, return_hidden: bool = False):
