@@ -271,3 +271,17 @@ def write_summary(folder=PRETRAINED) -> Path:
     with atomic_open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
     return path
+
+
+def against_paper(results: dict, block, setup: str) -> dict | None:
+    """How many cells of our (block, setup) differ from the paper's table beyond the noise
+    (95%: our seed-to-seed spread plus the paper's scene noise, intervals.compare_to_reference).
+    {'seeds', 'higher', 'lower', 'within'}; None where the paper or we have no table."""
+    from .intervals import compare_to_reference
+
+    tables, paper = seed_tables(results, block, setup), paper_table(str(block), setup)
+    if tables is None or paper is None:
+        return None
+    vs = compare_to_reference(tables, paper)
+    higher, lower = int((vs.significant & (vs.difference > 0)).sum()), int((vs.significant & (vs.difference < 0)).sum())
+    return {"seeds": len(tables), "higher": higher, "lower": lower, "within": 36 - higher - lower}

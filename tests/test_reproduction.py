@@ -30,3 +30,16 @@ def test_reproduce_writes_skips_and_resumes(tmp_path):
     assert all(np.all((t >= 0) & (t <= 1)) for t in results["1", "hue-linear"].values())
     summary = (tmp_path / "SUMMARY.md").read_text()
     assert "Block 1, hue-linear" in summary and "/ 89" in summary, "the paper's trained cell stands beside ours"
+
+
+def test_against_paper_counts_cells_beyond_the_noise():
+    from snnpb.paper import paper_table
+    from snnpb.reproduction import against_paper
+
+    paper = paper_table("4", "hue-linear")
+    same = {("4", "hue-linear"): {k: paper + d for k, d in enumerate((-0.01, 0.0, 0.01))}}
+    assert against_paper(same, "4", "hue-linear") == {"seeds": 3, "higher": 0, "lower": 0, "within": 36}
+    far = {("4", "hue-linear"): {k: np.clip(paper + 0.3, 0, 1) + d for k, d in enumerate((-0.01, 0.0, 0.01))}}
+    out = against_paper(far, "4", "hue-linear")
+    assert out["lower"] == 0 and out["higher"] >= 30
+    assert against_paper(same, "4", "rgb-linear") is None  # the paper has no RGB table for Block 4

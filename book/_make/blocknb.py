@@ -37,6 +37,10 @@ def figure_cell(setup: str):
     return ("code", rf"""
 comparison = plots.plot_block_comparison(BLOCK, "{setup}", results, chance)
 spread = plots.plot_seed_spread(BLOCK, "{setup}", results)
+vs_paper = reproduction.against_paper(results, BLOCK, "{setup}")
+if vs_paper:
+    print(f"{setup}: against the paper, {{vs_paper['higher']}} cells higher and {{vs_paper['lower']}} lower beyond the noise, "
+          f"{{vs_paper['within']}} within it (95%, {{vs_paper['seeds']}} seeds)")
 """)
 
 

@@ -25,6 +25,8 @@ A cell of our table is drawn pale when its mean is not more than 5 points above 
 
 The second figure shows the three networks one by one and, last, the range between the best and the worst of them in each cell.
 
+A line under the figures counts the cells where our mean differs from the paper's by more than the noise: the 95% interval of each difference combines the spread between our three networks with the paper's own sampling noise (taken as 280 scenes, like ours). With three networks that interval is wide, so only large differences count; `snnpb.intervals` has the details, and chapter 13 uses the same intervals.
+
 ## Hue + linear
 """),
 figure_cell("hue-linear"),
