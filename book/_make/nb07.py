@@ -87,7 +87,7 @@ _ = plots.plot_block_summary(ax, rows)
 Three patterns run through the table.
 
 - **The more of the grid is trained, the more transfers**, in every setup: the untrained cells go from 7-33% on average in Block 1 to about 90% in Block 4.
-- **In Blocks 1-3, hue + linear transfers most, RGB + linear less, hue + Gaussian least.** The paper has the same order where it shows all three (Block 1; in Block 2 its RGB networks are slightly ahead of its hue networks). The Gaussian code's deficit is largest exactly where a skill must cross from one interaction type to the other (Blocks 2 and 3), which is the paper's point about it. In Block 4 the deficit disappears.
+- **In Blocks 1-3, hue + linear transfers most, RGB + linear less, hue + Gaussian least** (which of these differences are larger than the noise: below). The paper has the same order where it shows all three (Block 1; in Block 2 its RGB networks are slightly ahead of its hue networks). The Gaussian code's deficit is largest exactly where a skill must cross from one interaction type to the other (Blocks 2 and 3), which is the paper's point about it. In Block 4 the deficit disappears.
 - **With few trained cells our linear networks transfer more than the paper's**, 1.5 to 3.5 times as much on average (Blocks 1 and 2). From Block 3 on the numbers agree: Block 3 hue + linear 63% against 65%, Block 4 hue + Gaussian 89% against 90%. Our Block 4 hue + linear, at 90%, is above the paper's 80%.
 
 The share of untrained cells above chance makes the same point from below. With the Gaussian code only a quarter to a third of the cells of Blocks 1 and 2 beat a robot that never moves; from Block 3 on, every cell of every setup does.
@@ -102,6 +102,33 @@ paper = {(r["block"], r["setup"]): r["paper_untrained"] for r in rows}
 assert all(u[b, s] > paper[b, s] + 0.05 for b in "12" for s in ("hue-linear", "rgb-linear"))  # broader than the paper
 assert abs(u["3", "hue-linear"] - paper["3", "hue-linear"]) < 0.05 and abs(u["4", "hue-gaussian"] - paper["4", "hue-gaussian"]) < 0.05
 assert all(r["above_chance"] == 1.0 for r in rows if r["block"] in "34")
+"""),
+("md", r"""
+## Which differences between setups are larger than the noise
+
+Three networks per setup are few. For each block, the cell below compares the mean over the untrained cells between two setups, network by network: the difference with its 95% interval (Welch, over the three networks of each setup, so it contains both the seed-to-seed spread and each network's scene noise; `snnpb.intervals.compare_groups`).
+"""),
+("code", r"""
+from snnpb import intervals
+from snnpb.interactions import trained_mask
+from snnpb.reproduction import seed_tables
+
+pairs = [("hue-linear", "rgb-linear"), ("hue-linear", "hue-gaussian"), ("rgb-linear", "hue-gaussian")]
+beyond = {}
+for block in "1234":
+    for a, b in pairs:
+        d, lo, hi, sig = intervals.compare_groups(seed_tables(results, block, a), seed_tables(results, block, b), ~trained_mask(block))
+        beyond[block, a, b] = sig
+        print(f"Block {block}: {a} - {b}: {intervals.format_interval(d, lo, hi)} points, {'beyond the noise' if sig else 'within the noise'}")
+"""),
+("md", r"""
+The ordering is firm where the networks agree with each other: the Gaussian code transfers less than either linear code in Blocks 1 and 2, and less than RGB in Block 3, beyond the noise. Hue ahead of RGB is beyond the noise only in Block 2. In Block 3 the hue networks swing so much between seeds (one of them fails a colour almost completely, chapter 5) that neither of their differences is established, and in Block 4 the three setups are the same within ±6 points.
+"""),
+("code", r"""
+assert all(beyond[b, "hue-linear", "hue-gaussian"] and beyond[b, "rgb-linear", "hue-gaussian"] for b in "12")
+assert beyond["3", "rgb-linear", "hue-gaussian"] and beyond["2", "hue-linear", "rgb-linear"]
+assert not beyond["1", "hue-linear", "rgb-linear"] and not any(beyond["3", "hue-linear", b] for b in ("rgb-linear", "hue-gaussian"))
+assert not any(beyond["4", a, b] for a, b in pairs)
 """),
 ("md", r"""
 ## Summary
