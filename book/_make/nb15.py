@@ -56,7 +56,7 @@ for ax, (block, metrics, title) in zip(axes, panels):
 ("md", r"""
 ## Block 1: the decay along the offsets comes with recognition stopped early
 
-The same shipped networks, recognised differently, give two different Block 1 tables. With the shipped recognition, 10,000 iterations of the momentum rule, which reach the best concept vector the frozen network allows (chapter 2), the cyan column stays high at every offset. Stop recognition after 30 iterations and the paper's pattern appears: the further the offset from the trained 0°, the lower the success, while the trained cell stays as it was. After 100 iterations most of the decay has gone again.
+The same shipped networks, recognised differently, give two different Block 1 tables. With the shipped recognition, 10,000 iterations of the momentum rule, which reach the best concept vector the frozen network allows (chapter 2), the cyan column stays high at every offset. Stop recognition after 30 iterations and the paper's pattern appears: the further the offset from the trained 0°, the lower the success, while the trained cell stays as it was. It is not the paper's table in every row, though: the moveto row rises to 10-41%, where the paper and the converged recognition have almost nothing, since a half-fitted concept vector can still drive the robot forward. After 100 iterations most of the decay has gone again.
 
 Why: recognition starts from u = 0 and, with one trained concept, the network's behaviour changes smoothly as u moves away from it. Thirty steps cover only part of the way to the best vector; for a nearby offset that part is enough, for a far one it is not. A decay with distance is then a statement about how far recognition went, not about what the network can do: for every offset of cyan there is a concept vector the trained network carries out, and a converged recognition finds it. The paper does not say how long its recognition ran.
 
@@ -82,6 +82,9 @@ shipped_30, early_18, early_30 = finding("shipped", "1", "cyan +-30"), finding("
 assert early_30 < 0.5 * shipped_30 and early_30 < early_18 - 20  # early-stopped recognition: the decay returns
 assert finding("recognition-30", "1", "trained") > 80  # ... and the trained cell keeps its success
 assert finding("recognition-100", "1", "cyan +-30") > 60  # 100 iterations: mostly gone again
+early_moveto, shipped_moveto = (100 * sensitivity.variant_mean(n, "1")[0] for n in ("recognition-30", "shipped"))
+print(f"moveto row: shipped {shipped_moveto.min():.0f}-{shipped_moveto.max():.0f}%, recognition stopped at 30 {early_moveto.min():.0f}-{early_moveto.max():.0f}%")
+assert early_moveto.min() >= 10 and shipped_moveto.max() < 10  # ... but early recognition lifts the moveto row
 assert finding("area-ahead", "1", "cyan +-30") < 40
 flat = [r["variant"] for r in rows if r["block1"] and r["block1"]["diverged"] < r["block1"]["seeds"] and r["block1"]["cyan +-30"][0] > 60]
 print("variants that keep cyan +-30 above 60%:", ", ".join(flat))
