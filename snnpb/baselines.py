@@ -45,12 +45,12 @@ BASELINE_WEIGHT_NAMES = ("w_h_in", "w_vr_h", "w_mo_vr")
 # 12 networks < ~60 core-minutes, one RNNPB <= ~6 min on one core). One NNPB iteration on the
 # blocked engine costs ~3 ms on Block 3 and ~10 ms on Block 4 (one core; up to ~45 ms when the
 # shared machine is busy), so the NNPB gets the paper's 30,000. One RNNPB iteration, a full BPTT
-# pass over every sequence (Block 4: 2,520 sequences of up to 126 steps), was measured at
-# 100-150 ms while the machine was busy, and 3,000 iterations (a tenth of the paper's) were
-# chosen against that figure. The shipped runs then took 81-86 s per Block 4 network (~28 ms per
-# iteration, recorded in each checkpoint's "seconds"): the budget would allow about 12,000.
+# pass over every sequence (Block 4: 2,520 sequences of up to 126 steps), was first measured at
+# 100-150 ms while the machine was busy, and a first set of networks got 3,000 iterations; they
+# then took only ~28 ms per iteration, so the shipped RNNPBs were retrained with 12,000, what the
+# budget allows (~90 s per Block 3 and ~6 min per Block 4 network, each checkpoint's "seconds").
 # book/13 sets the learning curve beside the sNNPB's at the same iteration.
-BASELINE_ITERATIONS = {"nnpb": 30_000, "rnnpb": 3_000}
+BASELINE_ITERATIONS = {"nnpb": 30_000, "rnnpb": 12_000}
 # The learning coefficient alpha (Eq. 14, 16) of the baselines: the sNNPB's alpha = 2 (error
 # averaged over samples) trains both smoothly on Block 4 (seed 0, first 1,500 / 300 iterations
 # measured); eta stays 0.1.
@@ -526,8 +526,8 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
 _ITERATIONS_NOTE = {
     "nnpb": "30,000 iterations, as the paper and the sNNPB (the blocked engine: ~3 ms per Block 3 and ~10 ms per "
             "Block 4 iteration on one core)",
-    "rnnpb": "3,000 iterations (the paper: 30,000): one BPTT iteration over every sequence costs ~70 ms on a free core "
-             "(~150 ms shared), so a Block 4 network trains in ~4-8 minutes, the budget of issue 7",
+    "rnnpb": "12,000 iterations (the paper: 30,000): one BPTT iteration over every sequence costs ~30 ms on a free core, "
+             "so a Block 4 network trains in about 6 minutes, the budget of issue 7",
 }
 
 

@@ -66,10 +66,10 @@ def curve_text():
     if "rnnpb" not in have:
         return "The Block 4 RNNPB is not shipped yet; the figure shows the others."
     at = ", ".join(f"{m} {v[0]:.4f}" for m, v in have.items())
-    fin = ", ".join(f"{m} {v[1]:.4f}" for m, v in have.items() if v[2] > 3000)
-    return (f"At iteration 3,000 the errors are {at}: the RNNPB has learned as fast as the others, per iteration. "
-            f"The others go on to 30,000 iterations and end at {fin}, about half their error at 3,000. The RNNPB stops "
-            "at 3,000, so its numbers here are a lower bound on what the recurrent family can do.")
+    fin = ", ".join(f"{m} {v[1]:.4f} (iteration {v[2]:,})" for m, v in have.items())
+    return (f"At iteration 3,000 the errors are {at}. At the end of training they are {fin}. The RNNPB stops "
+            f"at {BASELINE_ITERATIONS['rnnpb']:,} of the paper's 30,000 iterations, so its numbers here are a lower bound on what "
+            "the recurrent family can do.")
 
 
 def moveto_text():
@@ -110,7 +110,7 @@ cells = [
 - **NNPB** (first order): the concept vector u is one more *input* of the sem-net, next to the retina, so it only shifts the hidden layer's inputs; the readout VR → MO is one fixed weight matrix for every interaction. In the sNNPB, u instead sets the readout weights themselves (Eq. 9).
 - **RNNPB** (first order, recurrent): an Elman network. The hidden layer also sees its own previous state through a context layer; it is trained by backpropagation through time over each whole sequence. Tani's RNNPB also predicts the next sensory input; ours predicts only the wheel speeds, like the sNNPB.
 
-Layer sizes are the sNNPB's (H 20, VR 12, PB 6), the data are the shipped datasets of seeds 0-2, the learning rule is Algorithm 1 (Eq. 13-16, α = 2, η = 0.1), and recognition and imitation are the test of the block chapters. Two things differ and are stated where they matter. First, the iterations: the NNPB gets the paper's 30,000, the RNNPB {BASELINE_ITERATIONS['rnnpb']:,}. That number was chosen from a timing taken while the shared machine was busy (100-150 ms per Block 4 iteration of backpropagation through time); the shipped runs then took {RNN_SECONDS:.0f} s per Block 4 network, about {RNN_MS:.0f} ms per iteration, so about four times as many iterations would have fit the budget of six minutes per network. Keep that in mind when reading the RNNPB's numbers. Second, recognition: for the sNNPB the error is a quadratic in u (chapter 2) and has one minimum. For the baselines it is not, so recognition runs the same momentum rule by backpropagation, {BASELINE_RECOGNITION_ITERATIONS['nnpb']:,} iterations (NNPB) and {BASELINE_RECOGNITION_ITERATIONS['rnnpb']:,} (RNNPB) from u = 0, and it can end in a poor local minimum.
+Layer sizes are the sNNPB's (H 20, VR 12, PB 6), the data are the shipped datasets of seeds 0-2, the learning rule is Algorithm 1 (Eq. 13-16, α = 2, η = 0.1), and recognition and imitation are the test of the block chapters. Two things differ and are stated where they matter. First, the iterations: the NNPB gets the paper's 30,000, the RNNPB {BASELINE_ITERATIONS['rnnpb']:,}. Backpropagation through time over every sequence is costly: the shipped Block 4 RNNPBs took {RNN_SECONDS:.0f} s each, about {RNN_MS:.0f} ms per iteration, and {BASELINE_ITERATIONS['rnnpb']:,} iterations is what the budget of about six minutes per network allows. (A first set, trained for 3,000 iterations and no longer shipped, did no better: untrained Block 3 moveto 27% against 22% now.) Keep that in mind when reading the RNNPB's numbers. Second, recognition: for the sNNPB the error is a quadratic in u (chapter 2) and has one minimum. For the baselines it is not, so recognition runs the same momentum rule by backpropagation, {BASELINE_RECOGNITION_ITERATIONS['nnpb']:,} iterations (NNPB) and {BASELINE_RECOGNITION_ITERATIONS['rnnpb']:,} (RNNPB) from u = 0, and it can end in a poor local minimum.
 """),
 ("code", r"""
 import numpy as np
@@ -350,7 +350,7 @@ assert max(s.seed_hi - s.seed_lo for s in s3.values()) > 0.3  # the seed spread 
 
 - Two first-order baselines, trained like the sNNPB, test the paper's untested claim. In Block 4 the feed-forward NNPB recombines offsets and colours about as well as the sNNPB, and in Block 3 single first-order networks drive up to colours never approached. "Cannot" is too strong.
 - The clearest difference is recognition. The sNNPB's error is quadratic in the concept vector; a first-order net's is not, and from zero its recognition misses vectors the network can use, even for trained interactions. Started from the trained vectors as well, the first-order nets come much closer to the sNNPB.
-- The RNNPB had a tenth of the iterations; its results are a lower bound.
+- The RNNPB had 12,000 of the paper's 30,000 iterations (the cost of backpropagation through time); its results are a lower bound.
 - Every comparison carries two intervals: scene noise (small, a few points) and seed-to-seed spread (large). Only differences beyond the second are findings; with three networks per kind few of them are.
 
 Next: building concept vectors by arithmetic instead of recognition.
