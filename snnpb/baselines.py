@@ -35,7 +35,7 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from .learning import BlockedGradients, PaperMomentum, TrainConfig, TrainResult, algorithm1_iterations, error_scale, single_threaded_libraries
-from .model import SETUPS, check_setup, decode_motor, encode_motor, register_weights, with_bias
+from .model import SETUPS, SetupSizes, check_setup, decode_motor, encode_motor, register_weights, with_bias
 
 BASELINE_MODELS = ("nnpb", "rnnpb")
 MODELS = ("snnpb",) + BASELINE_MODELS  # every model `--model` accepts
@@ -67,7 +67,7 @@ def check_model(model: str) -> str:
 
 
 @dataclass(frozen=True)
-class BaselineConfig:
+class BaselineConfig(SetupSizes):
     """Layer sizes of a first-order baseline; the sNNPB's sizes where they apply (SPEC 7)."""
 
     model: str = "nnpb"  # 'nnpb' (first order, feed-forward) or 'rnnpb' (Elman, BPTT)
@@ -82,26 +82,11 @@ class BaselineConfig:
     def __post_init__(self):
         if self.model not in BASELINE_MODELS:
             raise ValueError(f"unknown baseline model {self.model!r}; valid: {', '.join(BASELINE_MODELS)}")
-        check_setup(self.setup)
-        _, n_vi, _, n_mo = SETUPS[self.setup]
-        for name, want in (("n_vi", n_vi), ("n_mo", n_mo)):
-            got = getattr(self, name)
-            if got is None:
-                object.__setattr__(self, name, want)
-            elif got != want:
-                raise ValueError(f"setup {self.setup!r} has {name} = {want}, not {got}")
+        self._resolve_setup_sizes()
 
     @property
     def recurrent(self) -> bool:
         return self.model == "rnnpb"
-
-    @property
-    def motor_code(self) -> str:
-        return SETUPS[self.setup][2]
-
-    @property
-    def visual_code(self) -> str:
-        return SETUPS[self.setup][0]
 
     @property
     def n_in(self) -> int:
@@ -342,14 +327,8 @@ class FirstOrderBlocked(BlockedGradients):
         self.sc_t_blocks[...] = w_mo_vr[:, 1:].T
         w_vr_h_t = np.ascontiguousarray(w_vr_h[:, 1:].T)
         args = (w_h_in, w_vr_h, w_vr_h_t)
-        with np.errstate(all="ignore"):
-            if self._pool is None:
-                self._workers[0].run(*args)
-            else:
-                futures = [self._pool.submit(w.run, *args) for w in self._workers[1:]]
-                self._workers[0].run(*args)
-                for f in futures:
-                    f.result()
+        with np.errstate(all="ignore"):  # overflow shows up as a non-finite E, checked by the caller
+            self._run_workers(args)
             two_s = 2.0 * scale
             g_h_in = two_s * self.g_h_vi.sum(0)  # (N_H, 1+N_VI+N_PB)
             g_vr_h = two_s * self.g_vr_h.sum(0)  # (N_VR, 1+N_H)

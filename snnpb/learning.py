@@ -304,6 +304,17 @@ class BlockedGradients:
     def __exit__(self, *exc):
         self.close()
 
+    def _run_workers(self, args):
+        """Every worker's forward and backward pass over its blocks: the first in this thread, the
+        others in the pool."""
+        if self._pool is None:
+            self._workers[0].run(*args)
+            return
+        futures = [self._pool.submit(w.run, *args) for w in self._workers[1:]]
+        self._workers[0].run(*args)
+        for f in futures:
+            f.result()
+
     def error_and_gradients(self, w_h_vi, w_vr_h, w_sc_pb, u, scale: float):
         """E * scale and its gradients (dE/dw_h_vi, dE/dw_vr_h, dE/dw_sc_pb, dE/dU), numpy arrays."""
         cfg = self.config
@@ -314,13 +325,7 @@ class BlockedGradients:
         w_vr_h_t = np.ascontiguousarray(w_vr_h[:, 1:].T)  # (N_H, N_VR), bias column dropped
         args = (w_h_vi, w_vr_h, w_vr_h_t)
         with np.errstate(all="ignore"):  # overflow shows up as a non-finite E, checked by the caller
-            if self._pool is None:
-                self._workers[0].run(*args)
-            else:
-                futures = [self._pool.submit(w.run, *args) for w in self._workers[1:]]
-                self._workers[0].run(*args)
-                for f in futures:
-                    f.result()
+            self._run_workers(args)
             two_s = 2.0 * scale  # d(scale * r^2)/dr = 2 scale r: applied once to the block sums
             g_h_vi = two_s * self.g_h_vi.sum(0)  # (N_H, 1+N_VI)
             g_vr_h = two_s * self.g_vr_h.sum(0)  # (N_VR, 1+N_H)

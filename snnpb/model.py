@@ -47,25 +47,18 @@ def check_setup(setup: str) -> str:
     return setup
 
 
-@dataclass(frozen=True)
-class ModelConfig:
-    """Layer sizes of the sNNPB (Fig. 3). Sizes the paper's text does not give are SPEC 7 defaults."""
+class SetupSizes:
+    """What a network config (ModelConfig, baselines.BaselineConfig) takes from its setup: the VI
+    and MO sizes and the visual and motor codes (SPEC 7). Needs fields setup, n_vi, n_mo, n_h, n_vr, n_pb."""
 
-    setup: str = "hue-linear"  # 'hue-linear', 'rgb-linear' or 'hue-gaussian' (SPEC 7)
-    n_vi: int | None = None  # VI nodes; None: from the setup (27 hue, 36 RGB)
-    n_h: int = 20  # H nodes, tanh (SPEC 7 default; not in the text)
-    n_vr: int = 12  # VR nodes, tanh (paper, Fig. 3)
-    n_pb: int = 6  # PB nodes = length of a concept vector u_i (SPEC 7 default; PCA text implies > 4)
-    n_mo: int | None = None  # MO nodes; None: from the setup (2 linear, 10 Gaussian)
-    init_range: float = 0.1  # initial weights uniform in [-init_range, init_range] (paper, "Learning")
-
-    def __post_init__(self):
+    def _resolve_setup_sizes(self):
+        """Fill n_vi / n_mo from the setup (or check them against it) and check the layer sizes."""
         check_setup(self.setup)
         _, n_vi, _, n_mo = SETUPS[self.setup]
         for name, want in (("n_vi", n_vi), ("n_mo", n_mo)):
             got = getattr(self, name)
             if got is None:
-                object.__setattr__(self, name, want)
+                object.__setattr__(self, name, want)  # the configs are frozen dataclasses
             elif got != want:
                 raise ValueError(f"setup {self.setup!r} has {name} = {want}, not {got}")
         for name in ("n_h", "n_vr", "n_pb"):
@@ -79,6 +72,22 @@ class ModelConfig:
     @property
     def visual_code(self) -> str:
         return SETUPS[self.setup][0]
+
+
+@dataclass(frozen=True)
+class ModelConfig(SetupSizes):
+    """Layer sizes of the sNNPB (Fig. 3). Sizes the paper's text does not give are SPEC 7 defaults."""
+
+    setup: str = "hue-linear"  # 'hue-linear', 'rgb-linear' or 'hue-gaussian' (SPEC 7)
+    n_vi: int | None = None  # VI nodes; None: from the setup (27 hue, 36 RGB)
+    n_h: int = 20  # H nodes, tanh (SPEC 7 default; not in the text)
+    n_vr: int = 12  # VR nodes, tanh (paper, Fig. 3)
+    n_pb: int = 6  # PB nodes = length of a concept vector u_i (SPEC 7 default; PCA text implies > 4)
+    n_mo: int | None = None  # MO nodes; None: from the setup (2 linear, 10 Gaussian)
+    init_range: float = 0.1  # initial weights uniform in [-init_range, init_range] (paper, "Learning")
+
+    def __post_init__(self):
+        self._resolve_setup_sizes()
 
     @property
     def weight_shapes(self) -> dict[str, tuple[int, int]]:

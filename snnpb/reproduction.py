@@ -285,3 +285,12 @@ def against_paper(results: dict, block, setup: str) -> dict | None:
     vs = compare_to_reference(tables, paper)
     higher, lower = int((vs.significant & (vs.difference > 0)).sum()), int((vs.significant & (vs.difference < 0)).sum())
     return {"seeds": len(tables), "higher": higher, "lower": lower, "within": 36 - higher - lower}
+
+
+def group_summary(results: dict, block, mask, setup: str = "hue-linear"):
+    """intervals.summarise_group of a group of cells (mask, (6, 6) bool) over the networks of one
+    (block, setup); None if there are none yet."""
+    from .intervals import summarise_group
+
+    tables = seed_tables(results, block, setup)
+    return None if tables is None else summarise_group(tables, mask)

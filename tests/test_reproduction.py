@@ -43,3 +43,14 @@ def test_against_paper_counts_cells_beyond_the_noise():
     out = against_paper(far, "4", "hue-linear")
     assert out["lower"] == 0 and out["higher"] >= 30
     assert against_paper(same, "4", "rgb-linear") is None  # the paper has no RGB table for Block 4
+
+
+def test_group_summary_is_the_group_mean_of_each_network():
+    from snnpb.reproduction import group_summary
+
+    mask = np.zeros((6, 6), bool)
+    mask[0, 1:] = True
+    tables = {k: np.full((6, 6), 0.1 * (k + 1)) for k in range(3)}
+    s = group_summary({("3", "hue-linear"): tables}, "3", mask)
+    assert np.allclose(s.per_network, [0.1, 0.2, 0.3]) and abs(s.mean - 0.2) < 1e-12
+    assert group_summary({}, "3", mask) is None

@@ -5,7 +5,7 @@ from blocknb import finish
 from snnpb import intervals
 from snnpb.baselines import BASELINE_ITERATIONS, BASELINE_RECOGNITION_ITERATIONS, MODELS
 from snnpb.interactions import trained_mask
-from snnpb.reproduction import PRETRAINED, RESTARTS, load_results, seed_tables
+from snnpb.reproduction import PRETRAINED, RESTARTS, group_summary, load_results, seed_tables
 
 # Numbers the prose quotes, read from the shipped files when the notebook is made (the cells
 # below recompute and assert them).
@@ -13,11 +13,6 @@ R = {m: load_results(model=m) for m in MODELS}
 RS = {m: load_results(PRETRAINED / RESTARTS, model=m) for m in ("nnpb", "rnnpb")}
 M3 = np.zeros((6, 6), bool); M3[0, 1:] = True
 M4 = ~trained_mask("4"); M4[0] = False
-
-
-def g(res, b, mask):
-    t = seed_tables(res, b, "hue-linear")
-    return None if t is None else intervals.summarise_group(t, mask)
 
 
 def pct(s):
@@ -28,8 +23,8 @@ def nets(s):
     return "–" if s is None else ", ".join(f"{100 * v:.0f}" for v in s.per_network)
 
 
-S = {(m, b): g(R[m], b, mask) for m in MODELS for b, mask in (("3", M3), ("4", M4))}
-SR = {(m, b): g(RS[m], b, mask) for m in RS for b, mask in (("3", M3), ("4", M4))}
+S = {(m, b): group_summary(R[m], b, mask) for m in MODELS for b, mask in (("3", M3), ("4", M4))}
+SR = {(m, b): group_summary(RS[m], b, mask) for m in RS for b, mask in (("3", M3), ("4", M4))}
 missing = [f"{m} Block {b}" for (m, b), s in S.items() if s is None or len(s.per_network) < 3]
 
 
@@ -120,7 +115,7 @@ from snnpb import intervals, plots
 from snnpb.baselines import BASELINE_ITERATIONS, BaselineConfig, MODELS
 from snnpb.interactions import trained_mask
 from snnpb.model import ModelConfig
-from snnpb.reproduction import PRETRAINED, RESTARTS, chance_mean, load_chance, load_results, seed_tables
+from snnpb.reproduction import PRETRAINED, RESTARTS, chance_mean, group_summary, load_chance, load_results, seed_tables
 
 results = {m: load_results(model=m) for m in MODELS}  # seeds 0-2, hue + linear
 restarts = {m: load_results(PRETRAINED / RESTARTS, model=m) for m in ("nnpb", "rnnpb")}
@@ -144,16 +139,21 @@ Block 3 trains moveto-blue and orientto+0 for every colour; the test asks for mo
 fig = plots.plot_model_tables("3", results, chance)
 """),
 ("code", r"""
+def group_figure(block, mask, title):
+    # per kind of network: the mean over a group of cells, with seed and scene intervals
+    rows = [{"label": plots.MODEL_TITLES[m], "summary": s} for m in MODELS
+            if (s := group_summary(results[m], block, mask)) is not None]
+    fig, ax = plt.subplots(figsize=(8, 3.6), layout="constrained")
+    plots.plot_group_intervals(ax, rows, chance=floor[mask].mean(), title=title)
+    for r in rows:
+        s = r["summary"]
+        print(f"{r['label']:32s} mean {intervals.format_interval(s.mean, s.seed_lo, s.seed_hi)} over seeds; "
+              f"networks {[round(100 * v) for v in s.per_network]}")
+    return rows
+
 untrained_moveto = np.zeros((6, 6), bool)
 untrained_moveto[0, 1:] = True  # Block 3's test of recombination: moveto, colours other than blue
-rows3 = [{"label": plots.MODEL_TITLES[m], "summary": intervals.summarise_group(seed_tables(results[m], "3", "hue-linear"), untrained_moveto)}
-         for m in MODELS if seed_tables(results[m], "3", "hue-linear") is not None]
-fig, ax = plt.subplots(figsize=(8, 3.6), layout="constrained")
-plots.plot_group_intervals(ax, rows3, chance=floor[untrained_moveto].mean(), title="Block 3: untrained moveto (5 colours), mean per network")
-for r in rows3:
-    s = r["summary"]
-    print(f"{r['label']:32s} mean {intervals.format_interval(s.mean, s.seed_lo, s.seed_hi)} over seeds; "
-          f"networks {[round(100 * v) for v in s.per_network]}")
+rows3 = group_figure("3", untrained_moveto, "Block 3: untrained moveto (5 colours), mean per network")
 """),
 ("md", rf"""
 Bars are the mean over the three networks, with the 95% t-interval over networks (black). Dots are the single networks, each with the 95% Wilson interval of its 5 × 280 scenes. The scene intervals are a few points wide. The seed intervals are far wider, because networks of one kind differ from each other far more than one network differs from itself between two draws of scenes.
@@ -186,13 +186,7 @@ fig = plots.plot_model_tables("4", results, chance)
 ("code", r"""
 untrained_orient = ~trained_mask("4")
 untrained_orient[0] = False  # every moveto is trained in Block 4
-rows4 = [{"label": plots.MODEL_TITLES[m], "summary": intervals.summarise_group(seed_tables(results[m], "4", "hue-linear"), untrained_orient)}
-         for m in MODELS if seed_tables(results[m], "4", "hue-linear") is not None]
-fig, ax = plt.subplots(figsize=(8, 3.6), layout="constrained")
-plots.plot_group_intervals(ax, rows4, chance=floor[untrained_orient].mean(), title="Block 4: untrained orientto (15 cells), mean per network")
-for r in rows4:
-    s = r["summary"]
-    print(f"{r['label']:32s} mean {intervals.format_interval(s.mean, s.seed_lo, s.seed_hi)}; networks {[round(100 * v) for v in s.per_network]}")
+rows4 = group_figure("4", untrained_orient, "Block 4: untrained orientto (15 cells), mean per network")
 compare_to_snnpb("4", untrained_orient)
 """),
 ("md", rf"""
