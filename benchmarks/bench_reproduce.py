@@ -15,7 +15,7 @@ per network, two at a time, training on 1 thread, evaluation in that one process
             `--eval-scenes` scenes per interaction (280, as reproduce; fewer are scaled to 280
             linearly, an over-estimate: the per-step overhead does not grow with the scenes)
 Seeds cost the same, so each (block, setup) counts 3 times. The 36 networks are then dealt to two
-workers in reproduce's order, each taking the next one when free, as its process pool does; the
+workers in reproduce's order (longest first, `reproduction.expected_work`), each taking the next one when free, as its process pool does; the
 projection is that schedule's length plus the chance tables. Two networks in parallel share the
 machine: the figures are timed with the other core idle (or busy with whatever else runs: the
 load average is printed), so the projection is a lower bound where memory bandwidth is shared.
@@ -43,7 +43,7 @@ from snnpb.learning import paper_train_config, train  # noqa: E402
 from snnpb.model import ModelConfig  # noqa: E402
 from snnpb.recognition import recognise, recognition_dataset  # noqa: E402
 from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for  # noqa: E402
-from snnpb.reproduction import BLOCKS, PRETRAINED, SEEDS, SETUPS  # noqa: E402
+from snnpb.reproduction import BLOCKS, PRETRAINED, SEEDS, SETUPS, expected_work, network_spec  # noqa: E402
 
 FULL_ITERATIONS = 30_000
 FULL_SCENES = 280
@@ -113,7 +113,9 @@ def main():
     t = time.perf_counter()
     chance_table(scenes=a.eval_scenes, seed=0, jobs=2)
     chance_s = (time.perf_counter() - t) * FULL_SCENES / a.eval_scenes * len(SEEDS)
-    order = [parts[f"block{b}-{s}"]["network_seconds"] for s in a.setups for b in a.blocks for _ in SEEDS]  # reproduce's order
+    specs = [network_spec(b, s, k, "snnpb", FULL_ITERATIONS, FULL_SCENES) for s in a.setups for b in a.blocks for k in SEEDS]
+    specs.sort(key=lambda spec: -expected_work(spec))  # reproduce's order: longest first
+    order = [parts[f"block{spec['block']}-{spec['setup']}"]["network_seconds"] for spec in specs]
     serial = sum(order)
     wall = schedule(order, 2) + chance_s
     result = {"projected_minutes": round(wall / 60, 1), "networks": len(order), "serial_minutes": round(serial / 60, 1),

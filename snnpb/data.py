@@ -26,7 +26,7 @@ import numpy as np
 
 from . import __version__
 from .atomic import atomic_open
-from .episodes import EpisodeSettings, TeacherPolicy, run_episodes
+from .episodes import EpisodeSettings, TeacherPolicy, map_in_processes, run_episodes
 from .interactions import COLOURS, Interaction, as_interaction
 from .teacher import at_rest
 from .vision import hue_code, rgb_code
@@ -199,15 +199,12 @@ def generate_dataset(
     """Teacher sequences for each interaction: the balanced scenes (book/choices.md, Datasets), or with
     random_layout=True `config.sequences_per_interaction` random scenes (recognition, book/choices.md, Recognition)."""
     its = sorted({as_interaction(i) for i in interactions}, key=lambda i: i.index)
-    scenes, dummies, per_episode = [], [], []
-    for it in its:
-        if random_layout:
-            scene, dummy = random_scenes(it, config.sequences_per_interaction, seed, stream, settings)
-        else:
-            scene, dummy = balanced_scenes(it, config, seed, stream, settings)
-        scenes.append(scene)
-        dummies.append(dummy)
-        per_episode += [it] * len(scene)
+    if random_layout:  # each interaction's scenes are seeded on their own: sampled in parallel
+        made = map_in_processes(random_scenes, [(it, config.sequences_per_interaction, seed, stream, settings) for it in its], jobs)
+    else:
+        made = map_in_processes(balanced_scenes, [(it, config, seed, stream, settings) for it in its], jobs)
+    scenes, dummies = [s for s, _ in made], [d for _, d in made]
+    per_episode = [it for it, s in zip(its, scenes) for _ in range(len(s))]
     record = teacher_sequences(Scene.concatenate(scenes), per_episode, settings, jobs=jobs, progress=progress)
     return _dataset_from_record(record, per_episode, np.concatenate(dummies), _metadata(its, seed, stream, config, settings, random_layout))
 

@@ -146,6 +146,20 @@ class Monitor:
 _FORK_ARGS = None  # the policy and settings, inherited by forked workers
 
 
+def map_in_processes(fn: Callable, items: Sequence, jobs: int = 1) -> list:
+    """[fn(*item) for item in items], shared out among `jobs` forked processes (in order).
+
+    For independent, deterministic pieces of work such as each interaction's scene sampling
+    (seeded per interaction): the result does not depend on `jobs`. fn must be a module-level
+    function and its results picklable."""
+    items = list(items)
+    jobs = max(1, min(int(jobs), len(items)))
+    if jobs == 1:
+        return [fn(*item) for item in items]
+    with mp.get_context("fork").Pool(jobs, initializer=_quiet_threads) as pool:
+        return pool.starmap(fn, items, chunksize=-(-len(items) // jobs))
+
+
 def _quiet_threads():
     """One thread per worker process: the processes already share the cores."""
     os.environ["OMP_NUM_THREADS"] = "1"

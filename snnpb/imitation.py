@@ -15,7 +15,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .episodes import EpisodeSettings, Monitor, Policy, TeacherPolicy, run_episodes
+from .episodes import EpisodeSettings, Monitor, Policy, TeacherPolicy, map_in_processes, run_episodes
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, Interaction, as_interaction
 from .data import random_scenes
 from .world import Scene, wrap_angle
@@ -120,7 +120,7 @@ def imitation_test(
     """
     its = [as_interaction(i) for i in interactions]
     n = config.scenes
-    scene = Scene.concatenate([imitation_scenes(i, n, seed, settings=settings) for i in its])
+    scene = Scene.concatenate(map_in_processes(imitation_scenes, [(i, n, seed, settings) for i in its], jobs))
     per_episode = [i for i in its for _ in range(n)]
     teacher = TeacherPolicy.for_interactions(per_episode)  # the interaction of each episode
     monitor = lambda episodes: SuccessMonitor(episodes, teacher.is_moveto, teacher.offset, config)

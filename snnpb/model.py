@@ -300,7 +300,7 @@ def decode_motor(mo: torch.Tensor, setup: str = "hue-linear") -> torch.Tensor:
         raise ValueError(f"setup {setup!r} has {n_mo} motor outputs, got shape {tuple(mo.shape)}")
     if n_mo == 2:
         return mo
-    return torch.stack([decode_gaussian(mo[..., :5]), decode_gaussian(mo[..., 5:])], dim=-1)
+    return decode_gaussian(mo.reshape(*mo.shape[:-1], 2, len(GAUSS_CENTRES)))  # (..., 2): both wheels in one search
 
 
 # ---------------------------------------------------------------------------------------------

@@ -152,6 +152,19 @@ def network_spec(block_name, setup: str, seed: int, model: str, iterations: int,
             "recognition_iterations": recognition_iterations, "kit_version": __version__}
 
 
+def expected_work(spec: dict, action: str = "train") -> float:
+    """A rough, machine-free measure of one network's cost, for scheduling only (longest first,
+    so that two workers finish close together): the iterations times the block's trained
+    interactions (the samples grow with them), the RNNPB's backpropagation through time counted
+    3x; a network that needs evaluating only counts as one trained interaction's 1,000 iterations."""
+    from .interactions import block
+
+    if action != "train":
+        return 1e3
+    per_iteration = len(block(spec["block"])) * (3.0 if spec["model"] == "rnnpb" else 1.0)
+    return float(spec["iterations"]) * per_iteration
+
+
 def _name(spec: dict) -> str:
     return network_name(spec["block"], spec["setup"], spec["seed"], spec["model"])
 
@@ -365,6 +378,7 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
     for seed in seeds:
         stale += _chance_status(folder, seed, scenes)[1]
     _refuse_stale(stale, folder)
+    todo.sort(key=lambda item: -expected_work(item[0], item[1]))  # longest first: the last networks end together
     total = len(blocks) * len(setups) * len(seeds) * len(models)
     here = executor == "local" and jobs == 1
     where = "here, one at a time" if here else f"{jobs} at a time" if executor == "local" else f"on the Dask cluster at {scheduler}"

@@ -118,3 +118,25 @@ def test_motor_decoding_of_a_network_output():
     mo = torch.cat([hard_codes(300, seed=5)[:3000], hard_codes(300, seed=6)[:3000]], dim=1)
     speeds = decode_motor(mo, "hue-gaussian")
     assert torch.equal(speeds, torch.stack([reference_decode(mo[:, :5]), reference_decode(mo[:, 5:])], dim=-1))
+
+
+def test_a_shipped_gaussian_network_gives_its_shipped_cells_again():
+    # the decoding drives the robots: a shipped hue-gaussian network, recognised and tested again
+    # on four interactions' scenes, passes the scenes its shipped table says (within two scenes of
+    # 280, for another CPU's last bits)
+    import json
+
+    from snnpb.checkpoint import load_checkpoint
+    from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for
+    from snnpb.recognition import recognise, recognition_dataset
+    from snnpb.reproduction import PRETRAINED
+
+    name = "block4-hue-gaussian-seed0"
+    net = load_checkpoint(PRETRAINED / f"{name}.pt")[0]
+    shipped = json.loads((PRETRAINED / f"{name}.json").read_text())
+    u = recognise(net, recognition_dataset(seed=shipped["seed"])).concept_vectors
+    labels = ["moveto-green", "orientto-yellow-30", "orientto-blue-18", "orientto-orange+0"]
+    table = imitation_test(network_policy_for(net, u), ImitationConfig(scenes=shipped["scenes"]), seed=shipped["seed"],
+                           interactions=labels, jobs=2)
+    for label in labels:
+        assert abs(table.cell(label) - shipped["cells"][label]["success"]) <= 2 / 280 + 1e-4, label

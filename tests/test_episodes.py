@@ -42,3 +42,16 @@ def test_single_threaded_steps_change_nothing():
     a, _ = run_episodes(scene, policy, 20, jobs=1)
     b, _ = run_episodes(scene, policy, 20, jobs=2)
     assert np.array_equal(a.pose, b.pose) and np.array_equal(a.speeds, b.speeds)
+
+
+def test_map_in_processes_keeps_the_order_whatever_the_jobs():
+    from snnpb.episodes import map_in_processes
+    from snnpb.imitation import imitation_scenes
+
+    items = [(label, 7, 3) for label in ("moveto-yellow", "orientto-blue+0", "orientto-cyan-30")]
+    one = map_in_processes(imitation_scenes, items, jobs=1)
+    two = map_in_processes(imitation_scenes, items, jobs=2)
+    assert len(two) == 3
+    for a, b in zip(one, two):
+        assert np.array_equal(a.positions, b.positions) and np.array_equal(a.hues, b.hues)
+    assert not np.array_equal(one[0].hues, one[1].hues)  # three different interactions, in order

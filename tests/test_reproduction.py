@@ -70,3 +70,16 @@ def test_every_shipped_network_counts_as_done_with_the_default_settings():
     assert all(_chance_status(PRETRAINED, k, 280) == (True, []) for k in range(10))
     _, _, stale = plan(PRETRAINED, "1", "hue-linear", 0, "snnpb", 29_999, 280)
     assert len(stale) == 2 and all("iterations 30000 (asked for now: 29999)" in s for s in stale), stale  # result and checkpoint
+
+
+def test_reproduce_runs_the_longest_networks_first(tmp_path, monkeypatch):
+    # two workers end close together when the long networks start first (the order of a task list
+    # never changes a result: every network is independent)
+    import snnpb.executors as E
+    import snnpb.reproduction as R
+
+    seen = []
+    monkeypatch.setattr(E, "run_tasks", lambda tasks, **kw: seen.extend(t.network for t in tasks) or [])
+    monkeypatch.setattr(R, "_finish", lambda *a: None)
+    R.reproduce(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0,), folder=tmp_path, jobs=2, progress=False)
+    assert [n.split("-")[0] for n in seen] == ["block4", "block3", "block1", "block2"]
