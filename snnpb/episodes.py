@@ -124,7 +124,7 @@ def run_episodes(
     global _FORK_ARGS
     _FORK_ARGS = args
     try:
-        with mp.get_context("fork").Pool(jobs, initializer=_quiet_threads) as pool:
+        with mp.get_context("fork").Pool(jobs, initializer=_quiet_threads, initargs=(os.getpid(),)) as pool:
             results = pool.map(_run_forked, parts)
     finally:
         _FORK_ARGS = None
@@ -156,12 +156,18 @@ def map_in_processes(fn: Callable, items: Sequence, jobs: int = 1) -> list:
     jobs = max(1, min(int(jobs), len(items)))
     if jobs == 1:
         return [fn(*item) for item in items]
-    with mp.get_context("fork").Pool(jobs, initializer=_quiet_threads) as pool:
+    with mp.get_context("fork").Pool(jobs, initializer=_quiet_threads, initargs=(os.getpid(),)) as pool:
         return pool.starmap(fn, items, chunksize=-(-len(items) // jobs))
 
 
-def _quiet_threads():
-    """One thread per worker process: the processes already share the cores."""
+def _quiet_threads(parent: int | None = None):
+    """One thread per worker process: the processes already share the cores. With `parent`,
+    the worker also ends when that process dies (executors.die_with_parent), so a killed run
+    leaves no workers behind."""
+    if parent is not None:
+        from .executors import die_with_parent
+
+        die_with_parent(parent)
     os.environ["OMP_NUM_THREADS"] = "1"
     torch = sys.modules.get("torch")  # only network policies use torch; never import it here
     if torch is not None:

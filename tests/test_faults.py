@@ -308,7 +308,8 @@ def test_5_evaluate_names_the_nan_not_the_recognition(folder, capsys):
 
 # --- 6. workers die with their parent -------------------------------------------------------
 
-def _children(pid: int) -> list[int]:
+def _children(pid: int, marker: bytes | None = b"spawn_main") -> list[int]:
+    """Child processes of pid (those whose command line holds `marker`; None: every child)."""
     out = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
@@ -317,7 +318,7 @@ def _children(pid: int) -> list[int]:
                 cmdline = (entry / "cmdline").read_bytes()
             except OSError:
                 continue
-            if int(stat.rsplit(")", 1)[1].split()[1]) == pid and b"spawn_main" in cmdline:
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid and (marker is None or marker in cmdline):
                 out.append(int(entry.name))
     return out
 
@@ -342,6 +343,34 @@ def test_6_workers_of_reproduce_jobs_die_with_their_parent(tmp_path):
             workers = _children(parent.pid)
         assert len(workers) == 2, "the two workers did not start"
         time.sleep(3)  # past their start-up: training
+        parent.kill()
+        parent.wait()
+        deadline = time.monotonic() + 10
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not [w for w in workers if _alive(w)], "workers outlived their parent"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+        for w in workers:
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_6_forked_episode_workers_die_with_their_parent():
+    # the imitation test's own worker processes (jobs=2, forked) end with the process that forked them
+    code = ("from snnpb.imitation import ImitationConfig, imitation_test, teacher_policy_for; "
+            "imitation_test(teacher_policy_for, ImitationConfig(scenes=20000), jobs=2)")
+    parent = subprocess.Popen([sys.executable, "-c", code], env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers = []
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers) < 2 and time.monotonic() < deadline and parent.poll() is None:
+            time.sleep(0.2)
+            workers = _children(parent.pid, marker=None)
+        assert len(workers) == 2, "the two workers did not start"
+        time.sleep(1)
         parent.kill()
         parent.wait()
         deadline = time.monotonic() + 10
