@@ -30,6 +30,7 @@ def test_reproduce_writes_skips_and_resumes(tmp_path):
     assert all(np.all((t >= 0) & (t <= 1)) for t in results["1", "hue-linear"].values())
     summary = (tmp_path / "SUMMARY.md").read_text()
     assert "Block 1, hue-linear" in summary and "/ 89" in summary, "the paper's trained cell stands beside ours"
+    assert "over 2 test scenes" in summary and "280" not in summary, "the header says how many scenes the files hold"
 
 
 def test_against_paper_counts_cells_beyond_the_noise():
@@ -60,8 +61,8 @@ def test_every_shipped_network_counts_as_done_with_the_default_settings():
     """`python -m snnpb reproduce` over the shipped folder would redo nothing (and stop nowhere)."""
     from snnpb.reproduction import PRETRAINED, _chance_status, default_iterations, plan
 
-    groups = [("snnpb", "1234", ("hue-linear", "rgb-linear", "hue-gaussian"), (0, 1, 2)), ("snnpb", "4", ("hue-linear",), range(10)),
-              ("nnpb", "34", ("hue-linear",), (0, 1, 2)), ("rnnpb", "34", ("hue-linear",), (0, 1, 2))]
+    groups = [("snnpb", "1234", ("hue-linear", "rgb-linear", "hue-gaussian"), (0, 1, 2)), ("snnpb", "34", ("hue-linear",), range(10)),
+              ("nnpb", "34", ("hue-linear",), range(10)), ("rnnpb", "34", ("hue-linear",), range(10))]
     for model, blocks, setups, seeds in groups:
         for b in blocks:
             for s in setups:
