@@ -74,3 +74,20 @@ def test_imitation_table_row_by_row_equals_one_call(policy_for):
     whole = imitation_test(policy_for, config, seed=5).success
     rows = chapters.imitation_table(policy_for, seed=5, config=config, desc="test", progress=False)
     np.testing.assert_array_equal(rows, whole)
+
+
+def test_the_widget_views_fit_the_column_with_legible_text():
+    # the widgets show PNGs at FIGURE_DPI: each fits the column at its natural size, so nothing
+    # shrinks it, and every text is at least 10 px tall there
+    from snnpb.book import concept_views as V
+
+    space = V.ConceptSpace.load()
+    scene = V.preset_scene("green left, cyan right")
+    figs = [V.explorer_figure(space, space.vector("orientto-cyan+18"), scene, steps=60),
+            V.blend_figure(space, "orientto-cyan+0", "moveto-green", 0.5, scene, steps=60, sweep_weights=[0.0, 0.5, 1.0]),
+            V.scene_editor_figure(space, steps=60)]
+    for fig in figs:
+        width_px = fig.get_size_inches()[0] * V.FIGURE_DPI
+        assert width_px <= COLUMN_IN * 100, width_px
+        px = [(text, size * V.FIGURE_DPI / 72) for text, size in small_texts(fig, size=10 * 72 / V.FIGURE_DPI)]
+        assert not px, px

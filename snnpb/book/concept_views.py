@@ -57,7 +57,8 @@ from .figures_world import draw_retina, draw_scene, object_colour
 
 DEFAULT_NETWORK = pretrained_path(4, "hue-linear", 0)  # the shipped Block 4 network the book explores
 STEPS = 250  # closed-loop steps of every episode (the imitation test's length, book/choices.md, Imitation test)
-FIGURE_DPI = 72  # resolution of the figures shown by the widgets
+FIGURE_DPI = 90  # resolution of the figures shown by the widgets (a 6.8-inch view: 612 px, 9-pt text 11 px)
+VIEW_WIDTH = 6.8  # inches: the widgets' views in two rows, at the book's figure width (text at scale 1)
 SLIDER_MARGIN = 0.5  # sliders reach this share beyond the range of the 36 recognised vectors (room to drag)
 KINDS = ("moveto",) + tuple(f"orientto{o:+d}" for o in OFFSETS_DEG)  # the scene editor's interaction types
 
@@ -352,8 +353,9 @@ def _explorer_title(scene: Scene, record: Record, steps: int, title: str) -> str
 
 def _explorer_parts(space: ConceptSpace, u, scene: Scene, steps: int, k_nearest: int, title: str):
     """explorer_figure and the artists that change with u: (fig, {name: artist or Axes})."""
-    fig = ViewFigure(figsize=(12.5, 4.0), layout="constrained")
-    ax_scene, ax_map, ax_near = fig.subplots(1, 3, width_ratios=(1.15, 1.1, 0.8))
+    fig = ViewFigure(figsize=(VIEW_WIDTH, 6.0), layout="constrained")
+    axes = fig.subplot_mosaic([["scene", "near"], ["map", "map"]], width_ratios=(1.25, 1), height_ratios=(1.2, 1))
+    ax_scene, ax_map, ax_near = axes["scene"], axes["map"], axes["near"]
     record = pb_episode(space.net, u, scene, steps)
     draw_scene(ax_scene, scene, pose=record.pose[-1, 0], trail=record.pose[:, 0, :2], calibration=None,
                show_sectors=False)
@@ -408,8 +410,9 @@ def _sweep_end(sweep: BlendSweep, w: float) -> np.ndarray | None:
 def _blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scene: Scene, steps: int,
                  sweep_weights, sweep: BlendSweep | None = None):
     """blend_figure and the artists that change with w: (fig, {name: artist}, sweep)."""
-    fig = ViewFigure(figsize=(13.5, 4.0), layout="constrained")
-    ax_scene, ax_sweep, ax_pca = fig.subplots(1, 3, width_ratios=(1.1, 1, 1))
+    fig = ViewFigure(figsize=(VIEW_WIDTH, 6.4), layout="constrained")
+    axes = fig.subplot_mosaic([["scene", "pca"], ["sweep", "sweep"]], width_ratios=(1.15, 1), height_ratios=(1.3, 1))
+    ax_scene, ax_sweep, ax_pca = axes["scene"], axes["sweep"], axes["pca"]
     sweep = blend_sweep(space, label_a, label_b, scene, sweep_weights, steps) if sweep is None else sweep
     ends = [_sweep_end(sweep, 0.0), _sweep_end(sweep, 1.0)]
     if ends[0] is None or ends[1] is None:  # a sweep without its ends: run them
@@ -435,7 +438,7 @@ def _blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scen
     ax_sweep.axhline(0, color="0.7", lw=0.5)
     ax_sweep.set_xlabel("blend weight w")
     ax_sweep.set_title("where the robot ends, for each w", fontsize=9)
-    ax_sweep.legend(fontsize=7)
+    ax_sweep.legend(fontsize=8)
     ax_sweep.grid(alpha=0.3)
 
     plot_concept_pca(ax_pca, space.pca.scores, ALL_LABELS, title="the blend among the 36 concept vectors")
@@ -490,8 +493,8 @@ def _editor_parts(space: ConceptSpace, kind: str, target_colour: str, target_xy,
     label = editor_label(kind, target_colour)
     scene = edited_scene(target_colour, target_xy, dummy_colour, dummy_xy)
     record, net_hold, teacher_hold = _editor_runs(space, label, scene, steps)
-    fig = ViewFigure(figsize=(11.0, 4.2), layout="constrained")
-    ax_scene, ax_retina = fig.subplots(1, 2, width_ratios=(1.3, 1))
+    fig = ViewFigure(figsize=(VIEW_WIDTH, 6.4), layout="constrained")
+    ax_scene, ax_retina = fig.subplots(2, 1, height_ratios=(1.6, 1))
     _editor_scene_panel(ax_scene, scene, label, record, net_hold, teacher_hold)
     _editor_retina_panel(ax_retina, scene)
     return fig, {"scene": ax_scene, "retina": ax_retina}
@@ -552,7 +555,7 @@ def composition_figure(net, concepts: dict, base: str, plus: str | None, minus: 
         vecs.append(np.asarray(concepts[compare], float))
         names.append(f"u({compare})")
     record = pb_episodes(net, np.stack(vecs), sc, steps)
-    fig = Figure(figsize=(7.5, 5.2), layout="constrained")
+    fig = Figure(figsize=(VIEW_WIDTH, 4.8), layout="constrained")
     ax = fig.subplots()
     draw_scene(ax, sc, pose=record.pose[-1, 0], calibration=None, show_sectors=False)
     plot_trails(ax, [record.pose[:, e, :3] for e in range(len(vecs))], labels=names,

@@ -124,7 +124,7 @@ def plot_nearest_concepts(ax, labels, distances, title: str = "nearest interacti
     for k, (lab, d) in enumerate(zip(labels, distances)):
         ax.barh(n - 1 - k, d, color=label_colour(lab), edgecolor="k", lw=0.5,
                 hatch="//" if as_interaction(lab).is_moveto else None)
-        ax.text(d, n - 1 - k, f" {d:.2f}", va="center", fontsize=7)
+        ax.text(d, n - 1 - k, f" {d:.2f}", va="center", fontsize=8)
     ax.set_yticks(range(n), list(labels)[::-1], fontsize=8)
     ax.set_xlim(0, 1.25 * max(max(distances, default=0.0), 1e-9))
     ax.set_xlabel("distance in PB space")
@@ -149,5 +149,5 @@ def plot_trails(ax, trails, labels=None, colours=None, styles=None, start: bool 
     if start:
         ax.add_patch(Circle((0, 0), WorldConfig().robot_radius, facecolor="none", edgecolor="k", ls="--", zorder=2))
     if labels is not None:
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=8, loc="lower right")
     return ax

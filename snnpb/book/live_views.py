@@ -178,7 +178,7 @@ class BlendView(LiveView):
         p["end"].set_data([x], [y])
         p["ray"].set_data([x, x + 45.0 * np.cos(h)], [y, y + 45.0 * np.sin(h)])
         ax = p["trail"].axes
-        p["legend"] = ax.legend(fontsize=7, loc="lower right")  # plot_trails' legend, new label
+        p["legend"] = ax.legend(fontsize=8, loc="lower right")  # plot_trails' legend, new label
         p["mark"].set_xdata([w, w])
         s = self.space.to_pcs(blend(self.space.vector(label_a), self.space.vector(label_b), w))
         p["star"].set_data([s[0]], [s[1]])
