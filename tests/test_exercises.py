@@ -56,3 +56,9 @@ def test_solution_runs(name, code, capsys, global_state_kept):
     matplotlib.use("Agg")
     exec(compile(code, f"{PAGE.name}, exercise {name}", "exec"), {"__name__": f"exercise_{name}"})
     assert capsys.readouterr().out.strip(), f"exercise {name}: the solution prints nothing to compare with the text"
+
+
+def test_solution_lines_fit_the_column():
+    # a code block's line longer than about 77 characters runs past the book's column at 1280 px
+    long = [(name, line) for name, code in solutions() for line in code.splitlines() if len(line) > 77]
+    assert not long, long[:3]
