@@ -330,19 +330,18 @@ def _alive(pid: int) -> bool:
         return False
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_6_workers_of_reproduce_jobs_die_with_their_parent(tmp_path):
-    code = (f"from snnpb.reproduction import reproduce; reproduce(['1'], ['hue-linear'], [0, 1], {str(tmp_path)!r}, jobs=2, "
-            f"iterations=10**7, progress=False, scenes=1)")
+def _workers_die_with_their_parent(code: str, marker: bytes | None, start_s: float, running_s: float) -> None:
+    """Run `code` in a child Python, wait (up to start_s) for its two worker processes, let them
+    work for running_s, kill the child with SIGKILL, and assert the workers end within 10 s."""
     parent = subprocess.Popen([sys.executable, "-c", code], env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     workers = []
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + start_s
         while len(workers) < 2 and time.monotonic() < deadline and parent.poll() is None:
             time.sleep(0.2)
-            workers = _children(parent.pid)
+            workers = _children(parent.pid, marker)
         assert len(workers) == 2, "the two workers did not start"
-        time.sleep(3)  # past their start-up: training
+        time.sleep(running_s)
         parent.kill()
         parent.wait()
         deadline = time.monotonic() + 10
@@ -355,6 +354,13 @@ def test_6_workers_of_reproduce_jobs_die_with_their_parent(tmp_path):
         for w in workers:
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_6_workers_of_reproduce_jobs_die_with_their_parent(tmp_path):
+    code = (f"from snnpb.reproduction import reproduce; reproduce(['1'], ['hue-linear'], [0, 1], {str(tmp_path)!r}, jobs=2, "
+            f"iterations=10**7, progress=False, scenes=1)")
+    _workers_die_with_their_parent(code, b"spawn_main", start_s=60, running_s=3)  # past their start-up: training
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -362,27 +368,7 @@ def test_6_forked_episode_workers_die_with_their_parent():
     # the imitation test's own worker processes (jobs=2, forked) end with the process that forked them
     code = ("from snnpb.imitation import ImitationConfig, imitation_test, teacher_policy_for; "
             "imitation_test(teacher_policy_for, ImitationConfig(scenes=20000), jobs=2)")
-    parent = subprocess.Popen([sys.executable, "-c", code], env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    workers = []
-    try:
-        deadline = time.monotonic() + 120
-        while len(workers) < 2 and time.monotonic() < deadline and parent.poll() is None:
-            time.sleep(0.2)
-            workers = _children(parent.pid, marker=None)
-        assert len(workers) == 2, "the two workers did not start"
-        time.sleep(1)
-        parent.kill()
-        parent.wait()
-        deadline = time.monotonic() + 10
-        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not [w for w in workers if _alive(w)], "workers outlived their parent"
-    finally:
-        if parent.poll() is None:
-            parent.kill()
-        for w in workers:
-            if _alive(w):
-                os.kill(w, signal.SIGKILL)
+    _workers_die_with_their_parent(code, None, start_s=120, running_s=1)
 
 
 # --- 7. what-it-takes --out, reproduce --scenes ---------------------------------------------
