@@ -130,7 +130,7 @@ def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, s
 
 
 def recognition_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=None, out: str | None = None,
-                       scenes: int = 280, jobs: int = 2) -> list:
+                       scenes: int = 280, jobs: int = 1, executor: str = "local", scheduler: str | None = None) -> list:
     """Re-evaluate the shipped networks with recognition stopped after each of `budgets`
     iterations (`snnpb.recognition_budget.run_budget`; default out: snnpb/pretrained/recognition-budget)."""
     from .recognition_budget import BUDGETS, run_budget
@@ -143,7 +143,8 @@ def recognition_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seed
     missing = [p for p in (PRETRAINED / f"block{b}-{s}-seed{k}.pt" for s in setups for b in blocks for k in seeds) if not p.is_file()]
     if missing:
         raise ValueError(f"no shipped network {missing[0].name}{f' (and {len(missing) - 1} more)' if len(missing) > 1 else ''} in {PRETRAINED}")
-    written = run_budget(tuple(blocks), tuple(setups), tuple(seeds), tuple(budgets or BUDGETS), folder=folder, scenes=scenes, jobs=jobs)
+    written = run_budget(tuple(blocks), tuple(setups), tuple(seeds), tuple(budgets or BUDGETS), folder=folder, scenes=scenes, jobs=jobs,
+                         executor=executor, scheduler=scheduler, progress=True)
     print(f"{len(written)} result(s) written -> {folder}")
     return written
 
@@ -246,8 +247,10 @@ def _parser() -> argparse.ArgumentParser:
     rb.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1, 2], help="training seeds of the shipped networks")
     rb.add_argument("--budgets", nargs="+", type=_positive, default=None, help="recognition iterations N (default: 10 30 100 300 1000 10000, the last = converged)")
     rb.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
-    rb.add_argument("--jobs", type=_positive, default=2, help="processes for the imitation test")
+    rb.add_argument("--jobs", type=_positive, default=None,
+                    help="--executor local: evaluations run at once (default 1, in this process, its imitation test on two processes)")
     rb.add_argument("--out", default=None, help="folder (default: snnpb/pretrained/recognition-budget)")
+    _executor_options(rb)
 
     f = sub.add_parser("scene-figure", help="draw the README's picture of a scene and its retina")
     f.add_argument("--out", required=True, help="output image path (.png)")
@@ -337,7 +340,9 @@ def main(argv=None) -> int:
             if args.hard:
                 run_hard(folder=out, **where)
         elif args.command == "recognition-budget":
-            recognition_budget(args.blocks, args.setups, args.seeds, args.budgets, args.out, scenes=args.scenes, jobs=args.jobs)
+            check_executor(args.executor, args.scheduler, args.jobs)
+            recognition_budget(args.blocks, args.setups, args.seeds, args.budgets, args.out, scenes=args.scenes, jobs=args.jobs or 1,
+                               executor=args.executor, scheduler=args.scheduler)
         elif args.command == "scene-figure":
             scene_figure(args.out, seed=args.seed)
     except TasksFailed as e:  # some networks failed, the others finished: each was reported as it failed

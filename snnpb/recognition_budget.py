@@ -21,7 +21,6 @@ resumes where it stopped, and a file made with other settings (scenes, seed, N) 
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -116,38 +115,85 @@ def _is_done(path: Path, settings: dict) -> bool:
 
 
 def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=BUDGETS,
-               folder=None, scenes: int = SCENES, jobs: int = 2, pretrained=None) -> list[Path]:
-    """Re-evaluate each shipped network with every recognition budget; returns the files written."""
-    from .atomic import write_json
-    from .checkpoint import load_checkpoint
-    from .experiment import evaluate_network
-    from .recognition import RecognitionConfig
+               folder=None, scenes: int = SCENES, jobs: int = 2, pretrained=None, executor: str = "local",
+               scheduler: str | None = None, progress: bool = False) -> list[Path]:
+    """Re-evaluate each shipped network with every recognition budget; returns the files written.
+
+    Every (network, N) is one task of `snnpb.executors`: with executor 'local', `jobs` of them at
+    once in worker processes (jobs 1: one at a time here, its imitation test on two processes);
+    with 'dask', on the workers of the scheduler at `scheduler`. The results do not depend on
+    where they ran. Raises executors.TasksFailed at the end if some failed (the others are written)."""
+    from . import __version__
+    from .executors import Task, check_executor, run_tasks
     from .reproduction import PRETRAINED, network_name
 
+    check_executor(executor, scheduler)
     folder = Path(folder) if folder is not None else PRETRAINED / "recognition-budget"
     pretrained = Path(pretrained) if pretrained is not None else PRETRAINED
-    written = []
+    here = executor == "local" and jobs <= 1
+    written, tasks = [], []
     for setup in setups:
         for b in blocks:
             for seed in seeds:
                 name = network_name(b, setup, seed)
-                todo = [n for n in budgets if not _is_done(result_path(folder, name, n), _settings(name, n, seed + EVAL_SEED_OFFSET, scenes))]
-                if not todo:
-                    continue
-                net, _, meta, _ = load_checkpoint(pretrained / f"{name}.pt", setup=setup)
-                for n in todo:
-                    t0 = time.perf_counter()
+                for n in budgets:
                     settings = _settings(name, n, seed + EVAL_SEED_OFFSET, scenes)
-                    evaluation = evaluate_network(net, b, scenes=scenes, seed=settings["eval_seed"], jobs=jobs,
-                                                  recognition_config=RecognitionConfig(iterations=n))
-                    payload = {**settings, "block": b, "setup": setup, "train_seed": seed, **evaluation.to_json_dict(),
-                               "recognition": "converged (the default)" if n == CONVERGED else f"momentum rule from u = 0, stopped after {n} iterations",
-                               "command": f"python -m snnpb recognition-budget --blocks {b} --setups {setup} --seeds {seed} --budgets {n} --scenes {scenes}"}
-                    path = write_json(result_path(folder, name, n), payload)  # atomic; makes the network's folder
-                    written.append(path)
-                    mean = 100 * np.nanmean([c["success"] for c in payload["cells"].values()])
-                    print(f"{name} N={n}: mean success {mean:.0f}% in {time.perf_counter() - t0:.0f} s", flush=True)
+                    if _is_done(result_path(folder, name, n), settings):
+                        continue
+                    spec = {**settings, "block": b, "setup": setup, "train_seed": seed, "kit_version": __version__}
+                    checkpoint = (pretrained / f"{name}.pt").read_bytes()
+                    tasks.append(Task(f"{name} N={n}", budget_task, (spec, checkpoint, 2 if here else 1),
+                                      lambda files, spec=spec: _take_budget(folder, spec, files, written), "evaluate"))
+    run_tasks(tasks, executor=executor, jobs=jobs, scheduler=scheduler, progress=progress, desc="recognition budget")
     return written
+
+
+def budget_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes]:
+    """One network re-evaluated with recognition stopped after spec["recognition_iterations"]
+    iterations, on the evaluation seed: {'<network>/n<N>.json': the result's bytes}. A pure
+    function of spec and the checkpoint's bytes (it runs wherever the executor puts it)."""
+    import tempfile
+
+    from .checkpoint import load_checkpoint
+    from .executors import check_kit_version, json_bytes
+    from .experiment import evaluate_network
+    from .recognition import RecognitionConfig
+
+    check_kit_version(spec["kit_version"])
+    name, n, b, setup, seed, scenes = (spec[k] for k in ("network", "recognition_iterations", "block", "setup", "train_seed", "scenes"))
+    with tempfile.TemporaryDirectory(prefix="snnpb-budget-") as tmp:
+        path = Path(tmp) / f"{name}.pt"
+        path.write_bytes(checkpoint)
+        net = load_checkpoint(path, setup=setup)[0]
+    evaluation = evaluate_network(net, b, scenes=scenes, seed=spec["eval_seed"], jobs=jobs,
+                                  recognition_config=RecognitionConfig(iterations=n))
+    payload = {**_settings(name, n, spec["eval_seed"], scenes), "block": b, "setup": setup, "train_seed": seed, **evaluation.to_json_dict(),
+               "recognition": "converged (the default)" if n == CONVERGED else f"momentum rule from u = 0, stopped after {n} iterations",
+               "command": f"python -m snnpb recognition-budget --blocks {b} --setups {setup} --seeds {seed} --budgets {n} --scenes {scenes}"}
+    return {f"{name}/n{n}.json": json_bytes(payload)}
+
+
+def _take_budget(folder: Path, spec: dict, files: dict, written: list) -> str:
+    """Client side of budget_task: check the result (valid cells, the settings asked for), write
+    it atomically; the done line."""
+    import json
+
+    from .executors import expect_files, write_bytes
+    from .validate import check_cells
+
+    name, n = spec["network"], spec["recognition_iterations"]
+    key = f"{name}/n{n}.json"
+    data = expect_files(files, [key])[key]
+    payload = json.loads(data)
+    check_cells(payload, f"the result made for {key}")
+    bad = [k for k, v in _settings(name, n, spec["eval_seed"], spec["scenes"]).items() if payload.get(k) != v]
+    if bad:
+        raise ValueError(f"the result made for {key} does not hold what was asked: {', '.join(bad)}")
+    path = result_path(folder, name, n)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    written.append(write_bytes(path, data))
+    mean = 100 * np.nanmean([c["success"] for c in payload["cells"].values()])
+    return f"{name} N={n}: mean success {mean:.0f}%"
 
 
 def load_budget_tables(folder=None, setups=("hue-linear", "rgb-linear", "hue-gaussian"), blocks=("1", "2", "3", "4"),

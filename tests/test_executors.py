@@ -211,3 +211,21 @@ def test_dask_without_distributed_says_what_to_install(tmp_path, capsys, monkeyp
                    "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert rc == 2 and "needs Dask's distributed package" in err and "snnpb[cluster]" in err, err
+
+
+def test_the_recognition_budget_sweep_runs_on_a_pool_and_on_dask_with_the_same_files(scheduler, tmp_path):
+    from snnpb import recognition_budget as rb
+
+    args = {"blocks": ("1",), "seeds": (0,), "budgets": (10, 30), "scenes": 2}
+    here = rb.run_budget(folder=tmp_path / "here", jobs=1, **args)
+    pool = rb.run_budget(folder=tmp_path / "pool", jobs=2, **args)
+    dask = rb.run_budget(folder=tmp_path / "dask", executor="dask", scheduler=scheduler, **args)
+    assert len(here) == len(pool) == len(dask) == 2
+    for path in here:
+        rel = path.relative_to(tmp_path / "here")
+        ours = json.loads(path.read_text())
+        for other in ("pool", "dask"):
+            theirs = json.loads((tmp_path / other / rel).read_text())
+            # the same cells and concept vectors; recognition errors within their last bits (threads)
+            assert_same_result({**ours, "final_training_error": 1.0}, {**theirs, "final_training_error": 1.0})
+    assert rb.run_budget(folder=tmp_path / "dask", executor="dask", scheduler=scheduler, **args) == []  # resumes: nothing to do
