@@ -89,7 +89,7 @@ class Variant:
         return EpisodeSettings(retina=RetinaConfig(**self.retina), calibration=dataclasses.replace(DEFAULT_CALIBRATION, **self.calibration))
 
 
-SHIPPED = Variant("shipped", "the shipped reproduction (snnpb/pretrained, 3 seeds, 280 scenes)")
+SHIPPED = Variant("shipped", "the shipped reproduction (snnpb/pretrained, every seed shipped: 10 for Blocks 3 and 4, 3 for Blocks 1 and 2; 280 scenes)")
 VARIANTS = (
     Variant("recognition-30", "recognition stopped after 30 iterations (shipped: 10,000, converged)", recognition={"iterations": 30}),
     Variant("recognition-100", "recognition stopped after 100 iterations", recognition={"iterations": 100}),
