@@ -161,6 +161,17 @@ def load_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.f
     return _network_from(path, contents, meta, kind, dtype)
 
 
+def load_checkpoint_bytes(data: bytes, name: str = "network", **kwargs):
+    """`load_checkpoint` of a checkpoint's bytes (what a sweep's task receives or returns), with
+    the same checks; `name` is what the messages call the file, kwargs those of load_checkpoint."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="snnpb-checkpoint-") as tmp:
+        path = Path(tmp) / f"{name}.pt"
+        path.write_bytes(data)
+        return load_checkpoint(path, **kwargs)
+
+
 def _network_from(path, contents: dict, meta: dict, kind: str, dtype):
     """The network, its concept vectors, metadata and curve, after checking model_config, every
     weight's shape and U against each other (an SNNPB, or a baselines.FirstOrderPB)."""

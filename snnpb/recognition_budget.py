@@ -106,12 +106,17 @@ def _is_done(path: Path, settings: dict) -> bool:
     except (OSError, ValueError) as e:
         print(f"{e}: evaluating again", flush=True)
         return False
-    stale = {k: (payload.get(k), v) for k, v in settings.items() if payload.get(k) != v}
+    stale = _mismatches(payload, settings)
     if stale:
         raise ValueError(f"{path}: made with other settings ("
                          + ", ".join(f"{k} {old!r}, asked for now: {new!r}" for k, (old, new) in stale.items())
                          + "); move it away or choose another --out")
     return True
+
+
+def _mismatches(payload: dict, settings: dict) -> dict:
+    """{setting: (the file's value, the value asked for)} where a result disagrees with `settings`."""
+    return {k: (payload.get(k), v) for k, v in settings.items() if payload.get(k) != v}
 
 
 def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=BUDGETS,
@@ -136,12 +141,13 @@ def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1,
         for b in blocks:
             for seed in seeds:
                 name = network_name(b, setup, seed)
-                for n in budgets:
-                    settings = _settings(name, n, seed + EVAL_SEED_OFFSET, scenes)
-                    if _is_done(result_path(folder, name, n), settings):
-                        continue
-                    spec = {**settings, "block": b, "setup": setup, "train_seed": seed, "kit_version": __version__}
-                    checkpoint = (pretrained / f"{name}.pt").read_bytes()
+                todo = [n for n in budgets if not _is_done(result_path(folder, name, n), _settings(name, n, seed + EVAL_SEED_OFFSET, scenes))]
+                if not todo:
+                    continue
+                checkpoint = (pretrained / f"{name}.pt").read_bytes()  # read once for all its budgets
+                for n in todo:
+                    spec = {**_settings(name, n, seed + EVAL_SEED_OFFSET, scenes), "block": b, "setup": setup, "train_seed": seed,
+                            "kit_version": __version__}
                     tasks.append(Task(f"{name} N={n}", budget_task, (spec, checkpoint, 2 if here else 1),
                                       lambda files, spec=spec: _take_budget(folder, spec, files, written), "evaluate"))
     run_tasks(tasks, executor=executor, jobs=jobs, scheduler=scheduler, progress=progress, desc="recognition budget")
@@ -152,19 +158,14 @@ def budget_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes
     """One network re-evaluated with recognition stopped after spec["recognition_iterations"]
     iterations, on the evaluation seed: {'<network>/n<N>.json': the result's bytes}. A pure
     function of spec and the checkpoint's bytes (it runs wherever the executor puts it)."""
-    import tempfile
-
-    from .checkpoint import load_checkpoint
+    from .checkpoint import load_checkpoint_bytes
     from .executors import check_kit_version, json_bytes
     from .experiment import evaluate_network
     from .recognition import RecognitionConfig
 
     check_kit_version(spec["kit_version"])
     name, n, b, setup, seed, scenes = (spec[k] for k in ("network", "recognition_iterations", "block", "setup", "train_seed", "scenes"))
-    with tempfile.TemporaryDirectory(prefix="snnpb-budget-") as tmp:
-        path = Path(tmp) / f"{name}.pt"
-        path.write_bytes(checkpoint)
-        net = load_checkpoint(path, setup=setup)[0]
+    net = load_checkpoint_bytes(checkpoint, name, setup=setup)[0]
     evaluation = evaluate_network(net, b, scenes=scenes, seed=spec["eval_seed"], jobs=jobs,
                                   recognition_config=RecognitionConfig(iterations=n))
     payload = {**_settings(name, n, spec["eval_seed"], scenes), "block": b, "setup": setup, "train_seed": seed, **evaluation.to_json_dict(),
@@ -186,7 +187,7 @@ def _take_budget(folder: Path, spec: dict, files: dict, written: list) -> str:
     data = expect_files(files, [key])[key]
     payload = json.loads(data)
     check_cells(payload, f"the result made for {key}")
-    bad = [k for k, v in _settings(name, n, spec["eval_seed"], spec["scenes"]).items() if payload.get(k) != v]
+    bad = _mismatches(payload, _settings(name, n, spec["eval_seed"], spec["scenes"]))
     if bad:
         raise ValueError(f"the result made for {key} does not hold what was asked: {', '.join(bad)}")
     path = result_path(folder, name, n)

@@ -198,19 +198,14 @@ def train_task(spec: dict, threads: int = 1, progress: bool = False) -> dict[str
 def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes]:
     """Recognition and the imitation test of one trained network, given its checkpoint's bytes:
     {'<name>.json': the result's bytes}. A pure function of spec and the checkpoint."""
-    import tempfile
-
-    from .checkpoint import load_checkpoint
+    from .checkpoint import load_checkpoint_bytes
     from .executors import check_kit_version, json_bytes
     from .experiment import evaluate_network
 
     check_kit_version(spec["kit_version"])
     block_name, setup, seed, model, scenes, n = (spec[k] for k in ("block", "setup", "seed", "model", "scenes", "recognition_iterations"))
     name = _name(spec)
-    with tempfile.TemporaryDirectory(prefix="snnpb-evaluate-") as tmp:
-        ckpt = Path(tmp) / f"{name}.pt"
-        ckpt.write_bytes(checkpoint)
-        net, _, meta, _ = load_checkpoint(ckpt, setup=setup, model=model)
+    net, _, meta, _ = load_checkpoint_bytes(checkpoint, name, setup=setup, model=model)
     evaluation = evaluate_network(net, block_name, scenes=scenes, seed=seed, jobs=jobs, recognition_iterations=n)
     payload = evaluation.to_json_dict()
     budget = "" if n is None else f" --recognition-iterations {n}"
@@ -229,16 +224,12 @@ def _expected(spec: dict, what: str) -> dict:
 
 def _take_checkpoint(folder, spec: dict, eval_jobs: int, files: dict):
     """Client side of train_task: check the checkpoint as `plan` would, write it, and evaluate next."""
-    import tempfile
-
-    from .checkpoint import load_checkpoint
+    from .checkpoint import load_checkpoint_bytes
     from .executors import expect_files, write_bytes
 
     name = _name(spec)
     data = expect_files(files, [f"{name}.pt"])[f"{name}.pt"]
-    with tempfile.TemporaryDirectory(prefix="snnpb-check-") as tmp:
-        (Path(tmp) / f"{name}.pt").write_bytes(data)
-        _, _, meta, _ = load_checkpoint(Path(tmp) / f"{name}.pt", setup=spec["setup"], model=spec["model"])
+    _, _, meta, _ = load_checkpoint_bytes(data, name, setup=spec["setup"], model=spec["model"])
     bad = mismatches(meta, _expected(spec, "checkpoint"), {"model": "snnpb"})
     if bad:
         raise ValueError(f"the checkpoint trained for {name} does not hold what was asked: {', '.join(bad)}")

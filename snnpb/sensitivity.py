@@ -275,18 +275,14 @@ def train_task(spec: dict, progress: bool = False) -> dict[str, bytes]:
 def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes]:
     """Evaluate one grid network (its checkpoint's bytes) under its variant's settings:
     {'<variant>/block<N>-seed<K>.json': bytes}."""
-    import tempfile
-
-    from .checkpoint import load_checkpoint
+    from .checkpoint import load_checkpoint_bytes
     from .executors import check_kit_version, json_bytes
     from .experiment import evaluate_network
 
     check_kit_version(spec["kit_version"])
     v, n = spec["variant"], spec["recognition_iterations"]
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="snnpb-evaluate-") as tmp:
-        (Path(tmp) / "network.pt").write_bytes(checkpoint)
-        net, _, meta, _ = load_checkpoint(Path(tmp) / "network.pt", setup=SETUP)
+    net, _, meta, _ = load_checkpoint_bytes(checkpoint, setup=SETUP)
     evaluation = evaluate_network(net, spec["block"], scenes=spec["scenes"], seed=spec["seed"], recognition_config=recognition_config(v),
                                   settings=v.settings(), jobs=jobs, recognition_iterations=n)
     seconds = time.perf_counter() - t0 + (meta.get("seconds", 0.0) if v.retrains else 0.0)  # training (where retrained) and evaluation
@@ -322,18 +318,14 @@ def _take_result(folder, spec: dict, files: dict) -> str:
 def _take_training(folder, spec: dict, eval_jobs: int, files: dict):
     """Client side of train_task: a diverged result is written as the network's result; a
     checkpoint is checked as `plan` would, written, and evaluated next."""
-    import tempfile
-
-    from .checkpoint import load_checkpoint
+    from .checkpoint import load_checkpoint_bytes
     from .executors import expect_files, write_bytes
 
     if _result_name(spec) in files:
         return _take_result(folder, spec, files)
     name = _checkpoint_name(spec)
     data = expect_files(files, [name])[name]
-    with tempfile.TemporaryDirectory(prefix="snnpb-check-") as tmp:
-        (Path(tmp) / "network.pt").write_bytes(data)
-        _, _, meta, _ = load_checkpoint(Path(tmp) / "network.pt", setup=SETUP)
+    _, _, meta, _ = load_checkpoint_bytes(data, setup=SETUP)
     want, recorded = _expected_checkpoint(spec["variant"], spec["block"], spec["seed"])
     bad = mismatches(meta, {**want, **recorded})
     if bad:

@@ -60,7 +60,9 @@ def assert_same_result(a: dict, b: dict) -> None:
     on the thread counts of the engine and of BLAS: a Dask worker runs on one of each)."""
     loose = {"final_training_error", "recognition_error"}
     assert {k: v for k, v in a.items() if k not in loose} == {k: v for k, v in b.items() if k not in loose}
-    assert np.isclose(a["final_training_error"], b["final_training_error"], rtol=1e-6)
+    assert ("final_training_error" in a) == ("final_training_error" in b)
+    if "final_training_error" in a:  # a re-evaluation (the recognition budget) carries none
+        assert np.isclose(a["final_training_error"], b["final_training_error"], rtol=1e-6)
     assert np.allclose([a["recognition_error"][k] for k in a["cells"]], [b["recognition_error"][k] for k in a["cells"]], rtol=1e-9)
 
 
@@ -227,5 +229,5 @@ def test_the_recognition_budget_sweep_runs_on_a_pool_and_on_dask_with_the_same_f
         for other in ("pool", "dask"):
             theirs = json.loads((tmp_path / other / rel).read_text())
             # the same cells and concept vectors; recognition errors within their last bits (threads)
-            assert_same_result({**ours, "final_training_error": 1.0}, {**theirs, "final_training_error": 1.0})
+            assert_same_result(ours, theirs)
     assert rb.run_budget(folder=tmp_path / "dask", executor="dask", scheduler=scheduler, **args) == []  # resumes: nothing to do

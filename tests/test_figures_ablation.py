@@ -6,11 +6,12 @@ import numpy as np
 from snnpb.book import figures_ablation as A
 
 
-def results_with(means: dict, n: int = 10, spread: float = 0.05, seed: int = 0) -> dict:
-    """{model: {("3", "hue-linear"): {seed: (6, 6)}}}: every cell of a network at its mean
+def results_with(means: dict, n: int = 10, spread: float = 0.05, seed: int = 0, blocks=("3",)) -> dict:
+    """{model: {(block, "hue-linear"): {seed: (6, 6)}}}: every cell of a network at its mean
     +- spread (networks differ from each other, as seeds do)."""
     rng = np.random.default_rng(seed)
-    return {m: {("3", "hue-linear"): {k: np.full((6, 6), np.clip(mu + rng.uniform(-spread, spread), 0, 1)) for k in range(n)}}
+    return {m: {(b, "hue-linear"): {k: np.full((6, 6), np.clip(mu + rng.uniform(-spread, spread), 0, 1)) for k in range(n)}
+                for b in blocks}
             for m, mu in means.items()}
 
 
@@ -36,3 +37,13 @@ def test_group_rows_and_table_list_every_network():
     assert [r["model"] for r in rows] == ["snnpb", "nnpb", "rnnpb"]
     assert all(len(r["summary"].per_network) == 3 for r in rows)
     assert str(A.group_table(rows)).count("\n") == 4  # header, rule, three models
+
+
+def test_summary_table_gives_each_kind_its_mean_and_count():
+    made = results_with({"snnpb": 0.8, "nnpb": 0.3, "rnnpb": 0.2}, blocks=("3", "4"))
+    again = results_with({"nnpb": 0.6, "rnnpb": 0.5}, n=3, blocks=("3", "4"))  # restarts: three networks each
+    rows = A.summary_table(made, again).rows
+    assert [r[0] for r in rows] == ["Block 3, untrained moveto (5 cells), from zero", "Block 3, untrained moveto (5 cells), with restarts",
+                                    "Block 4, untrained orientto (15 cells), from zero", "Block 4, untrained orientto (15 cells), with restarts"]
+    assert rows[0][1].endswith("(10)") and rows[1][1] == "(same: exact)" and rows[1][2].endswith("(3)")
+    assert 75 <= int(rows[0][1].split("%")[0]) <= 85 and 25 <= int(rows[0][2].split("%")[0]) <= 35

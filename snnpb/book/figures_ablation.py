@@ -19,16 +19,18 @@ from .figures_tables import MODEL_TITLES, markdown_table, plot_group_intervals
 
 def untrained_moveto_block3() -> np.ndarray:
     """(6, 6) bool: Block 3's test of recombination, moveto with the five colours other than blue."""
-    mask = np.zeros((6, 6), bool)
-    mask[0, 1:] = True
+    mask = ~trained_mask("3")
+    mask[1:] = False  # the moveto row only
     return mask
 
 
 def untrained_orientto_block4() -> np.ndarray:
-    """(6, 6) bool: Block 4's 15 untrained orientto cells (every moveto is trained there)."""
-    mask = ~trained_mask("4")
-    mask[0] = False
-    return mask
+    """(6, 6) bool: Block 4's 15 untrained cells, all orientto (every moveto is trained there)."""
+    return ~trained_mask("4")
+
+
+GROUPS = (("3", untrained_moveto_block3, "untrained moveto (5 cells)"),  # (block, mask, cells) of chapter 13
+          ("4", untrained_orientto_block4, "untrained orientto (15 cells)"))
 
 
 def group_rows(results: dict, block: str, mask, models=MODELS) -> list[dict]:
@@ -85,3 +87,19 @@ def difference_table(rows: list[dict]):
         [[f"sNNPB - {r['model']}", intervals.format_interval(r["d"], r["lo"], r["hi"]), "yes" if r["beyond"] else "no",
           f"{r['method']}, {r['n'][0]} vs {r['n'][1]} networks"] for r in rows],
         align="lrcl")
+
+
+def summary_table(results: dict, restarts: dict):
+    """Each kind's mean over its networks on each group of `GROUPS` [%], their number in brackets:
+    recognised from zero (results) and, for the baselines, with restarts (restarts)."""
+    def mean(per_model, m, block, mask):
+        t = seed_tables(per_model[m], block, "hue-linear")
+        return f"{100 * intervals.group_means(t, mask).mean():.0f}% ({len(t)})"
+
+    rows = []
+    for block, make_mask, cells in GROUPS:
+        mask = make_mask()
+        rows.append([f"Block {block}, {cells}, from zero"] + [mean(results, m, block, mask) for m in MODELS])
+        rows.append([f"Block {block}, {cells}, with restarts", "(same: exact)"]
+                    + [mean(restarts, m, block, mask) for m in MODELS if m != "snnpb"])
+    return markdown_table(["recognition", "sNNPB", "NNPB", "RNNPB"], rows)
