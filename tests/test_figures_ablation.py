@@ -43,7 +43,7 @@ def test_summary_table_gives_each_kind_its_mean_and_count():
     made = results_with({"snnpb": 0.8, "nnpb": 0.3, "rnnpb": 0.2}, blocks=("3", "4"))
     again = results_with({"nnpb": 0.6, "rnnpb": 0.5}, n=3, blocks=("3", "4"))  # restarts: three networks each
     rows = A.summary_table(made, again).rows
-    assert [r[0] for r in rows] == ["Block 3, untrained moveto (5 cells), from zero", "Block 3, untrained moveto (5 cells), with restarts",
-                                    "Block 4, untrained orientto (15 cells), from zero", "Block 4, untrained orientto (15 cells), with restarts"]
-    assert rows[0][1].endswith("(10)") and rows[1][1] == "(same: exact)" and rows[1][2].endswith("(3)")
-    assert 75 <= int(rows[0][1].split("%")[0]) <= 85 and 25 <= int(rows[0][2].split("%")[0]) <= 35
+    assert [r[:2] for r in rows] == [["Block 3: 5 moveto", "from zero"], ["", "with restarts"],
+                                     ["Block 4: 15 orientto", "from zero"], ["", "with restarts"]]
+    assert rows[0][2].endswith("(10)") and rows[1][2] == "exact" and rows[1][3].endswith("(3)")
+    assert 75 <= int(rows[0][2].split("%")[0]) <= 85 and 25 <= int(rows[0][3].split("%")[0]) <= 35

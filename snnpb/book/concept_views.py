@@ -57,7 +57,7 @@ from .figures_world import draw_retina, draw_scene, object_colour
 
 DEFAULT_NETWORK = pretrained_path(4, "hue-linear", 0)  # the shipped Block 4 network the book explores
 STEPS = 250  # closed-loop steps of every episode (the imitation test's length, book/choices.md, Imitation test)
-FIGURE_DPI = 90  # resolution of the figures shown by the widgets (a 6.8-inch view: 612 px, 9-pt text 11 px)
+FIGURE_DPI = 100  # resolution of the widgets' figures: a 6.8-inch view is 680 px, the column's width, so it is shown at scale 1 (9-pt text: 12.5 px)
 VIEW_WIDTH = 6.8  # inches: the widgets' views in two rows, at the book's figure width (text at scale 1)
 SLIDER_MARGIN = 0.5  # sliders reach this share beyond the range of the 36 recognised vectors (room to drag)
 KINDS = ("moveto",) + tuple(f"orientto{o:+d}" for o in OFFSETS_DEG)  # the scene editor's interaction types

@@ -29,8 +29,8 @@ def untrained_orientto_block4() -> np.ndarray:
     return ~trained_mask("4")
 
 
-GROUPS = (("3", untrained_moveto_block3, "untrained moveto (5 cells)"),  # (block, mask, cells) of chapter 13
-          ("4", untrained_orientto_block4, "untrained orientto (15 cells)"))
+GROUPS = (("3", untrained_moveto_block3, "moveto"),  # (block, mask, its untrained cells) of chapter 13
+          ("4", untrained_orientto_block4, "orientto"))
 
 
 def group_rows(results: dict, block: str, mask, models=MODELS) -> list[dict]:
@@ -99,7 +99,7 @@ def summary_table(results: dict, restarts: dict):
     rows = []
     for block, make_mask, cells in GROUPS:
         mask = make_mask()
-        rows.append([f"Block {block}, {cells}, from zero"] + [mean(results, m, block, mask) for m in MODELS])
-        rows.append([f"Block {block}, {cells}, with restarts", "(same: exact)"]
-                    + [mean(restarts, m, block, mask) for m in MODELS if m != "snnpb"])
-    return markdown_table(["recognition", "sNNPB", "NNPB", "RNNPB"], rows)
+        group = f"Block {block}: {mask.sum()} {cells}"
+        rows.append([group, "from zero"] + [mean(results, m, block, mask) for m in MODELS])
+        rows.append(["", "with restarts", "exact"] + [mean(restarts, m, block, mask) for m in MODELS if m != "snnpb"])
+    return markdown_table(["untrained cells", "recognition", "sNNPB", "NNPB", "RNNPB"], rows, align="llrrr")
