@@ -155,6 +155,8 @@ def evaluate_network(
         table.trained = trained_mask(block_name)
     meta = {"seed": seed, "scenes": scenes, "recognition_config": recognition_config.to_dict(), "recognition_converged_gap": rec.converged_gap,
             "recognition_method": rec.method, "recognition_budget": recognition_iterations is not None}
+    if rec.lowered_alpha:  # interactions whose alpha was over the rule's stability bound (recognition.stable_alpha)
+        meta["recognition_lowered_alpha"] = rec.lowered_alpha
     if baseline:  # no exact optimum: how much E_c still fell over the last 10% of the iterations
         meta["recognition_converged_gap_meaning"] = "largest drop of an E_c over the last 10% of recognition iterations"
         meta["model"] = net.model

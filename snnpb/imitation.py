@@ -150,6 +150,17 @@ class NetworkPolicy:
         self.net = net
         with torch.no_grad():
             self.sc = net.second_order_weights(episode_concepts)  # (E, N_MO, 1 + N_VR)
+        self._episodes, self._sc_part = None, None  # the episodes of the last call and their rows of sc
+
+    def _sc_of(self, episodes: np.ndarray):
+        """sc of these episodes (N, N_MO, 1 + N_VR); a part runs the same episodes every step, so
+        their rows are gathered once."""
+        import torch
+
+        if self._episodes is None or not np.array_equal(episodes, self._episodes):
+            self._episodes = np.array(episodes, copy=True)
+            self._sc_part = self.sc[torch.as_tensor(self._episodes)]
+        return self._sc_part
 
     def __call__(self, obs) -> np.ndarray:
         import torch
@@ -159,7 +170,7 @@ class NetworkPolicy:
         cfg = self.net.config
         with torch.no_grad():
             vi = torch.as_tensor(obs.vision(cfg.visual_code), dtype=self.sc.dtype)  # (N, N_VI)
-            mo = motor_output(self.net.sem_net(vi), self.sc[torch.as_tensor(obs.episodes)])  # (N, N_MO)
+            mo = motor_output(self.net.sem_net(vi), self._sc_of(obs.episodes))  # (N, N_MO)
             return decode_motor(mo, cfg.setup).clamp(-1.0, 1.0).numpy()
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -156,7 +157,9 @@ def _decode_grid(dtype: torch.dtype):
 
 
 DECODE_STRIDE = 20  # the coarse search reads every 20th grid point (101 points)
-_DECODE_WINDOW = 4 * DECODE_STRIDE + 3  # grid points searched exactly per code after the coarse search
+DECODE_GROUP = 3  # codes whose windows start within this many coarse steps share one product (fewer, wider products)
+DECODE_MIN_ROWS = 4  # products of fewer rows take BLAS kernels of other last bits (float64: 1-3 rows): padded to this
+DECODE_SPANS = (2, 8, 32)  # open coarse spans searched in windows, by tier; a code with a wider one takes the full search
 
 
 def _decode_bounds() -> tuple[float, float, float, float]:
@@ -181,11 +184,17 @@ def _decode_full(x: torch.Tensor, grid_g: torch.Tensor, grid_g2: torch.Tensor) -
     return grid_g2 - 2.0 * (x @ grid_g.T)
 
 
+def _first_min(d2: torch.Tensor) -> torch.Tensor:
+    """(n,) column of the smallest entry of each row of d2 (n, w): the first on ties, a row's first
+    NaN where it has one (as torch.argmin); numpy's SIMD argmin, several times quicker here."""
+    return torch.from_numpy(np.ascontiguousarray(d2.detach().numpy()).argmin(1))
+
+
 def _decode_pick(d2: torch.Tensor, start: torch.Tensor, grid_v: torch.Tensor) -> torch.Tensor:
     """Nearest grid point of each row of d2 (grid points start .. start + width - 1), refined by a
     parabola through it and its two neighbours."""
     step = 2.0 / (DECODE_GRID - 1)
-    k = (start + d2.min(dim=1).indices).clamp(1, DECODE_GRID - 2)  # (n,) nearest interior grid point (the first on ties, as argmin)
+    k = (start + _first_min(d2)).clamp(1, DECODE_GRID - 2)  # (n,) nearest interior grid point
     j = (k - start)[:, None]
     lo, mid, hi = d2.gather(1, j - 1)[:, 0], d2.gather(1, j)[:, 0], d2.gather(1, j + 1)[:, 0]
     curv = lo - 2.0 * mid + hi
@@ -194,13 +203,39 @@ def _decode_pick(d2: torch.Tensor, start: torch.Tensor, grid_v: torch.Tensor) ->
 
 
 def _decode_coarse(dtype: torch.dtype):
-    """(coarse grid points' -2 G^T (5, C), their |G|^2 (C,), every window's |G|^2 (DECODE_GRID - w + 1, w))."""
+    """(coarse grid points' -2 G^T (5, C), their |G|^2 (C,))."""
     key = ("coarse", dtype)
     if key not in _GRID_CACHE:
         _, grid_g, grid_g2 = _decode_grid(dtype)
         coarse = torch.arange(0, DECODE_GRID, DECODE_STRIDE)
-        _GRID_CACHE[key] = ((-2.0 * grid_g[coarse]).T.contiguous(), grid_g2[coarse].contiguous(), grid_g2.unfold(0, _DECODE_WINDOW, 1))
+        _GRID_CACHE[key] = ((-2.0 * grid_g[coarse]).T.contiguous(), grid_g2[coarse].contiguous())
     return _GRID_CACHE[key]
+
+
+def _decode_windows(flat: torch.Tensor, rows: np.ndarray, start: np.ndarray, width: int, dtype) -> torch.Tensor:
+    """Decoded values of the codes flat[rows], each searched on grid points start .. start + width - 1.
+
+    Codes are sorted by window; those whose windows start within DECODE_GROUP coarse steps share one
+    product over the union of their windows (a superset of each: the same minimum). The distances
+    are columns of the full search's product |G|^2 - 2 x.G, so the same numbers."""
+    grid_v, grid_g, grid_g2 = _decode_grid(dtype)
+    order = np.argsort(start.astype(np.int16), kind="stable")  # grouped by window (radix sort)
+    rows, key = rows[order], start[order]
+    wide = width + DECODE_GROUP * DECODE_STRIDE
+    bucket = (key + 1) // (DECODE_GROUP * DECODE_STRIDE)
+    cuts = np.concatenate([[0], np.flatnonzero(np.diff(bucket)) + 1, [rows.size]])
+    first = np.minimum(key[cuts[:-1]], DECODE_GRID - wide)  # (groups,) first grid point of each group's product
+    x = flat[torch.from_numpy(rows)]
+    dots = torch.empty(rows.size, wide, dtype=dtype)
+    gt = grid_g.T  # (5, DECODE_GRID), the operand of the full search
+    for a, b, k0 in zip(cuts[:-1].tolist(), cuts[1:].tolist(), first.tolist()):  # one product per group
+        if b - a < DECODE_MIN_ROWS:  # a product of few rows takes another kernel: pad it with copies of its first row
+            dots[a:b] = (x[[a] * (DECODE_MIN_ROWS - b + a) + list(range(a, b))] @ gt[:, k0 : k0 + wide])[DECODE_MIN_ROWS - b + a :]
+        else:
+            torch.mm(x[a:b], gt[:, k0 : k0 + wide], out=dots[a:b])
+        dots[a:b].mul_(-2.0).add_(grid_g2[k0 : k0 + wide])  # |G|^2 - 2 x.G, as the full search
+    decoded = _decode_pick(dots, torch.from_numpy(np.repeat(first, np.diff(cuts))), grid_v)
+    return decoded[torch.from_numpy(np.argsort(order))]  # back in the order of `rows`
 
 
 def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
@@ -216,67 +251,65 @@ def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
     - D h^2 / 8. A grid point outside the window is then, with e bounding the rounding error of a
     computed distance, more than 2e above the best coarse distance: no computed distance there
     can reach the minimum, nor tie with it. Window distances come from the same matrix product as
-    the full search's (a block of its columns), so they are the same numbers. Codes whose coarse
-    search leaves more than the window open, or that are not finite, take the full search (as do
-    codes that require a gradient).
+    the full search's (a block of its columns), so they are the same numbers. The window spans the
+    coarse points the bound leaves open (usually the minimum and its neighbours, 83 grid points;
+    wider for flat, far-off codes, in the tiers of DECODE_SPANS). Codes whose open span is wider
+    than the last tier, or that are not finite, take the full search (as do codes that require a
+    gradient).
     """
     g = torch.as_tensor(g)
     dtype = g.dtype if g.is_floating_point() else torch.float32
     flat = g.reshape(-1, len(GAUSS_CENTRES)).to(dtype)
     grid_v, grid_g, grid_g2 = _decode_grid(dtype)
-    n, s, w = flat.shape[0], DECODE_STRIDE, _DECODE_WINDOW
+    n, s = flat.shape[0], DECODE_STRIDE
     out = torch.empty(n, dtype=dtype)
     if n == 0:
         return out.reshape(g.shape[:-1])
     f_max, g2_max, fpp_max, g2pp_max = _decode_bounds()
-    m2gc_t, g2c, g2_windows = _decode_coarse(dtype)
+    m2gc_t, g2c = _decode_coarse(dtype)
     c = g2c.numel()
-    dc = torch.addmm(g2c, flat, m2gc_t)  # (n, C) distances at the coarse points, within e of the exact ones
-    best, c0 = dc.min(1)  # (n,) best coarse distance and point (min(1) is quicker than argmin)
-    best = best.to(torch.float64)
-    l1 = flat.abs().sum(1).to(torch.float64) * (1 + 1e-5)
+    x_np = flat.detach().numpy()  # (n, 5) the bookkeeping below is numpy's (quicker on these small rows)
+    dc = torch.addmm(g2c, flat.detach(), m2gc_t).numpy()  # (n, C) distances at the coarse points, within e of the exact ones
+    c0 = dc.argmin(1)  # (n,) best coarse point (the first on ties; a NaN row: its first NaN)
+    best = np.take_along_axis(dc, c0[:, None], 1)[:, 0].astype(np.float64)  # (n,) best coarse distance
+    l1 = np.abs(x_np).sum(1, dtype=np.float64) * (1 + 1e-5)
     # e >= the rounding error of a computed distance, coarse (any summation order, |G|^2 included:
     # 6u |G|^2 + 12u |g|_1 max f) or full search's (2u |G|^2 + 14u |g|_1 max f); u the unit roundoff
     err = 8.0 * (torch.finfo(dtype).eps / 2) * (g2_max + 8.0 * f_max * l1)
     h = float(grid_v.to(torch.float64)[s] - grid_v.to(torch.float64)[0]) * (1 + 1e-9)
     slack = (g2pp_max + 2.0 * fpp_max * l1) * h * h / 8.0
-    thr = (best + slack + 4.0 * err) * (1 + 1e-12) + 1e-300  # a coarse point above it rules out both its intervals
-    thr = torch.nextafter(thr.to(dtype), torch.tensor(math.inf, dtype=dtype))
-    near = dc <= thr[:, None]  # (n, C)
-    band = near.gather(1, torch.stack([(c0 - 1).clamp(min=0), (c0 + 1).clamp(max=c - 1)], 1))
-    in_band = 1 + (band[:, 0] & (c0 > 0)).long() + (band[:, 1] & (c0 < c - 1)).long()
-    # open: the intervals beside coarse points c0 - 1 .. c0 + 1, one more grid point each side (parabola)
-    fast = (near.view(torch.uint8).sum(1, dtype=torch.uint8) == in_band) & torch.isfinite(best) & torch.isfinite(flat).all(1)
-    if n % chunk == 1:  # the full search met this row alone, in a matrix-vector product: do the same
-        fast[-1] = False
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite rows go to the full search below
+        thr = (best + slack + 4.0 * err) * (1 + 1e-12) + 1e-300  # a coarse point above it rules out both its intervals
+        thr = np.nextafter(thr.astype(dc.dtype), np.inf)
+        near = dc <= thr[:, None]  # (n, C)
+    first_near = near.argmax(1)  # (n,) first coarse point the bound leaves open (c0 is always open)
+    span = (c - 1 - near[:, ::-1].argmax(1)) - first_near  # (n,) coarse steps from the first open point to the last
+    fast = (span <= DECODE_SPANS[-1]) & np.isfinite(best) & np.isfinite(x_np).all(1)
+    tail = n % chunk
+    if 0 < tail < DECODE_MIN_ROWS:  # the full search met these rows in a chunk of their own, of another kernel: do the same
+        fast[n - tail :] = False
     if flat.requires_grad and torch.is_grad_enabled():  # the full search's speeds carry a gradient (the parabola)
         fast[:] = False
-    start = (s * (c0 - 2) - 1).clamp(0, DECODE_GRID - w)
-    rows = fast.nonzero()[:, 0]
-    if rows.numel():
-        key, order = start[rows].sort(stable=True)
-        rows = rows[order]
-        x = flat[rows]
-        dots = torch.empty(rows.numel(), w, dtype=dtype)
-        gt = grid_g.T  # (5, DECODE_GRID), the operand of the full search
-        keys, counts = torch.unique_consecutive(key, return_counts=True)
-        a = 0
-        for k0, m in zip(keys.tolist(), counts.tolist()):  # codes sharing a window: one product
-            if m == 1:  # a one-row product takes another kernel (matrix-vector): pair the row with itself
-                dots[a] = (x[[a, a]] @ gt[:, k0 : k0 + w])[0]
-            else:
-                torch.mm(x[a : a + m], gt[:, k0 : k0 + w], out=dots[a : a + m])
-            a += m
-        out[rows] = _decode_pick(dots.mul_(-2.0).add_(g2_windows[key]), key, grid_v)  # |G|^2 - 2 x.G, as the full search
+    lower = -1
+    for widest in DECODE_SPANS:  # open spans in (lower, widest]: windows of s (widest + 2) + 3 points
+        rows = np.flatnonzero(fast & (span > lower) & (span <= widest))
+        lower = widest
+        if rows.size:
+            # the window: the intervals beside the open coarse points, one more grid point each side (parabola)
+            width = s * (widest + 2) + 3
+            start = np.clip(s * (first_near[rows] - 1) - 1, 0, DECODE_GRID - width)
+            out[torch.from_numpy(rows)] = _decode_windows(flat, rows, start, width, dtype)
+    fast = torch.from_numpy(fast)
     slow = (~fast).nonzero()[:, 0]
-    alone = slow[-1:] if n % chunk == 1 else slow[:0]
+    alone = slow[slow >= n - tail] if 0 < tail < DECODE_MIN_ROWS else slow[:0]
     slow = slow[: slow.numel() - alone.numel()]
     for r in [slow[a : a + chunk] for a in range(0, slow.numel(), chunk)] + [alone]:  # bounded memory
         if r.numel() == 0:
             continue
-        if r.numel() == 1 and r is not alone:
-            r = r.repeat(2)  # a matrix-matrix product, as the full search's chunks of several rows
-        out[r] = _decode_pick(_decode_full(flat[r], grid_g, grid_g2), torch.zeros(r.numel(), dtype=torch.long), grid_v)
+        m = r.numel()
+        if m < DECODE_MIN_ROWS and r is not alone:  # padded with copies of its first row: the kernel of the full search's chunks
+            r = torch.cat([r, r[:1].repeat(DECODE_MIN_ROWS - m)])
+        out[r[:m]] = _decode_pick(_decode_full(flat[r], grid_g, grid_g2), torch.zeros(r.numel(), dtype=torch.long), grid_v)[:m]
     return out.reshape(g.shape[:-1])
 
 

@@ -21,7 +21,16 @@ error of interaction c is therefore a quadratic in u,
 and its gradient 2 (Q_c [1, u] - b_c) is exactly the gradient back-propagation computes (the
 tests check this against autograd), so each iteration costs a few 7 x 7 products instead of a
 pass over the data. The exact minimiser of E_c is computed alongside (`Recognition.exact_optimum`)
-to show how close the iterations came. The first-order baselines (`baselines.recognise_baseline`)
+to show how close the iterations came.
+
+The quadratic also says where the rule is stable. On a mode of curvature lambda (an eigenvalue of
+the Hessian 2 Q_c[1:, 1:]) one step maps (Delta u, u) by a 2 x 2 matrix with determinant 1 - eta
+and trace 2 - eta - alpha eta lambda, so the iteration converges iff alpha eta lambda < 2 (2 - eta)
+(3.8 for eta = 0.1), and below about that bound its slowest decay is sqrt(1 - eta) per step
+whatever alpha is. A network whose largest curvature breaks the bound at the configured alpha
+(some Gaussian-code networks of Block 2) would diverge within a few dozen steps; for those
+interactions only, alpha is lowered to STABLE_FRACTION of the bound (`stable_alpha`) and the result
+says so. Everywhere else alpha is the configured one, unchanged. The first-order baselines (`baselines.recognise_baseline`)
 run the same loop on gradients from their training engines; their error is not quadratic in u
 and they have no exact optimum.
 """
@@ -38,6 +47,9 @@ from .episodes import EpisodeSettings
 from .interactions import ALL_INTERACTIONS
 from .learning import DIVERGENCE_FACTOR, PaperMomentum, check_divergence
 from .model import SNNPB, encode_motor, with_bias
+
+
+STABLE_FRACTION = 0.9  # an interaction's alpha is lowered to this fraction of its stability bound, where it exceeds it
 
 
 @dataclass(frozen=True)
@@ -67,6 +79,7 @@ class Recognition:
     exact_optimum: torch.Tensor | None = None  # (C, N_PB) exact minimiser of each E_c (sNNPB: least squares); None: unknown
     exact_optimum_error: torch.Tensor | None = None  # (C,) E_c at exact_optimum
     chosen_start: np.ndarray | None = None  # (C,) baselines with restarts: the start each interaction went on from (0: zero)
+    lowered_alpha: dict | None = None  # {interaction label: alpha used} where the configured alpha was over the stability bound; None: none was
 
     @property
     def converged_gap(self) -> float:
@@ -86,9 +99,18 @@ def momentum_method(iterations: int) -> str:
     return f"paper momentum rule, Eq. (13)-(14), from u = 0, {iterations} iterations"
 
 
-def momentum_descent(gradient, u0, iterations: int, alpha: float, eta: float, errors=None, curve_every: int = 10,
+def stable_alpha(hessian_max_eigenvalue: torch.Tensor, alpha: float, eta: float, fraction: float = STABLE_FRACTION) -> torch.Tensor:
+    """(C,) alpha per interaction: the configured alpha, or `fraction` of the momentum rule's
+    stability bound 2 (2 - eta) / (eta lambda_max) where alpha is over that bound (module docstring)."""
+    lam = hessian_max_eigenvalue.to(torch.float64).clamp_min(1e-300)  # (C,)
+    bound = 2.0 * (2.0 - eta) / (eta * lam)  # (C,) alpha at which the stiffest mode stops converging
+    return torch.where(alpha < bound, torch.full_like(lam, alpha), fraction * bound)
+
+
+def momentum_descent(gradient, u0, iterations: int, alpha, eta: float, errors=None, curve_every: int = 10,
                      what: str = "recognition"):
     """Eq. (13)-(14) on u alone, W frozen: `iterations` steps of `learning.PaperMomentum` from u0.
+    alpha: a number, or (C, 1) one per interaction (`stable_alpha`).
 
     gradient(u) -> dE_c/du_c (C, N_PB); errors(u) -> E_c (C,), optional. u0 (C, N_PB), numpy or
     torch (kept, not modified). With `errors`, the mean E_c is recorded every curve_every
@@ -147,9 +169,11 @@ def quadratic_error(q, b, e0, u) -> torch.Tensor:
     return torch.einsum("ck,ckl,cl->c", x, q, x) - 2 * (b * x).sum(-1) + e0
 
 
-def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = RecognitionConfig()) -> Recognition:
+def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = RecognitionConfig(), stabilise: bool = True) -> Recognition:
     """Fit one concept vector per interaction of `dataset` to its examples, W frozen, u from zero:
-    `momentum_descent` on the quadratic form of each E_c; the exact optimum alongside."""
+    `momentum_descent` on the quadratic form of each E_c; the exact optimum alongside.
+    stabilise: lower alpha where it is over an interaction's stability bound (`stable_alpha`);
+    False runs the configured alpha everywhere (and may diverge)."""
     q, b, e0, interactions = quadratic_forms(net, dataset)
 
     def gradient(u):  # dE_c/du, (C, P)
@@ -159,7 +183,16 @@ def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = Recognit
         return quadratic_error(q, b, e0, u)
 
     u0 = torch.zeros(q.shape[0], q.shape[1] - 1, dtype=torch.float64)
-    u, curve, mark = momentum_descent(gradient, u0, config.iterations, config.alpha, config.eta, errors, config.curve_every)
+    lam_max = torch.linalg.eigvalsh(2.0 * q[:, 1:, 1:])[:, -1]  # (C,) largest curvature of each E_c
+    alphas = stable_alpha(lam_max, config.alpha, config.eta) if stabilise else torch.full_like(lam_max, config.alpha)  # (C,)
+    lowered = alphas < config.alpha
+    alpha = alphas.unsqueeze(1) if bool(lowered.any()) else config.alpha  # the configured number unless some must be lowered
+    u, curve, mark = momentum_descent(gradient, u0, config.iterations, alpha, config.eta, errors, config.curve_every)
+    method = momentum_method(config.iterations)
+    lowered_alpha = None
+    if bool(lowered.any()):
+        lowered_alpha = {interactions[c].label: round(float(alphas[c]), 6) for c in torch.nonzero(lowered).flatten().tolist()}
+        method += f"; alpha lowered to {STABLE_FRACTION:g} of its stability bound for {len(lowered_alpha)} interaction(s)"
     optimum = torch.linalg.lstsq(q[:, 1:, 1:], (b[:, 1:] - q[:, 1:, 0]).unsqueeze(-1)).solution.squeeze(-1)  # (C, P)
     return Recognition(
         concept_vectors=u.to(net.w_sc_pb.dtype),
@@ -167,7 +200,8 @@ def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = Recognit
         error_before_last_tenth=mark,
         curve=curve,
         interactions=interactions,
-        method=momentum_method(config.iterations),
+        method=method,
         exact_optimum=optimum.to(net.w_sc_pb.dtype),
         exact_optimum_error=errors(optimum),
+        lowered_alpha=lowered_alpha,
     )

@@ -90,12 +90,30 @@ def test_codes_that_require_a_gradient():
     assert torch.equal(fast, ref) and fast.requires_grad
 
 
-def test_row_counts_and_chunks():
-    # a product of one row takes another kernel than one of several: a code decoded alone, or
-    # alone in the last chunk, must still give what the full search gave it
-    x = hard_codes(100, seed=7)[500:]
-    for n, chunk in ((1, 8192), (2, 8192), (3, 8192), (9, 8), (17, 8), (16, 8), (300, 7)):
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_row_counts_and_chunks(dtype):
+    # a product of few rows takes another kernel than one of many (float64: 1-3 rows): a code
+    # decoded alone, or in a short last chunk, must still give what the full search gave it
+    x = hard_codes(100, seed=7, dtype=dtype)[500:]
+    for n, chunk in ((1, 8192), (2, 8192), (3, 8192), (5, 8192), (9, 8), (17, 8), (18, 8), (19, 8), (16, 8), (300, 7)):
         assert torch.equal(decode_gaussian(x[:n], chunk=chunk), reference_decode(x[:n], chunk=chunk)), (n, chunk)
+
+
+def test_every_tier_of_windows_is_used_and_exact():
+    # codes far from the curve leave wider spans open: each tier of windows meets some of them
+    import numpy as np
+
+    import snnpb.model as m
+
+    x = hard_codes(3000, seed=9)
+    seen, windows = [], m._decode_windows
+    try:
+        m._decode_windows = lambda flat, rows, start, width, dtype: seen.append(width) or windows(flat, rows, start, width, dtype)
+        assert torch.equal(decode_gaussian(x), reference_decode(x))
+    finally:
+        m._decode_windows = windows
+    assert sorted(seen) == [m.DECODE_STRIDE * (k + 2) + 3 for k in m.DECODE_SPANS], seen
+    assert np.all(np.diff(m.DECODE_SPANS) > 0)
 
 
 def test_the_coarse_search_does_the_work():

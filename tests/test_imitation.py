@@ -150,3 +150,30 @@ def test_run_episodes_checks_its_input():
         run_episodes(scene, TeacherPolicy.for_interactions(["moveto-cyan"] * 3), 0)
     with pytest.raises(ValueError, match="shape"):
         run_episodes(scene, lambda obs: np.zeros((2, 2)), 5)
+
+
+def test_a_network_policy_follows_the_episodes_it_is_asked_about():
+    """NetworkPolicy gathers the sC rows of a part's episodes once; asked about other episodes
+    (or the same array changed in place) it must answer for those, as a fresh policy does."""
+    import torch
+
+    from snnpb.episodes import Observation
+    from snnpb.imitation import NetworkPolicy
+    from snnpb.model import SNNPB, ModelConfig
+    from snnpb.vision import Retina
+
+    net = SNNPB(ModelConfig("hue-gaussian"), seed=0)
+    concepts = torch.randn(6, net.config.n_pb, generator=torch.Generator().manual_seed(1))
+    rng = np.random.default_rng(0)
+    retina = Retina(fraction=rng.uniform(0, 1, (3, 9)), hue=rng.uniform(0, 2 * np.pi, (3, 9)), dominant=np.zeros((3, 9), int))
+    policy = NetworkPolicy(net, concepts)
+    episodes = np.array([0, 1, 2])
+    answers = []
+    for ep in (episodes, np.array([3, 4, 5]), episodes):
+        answers.append(policy(Observation(retina, np.zeros(3), np.zeros(3), ep, 0)))
+        fresh = NetworkPolicy(net, concepts)(Observation(retina, np.zeros(3), np.zeros(3), ep.copy(), 0))
+        np.testing.assert_array_equal(answers[-1], fresh)
+    episodes[:] = [5, 4, 3]  # the same array, other episodes
+    np.testing.assert_array_equal(policy(Observation(retina, np.zeros(3), np.zeros(3), episodes, 0)),
+                                  NetworkPolicy(net, concepts)(Observation(retina, np.zeros(3), np.zeros(3), np.array([5, 4, 3]), 0)))
+    assert not np.array_equal(answers[0], answers[1])

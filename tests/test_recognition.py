@@ -67,7 +67,51 @@ def test_recognition_recovers_a_trained_concept_vector():
 def test_divergence_is_reported(small_data):
     net = SNNPB(ModelConfig("hue-linear"), seed=2)
     with pytest.raises(FloatingPointError, match="iteration"):
-        recognise(net, small_data, RecognitionConfig(iterations=500, alpha=1e6))
+        recognise(net, small_data, RecognitionConfig(iterations=500, alpha=1e6), stabilise=False)
+
+
+@pytest.mark.parametrize("side", [0.99, 1.01])
+def test_the_stability_bound_is_where_the_momentum_rule_stops_converging(side):
+    """On E(u) = lam/2 u^2 the rule converges just below alpha = 2 (2 - eta) / (eta lam) and
+    diverges just above it; stable_alpha keeps the first and lowers the second below the bound."""
+    from snnpb.recognition import STABLE_FRACTION, momentum_descent, stable_alpha
+
+    lam, eta = torch.tensor([7.0], dtype=torch.float64), 0.1
+    bound = 2 * (2 - eta) / (eta * 7.0)
+    u, _, _ = momentum_descent(lambda u: lam * (u - 1.0), torch.zeros(1, 1, dtype=torch.float64), 3000, side * bound, eta)
+    assert (abs(float(u) - 1.0) < 1e-6) == (side < 1), f"alpha = {side} x bound"
+    chosen = float(stable_alpha(lam, side * bound, eta)[0])
+    assert chosen == (side * bound if side < 1 else pytest.approx(STABLE_FRACTION * bound))
+    u, _, _ = momentum_descent(lambda u: lam * (u - 1.0), torch.zeros(1, 1, dtype=torch.float64), 3000, chosen, eta)
+    assert abs(float(u) - 1.0) < 1e-9
+
+
+def test_a_stiff_network_is_recognised_with_a_lowered_alpha_the_rest_unchanged(small_data):
+    """Scaled-up readout weights make some E_c too stiff for alpha = 2 (as in some Gaussian-code
+    Block 2 networks): recognition lowers alpha for those interactions only, reaches the exact
+    optimum and says so; a network within the bound gets the configured alpha, bit for bit."""
+    from snnpb.recognition import momentum_descent, quadratic_forms
+
+    config = RecognitionConfig(iterations=3000)
+    net = SNNPB(ModelConfig("hue-gaussian"), seed=3, dtype=torch.float64)
+    plain = recognise(net, small_data, config)
+    assert plain.lowered_alpha is None and "lowered" not in plain.method
+    q, b, _, _ = quadratic_forms(net, small_data)
+    grad = lambda u: 2.0 * (torch.einsum("ckl,cl->ck", q, torch.cat([torch.ones(len(u), 1, dtype=u.dtype), u], 1)) - b)[:, 1:]
+    by_hand, _, _ = momentum_descent(grad, torch.zeros(len(q), net.config.n_pb, dtype=torch.float64), 3000, 2.0, 0.1)
+    assert torch.equal(plain.concept_vectors, by_hand), "within the bound: the configured alpha, unchanged"
+
+    lam = torch.linalg.eigvalsh(2 * q[:, 1:, 1:])[:, -1]  # (C,) stiffest curvature of each E_c
+    bound = 2 * (2 - 0.1) / (0.1 * 2.0)  # the largest curvature alpha = 2 converges on
+    with torch.no_grad():
+        net.w_sc_pb.mul_(float(torch.sqrt(1.5 * bound / lam.max())))  # curvature x scale^2: the stiffest 1.5x over
+    with pytest.raises(FloatingPointError):
+        recognise(net, small_data, config, stabilise=False)
+    rec = recognise(net, small_data, config)
+    assert rec.lowered_alpha and all(0 < a < 2.0 for a in rec.lowered_alpha.values())
+    assert len(rec.lowered_alpha) == int((lam * 1.5 * bound / lam.max() > bound).sum()), "only the stiff ones"
+    assert "alpha lowered" in rec.method
+    torch.testing.assert_close(rec.concept_vectors, rec.exact_optimum, rtol=0, atol=1e-6)
 
 
 def test_one_momentum_loop_for_every_network():
