@@ -1,7 +1,7 @@
 """Time one network's full evaluation, for each setup: recognition of the 36 interactions (book/choices.md, Recognition)
 and the imitation test, 36 x 280 closed-loop episodes of 250 steps (book/choices.md, Imitation test).
 
-    python benchmarks/bench_eval.py [--setup hue-linear ...] [--checkpoint PATH] [--jobs 2] [--json OUT]
+    python benchmarks/bench_eval.py [--setup hue-linear ...] [--checkpoint PATH] [--jobs 2] [--repeat 3] [--json OUT]
 
 Without --setup it times all three setups, one after the other, and prints a line per setup.
 Without a checkpoint it uses a freshly initialised network of each setup: evaluation costs about
@@ -38,6 +38,7 @@ def main():
     p.add_argument("--setup", nargs="+", choices=VALID_SETUPS, help="default: all three (or the checkpoint's)")
     p.add_argument("--scenes", type=int, default=280)
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--repeat", type=int, default=1, help="evaluations per setup, interleaved; the median is reported (a VM's timings scatter by 10%%)")
     p.add_argument("--json")
     a = p.parse_args()
     if a.checkpoint:
@@ -47,12 +48,18 @@ def main():
     steps = 36 * a.scenes * ImitationConfig().steps
     print(f"{a.jobs} processes, {steps / 1e6:.2f} M robot-steps per imitation test; load average {os.getloadavg()[0]:.2f}")
     print(f"{'setup':14s}{'recognition':>13s}{'imitation':>11s}{'full':>9s}   (target <= 10 s on 2 cores)")
+    runs = {id(net): [] for net in nets}
+    for _ in range(max(1, a.repeat)):  # interleaved, so a busy spell hurts every setup alike
+        for net in nets:
+            runs[id(net)].append(time_evaluation(net, a.scenes, a.jobs))
     results = []
     for net in nets:
-        r = time_evaluation(net, a.scenes, a.jobs)
+        rs = sorted(runs[id(net)], key=lambda r: r["seconds"])
+        r = dict(rs[len(rs) // 2], repeats=[round(x["seconds"], 3) for x in runs[id(net)]])  # the median run
         results.append(r)
+        spread = f"   (of {len(rs)}: {rs[0]['seconds']:.2f}-{rs[-1]['seconds']:.2f} s)" if len(rs) > 1 else ""
         print(f"{r['setup']:14s}{r['recognition_seconds']:11.2f} s{r['imitation_seconds']:9.2f} s{r['seconds']:7.2f} s"
-              f"   mean success {100 * r['mean_success']:.1f}% (a sanity figure)", flush=True)
+              f"   mean success {100 * r['mean_success']:.1f}% (a sanity figure){spread}", flush=True)
     print(f"load average at end {os.getloadavg()[0]:.2f}")
     if a.json:
         with open(a.json, "w") as f:
