@@ -39,7 +39,7 @@ import torch
 
 from .model import ModelConfig
 
-CALIBRATION_FORMAT = 1  # version of the calibration cache file; another version is recalibrated
+CALIBRATION_FORMAT = 2  # version of the calibration cache file; another version is recalibrated (1: chosen by median time, which a busy machine could mislead)
 CANDIDATE_BLOCKS_PER_PASS = (1, 2, 3, 4, 6, 8, 12, 16)  # what the calibration times
 DEFAULT_BLOCKS_PER_PASS = 4  # when calibration is switched off (SNNPB_ENGINE_CALIBRATION=off)
 _calibrations: dict[str, int] = {}  # this process's choices, by key (also when the cache cannot be written)
@@ -85,10 +85,14 @@ class BlockedGradients:
     partial gradient and its own squared-residual sum, and these are added in block order.
 
     Speed (benchmarks/bench_train.py prints it beside an SGEMM roofline of the same FLOPs): on a
-    2-core AVX-512 Xeon one Block 4 iteration takes about 2.7-3x the CPU time of a large SGEMM of
-    the same FLOPs; the products themselves run at 65-100% of that rate, the rest is tanh, tanh'
-    and the memory traffic of the thin blocks. Closer to the roofline would need other kernels
-    or another summation order, that is, other bits than the shipped networks were trained with.
+    2-core AVX-512 Xeon one Block 4 iteration takes about 2.8-3x the CPU time of a large SGEMM of
+    the same FLOPs on one thread, and about 4x its wall time on two (5.4 ms, 8 blocks per call;
+    6x plain autograd). The products run at 50-75% of the large SGEMM's rate, tanh and tanh' take
+    a quarter of the time, and the input blocks (11.6 MB for Block 4's hue retina) stream from
+    memory once per iteration. Two threads help only with many blocks per call: each numpy call
+    holds the GIL for a few microseconds, so short calls queue. Closer to the roofline would need
+    a fused compiled kernel and another summation order, that is, other bits than the shipped
+    networks were trained with.
     """
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
@@ -374,19 +378,22 @@ def calibrated_blocks_per_pass(engine: BlockedGradients) -> int:
     if isinstance(cached, int) and not isinstance(cached, bool) and cached in candidates:
         _calibrations[key] = cached
         return cached
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     choice, timings = calibrate(engine, candidates)
     _calibrations[key] = choice
-    _write_calibration(path, key, {"blocks_per_pass": choice, "median_ms": timings,
+    _write_calibration(path, key, {"blocks_per_pass": choice, "min_ms": timings, "load_average": load,
                                    "calibrated": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
     return choice
 
 
-def calibrate(engine: BlockedGradients, candidates: list[int], rounds: int = 5, budget_s: float = 2.0):
+def calibrate(engine: BlockedGradients, candidates: list[int], rounds: int = 7, budget_s: float = 3.0):
     """Time the worker passes of `engine` (on its own data, at fixed synthetic weights) for every
     candidate number of blocks per call, interleaved over `rounds` rounds (fewer when a pass is
-    slow: about `budget_s` seconds in all); returns the fastest candidate by median time and
-    {candidate: median ms}. A candidate whose per-block results (partial gradients, squared
-    residuals) differ in any bit from those of one block per call is never chosen."""
+    slow: about `budget_s` seconds in all); returns the fastest candidate by its fastest round and
+    {candidate: fastest ms}. Other work on the machine only ever adds time, so the fastest round is
+    the steadiest estimate of a candidate's own speed (a median let one busy calibration pick a
+    choice 1.5x slower than the best). A candidate whose per-block results (partial gradients,
+    squared residuals) differ in any bit from those of one block per call is never chosen."""
     from .threads import single_threaded_libraries
 
     cfg, dt = engine.config, engine.dtype
@@ -419,5 +426,5 @@ def calibrate(engine: BlockedGradients, candidates: list[int], rounds: int = 5, 
             for k in order:
                 if k in ok:
                     timed(k)
-    medians = {k: float(np.median(times[k][1:] or times[k])) * 1e3 for k in order if k in ok}
-    return min(medians, key=medians.get), {str(k): round(v, 3) for k, v in medians.items()}
+    fastest = {k: float(np.min(times[k][1:] or times[k])) * 1e3 for k in order if k in ok}  # the first run of each is its warm-up
+    return min(fastest, key=fastest.get), {str(k): round(v, 3) for k, v in fastest.items()}

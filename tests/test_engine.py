@@ -82,7 +82,7 @@ def test_calibration_is_cached_and_reused(own_cache, monkeypatch):
         assert chosen in E._candidates(bg) and len(E._candidates(bg)) > 3
         key = E.calibration_key(bg)
     entry = json.loads(own_cache.read_text())["engines"][key]
-    assert entry["blocks_per_pass"] == chosen and str(chosen) in entry["median_ms"]
+    assert entry["blocks_per_pass"] == chosen and str(chosen) in entry["min_ms"]
 
     def no_timing(*a, **k):
         raise AssertionError("calibrated again")
@@ -93,6 +93,28 @@ def test_calibration_is_cached_and_reused(own_cache, monkeypatch):
     own_cache.write_text(json.dumps({"format": E.CALIBRATION_FORMAT, "engines": {key: entry}}))
     with engine(cfg, vi, mo, concept, nc) as bg:
         assert bg.blocks_per_pass == 3  # the cached choice, no timing
+
+
+def test_calibration_is_not_misled_by_a_busy_spell(monkeypatch):
+    """Other work only adds time: a candidate that is fastest when undisturbed must win even if
+    a busy machine slowed most of its rounds (a median would pick another)."""
+    import time
+
+    cfg, vi, mo, concept, nc = data()
+    monkeypatch.setenv("SNNPB_ENGINE_CALIBRATION", "off")
+    with engine(cfg, vi, mo, concept, nc) as bg:
+        run, seen = bg._run_workers, {}
+
+        def timed_run(args):  # k = 2 undisturbed is fastest; 4 of its 8 runs meet a busy spell
+            k = bg.blocks_per_pass
+            seen[k] = seen.get(k, 0) + 1
+            time.sleep(0.0 if k == 2 and seen[k] % 2 else 0.03 if k == 2 else 0.01)
+            run(args)
+
+        monkeypatch.setattr(bg, "_run_workers", timed_run)
+        choice, fastest = E.calibrate(bg, [1, 2, 3, 4], rounds=7, budget_s=60.0)
+    assert choice == 2, fastest
+    assert seen[2] == 8 and fastest["2"] < min(fastest[k] for k in ("1", "3", "4"))
 
 
 @pytest.mark.parametrize("content", [b"{not json", b"\xff\xfe\x00garbage", b"[]", b'{"format": 1, "engines": []}',

@@ -84,3 +84,27 @@ def test_reproduce_runs_the_longest_networks_first(tmp_path, monkeypatch):
     monkeypatch.setattr(R, "_finish", lambda *a: None)
     R.reproduce(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0,), folder=tmp_path, jobs=2, progress=False)
     assert [n.split("-")[0] for n in seen] == ["block4", "block3", "block1", "block2"]
+
+
+def test_shipped_results_were_made_by_the_current_evaluation():
+    """Every shipped result of the main runs carries the current result format (results of an
+    older evaluation lacked 'recognition_method' and differed from a re-evaluation in 1-4 cells),
+    and recognising a shipped network again gives its shipped concept vectors: a linear one, and
+    a Gaussian Block 2 one whose recognition needs the lowered alpha."""
+    import torch
+
+    from snnpb.checkpoint import load_checkpoint
+    from snnpb.recognition import recognise, recognition_dataset
+    from snnpb.reproduction import PRETRAINED
+
+    results = sorted(PRETRAINED.glob("block*-seed*.json")) + sorted((PRETRAINED / "restarts").glob("*.json"))
+    assert len(results) >= 36 + 14 + 60
+    old = [p.name for p in results if "recognition_method" not in json.loads(p.read_text())]
+    assert not old, old
+    for name in ("block4-hue-linear-seed0", "block2-hue-gaussian-seed0"):
+        shipped = json.loads((PRETRAINED / f"{name}.json").read_text())
+        net = load_checkpoint(PRETRAINED / f"{name}.pt")[0]
+        rec = recognise(net, recognition_dataset(seed=shipped["seed"], jobs=2))
+        again = torch.tensor([shipped["concept_vectors"][it.label] for it in rec.interactions], dtype=rec.concept_vectors.dtype)
+        torch.testing.assert_close(rec.concept_vectors, again, rtol=0, atol=2e-6)  # stored to 6 decimals
+        assert (rec.lowered_alpha or None) == shipped.get("recognition_lowered_alpha"), name
