@@ -98,7 +98,7 @@ def test_shipped_results_were_made_by_the_current_evaluation():
     from snnpb.reproduction import PRETRAINED
 
     results = sorted(PRETRAINED.glob("block*-seed*.json")) + sorted((PRETRAINED / "restarts").glob("*.json"))
-    assert len(results) >= 36 + 14 + 60
+    assert len(results) == 36 + 14 + 40 + 12  # main runs, seeds 3-9 of Blocks 3-4, the baselines, their restarts
     old = [p.name for p in results if "recognition_method" not in json.loads(p.read_text())]
     assert not old, old
     for name in ("block4-hue-linear-seed0", "block2-hue-gaussian-seed0"):
