@@ -169,6 +169,18 @@ def quadratic_error(q, b, e0, u) -> torch.Tensor:
     return torch.einsum("ck,ckl,cl->c", x, q, x) - 2 * (b * x).sum(-1) + e0
 
 
+def _step_sizes(q: torch.Tensor, config: RecognitionConfig, interactions: list):
+    """alpha for `momentum_descent` on the quadratic forms q (C, P+1, P+1): config.alpha itself
+    when every interaction is within its stability bound, else (C, 1) from `stable_alpha`; and
+    {label: lowered alpha} of the interactions over it (None: none)."""
+    lam_max = torch.linalg.eigvalsh(2.0 * q[:, 1:, 1:])[:, -1]  # (C,) largest curvature of each E_c
+    alphas = stable_alpha(lam_max, config.alpha, config.eta)  # (C,)
+    lowered = torch.nonzero(alphas < config.alpha).flatten().tolist()
+    if not lowered:
+        return config.alpha, None
+    return alphas.unsqueeze(1), {interactions[c].label: round(float(alphas[c]), 6) for c in lowered}
+
+
 def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = RecognitionConfig(), stabilise: bool = True) -> Recognition:
     """Fit one concept vector per interaction of `dataset` to its examples, W frozen, u from zero:
     `momentum_descent` on the quadratic form of each E_c; the exact optimum alongside.
@@ -183,15 +195,10 @@ def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = Recognit
         return quadratic_error(q, b, e0, u)
 
     u0 = torch.zeros(q.shape[0], q.shape[1] - 1, dtype=torch.float64)
-    lam_max = torch.linalg.eigvalsh(2.0 * q[:, 1:, 1:])[:, -1]  # (C,) largest curvature of each E_c
-    alphas = stable_alpha(lam_max, config.alpha, config.eta) if stabilise else torch.full_like(lam_max, config.alpha)  # (C,)
-    lowered = alphas < config.alpha
-    alpha = alphas.unsqueeze(1) if bool(lowered.any()) else config.alpha  # the configured number unless some must be lowered
+    alpha, lowered_alpha = _step_sizes(q, config, interactions) if stabilise else (config.alpha, None)
     u, curve, mark = momentum_descent(gradient, u0, config.iterations, alpha, config.eta, errors, config.curve_every)
     method = momentum_method(config.iterations)
-    lowered_alpha = None
-    if bool(lowered.any()):
-        lowered_alpha = {interactions[c].label: round(float(alphas[c]), 6) for c in torch.nonzero(lowered).flatten().tolist()}
+    if lowered_alpha:
         method += f"; alpha lowered to {STABLE_FRACTION:g} of its stability bound for {len(lowered_alpha)} interaction(s)"
     optimum = torch.linalg.lstsq(q[:, 1:, 1:], (b[:, 1:] - q[:, 1:, 0]).unsqueeze(-1)).solution.squeeze(-1)  # (C, P)
     return Recognition(
