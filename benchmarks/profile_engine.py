@@ -4,6 +4,7 @@ roofline of the iteration's FLOPs on one thread (benchmarks/bench_train.py print
 
     python benchmarks/profile_engine.py [--setup hue-linear] [--iterations 20]
 
+It checks itself: the timed calls must leave what the engine's own pass leaves, bit for bit.
 The data are bench_train.py's synthetic ones (~100,000 samples, 21 concepts); the weights are
 fixed random ones. Figures are CPU milliseconds per iteration (thread time), so other work on the
 machine hurts them less than wall time; the calls' sum is a little above a plain iteration (each
@@ -48,6 +49,16 @@ def pass_calls(v, w_h_vi, w_vr_h, w_vr_h_t):
             lambda: np.matmul(d_h, v["x"].transpose(0, 2, 1), out=v["g_h_vi"])]
 
 
+def check_against_engine(engine, weights):
+    """The calls above are a copy of `_Worker.run`: they must leave the same partial gradients and
+    squared residuals, bit for bit, or the profile times something the engine no longer does."""
+    parts = lambda: [a.copy() for a in (engine.g_h_vi, engine.g_vr_h, engine.g_sc, engine.e_blocks)]
+    profiled = parts()
+    engine._workers[0].run(*weights)
+    if not all(np.array_equal(a, b) for a, b in zip(profiled, parts())):
+        raise SystemExit("profile_engine.py no longer matches snnpb.engine._Worker.run: update pass_calls")
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
@@ -72,6 +83,7 @@ def main():
                     call()
                     if it >= 5:
                         spent[name] += time.thread_time() - t0
+        check_against_engine(engine, (w_h_vi, w_vr_h, w_vr_h_t))
         _, cpu_rates = Sgemm().rates(1)
     roofline = engine.flops_per_iteration / max(cpu_rates) * 1e3
     total = sum(spent.values()) / a.iterations * 1e3

@@ -212,6 +212,13 @@ def _decode_coarse(dtype: torch.dtype):
     return _GRID_CACHE[key]
 
 
+def _padded(rows: torch.Tensor) -> torch.Tensor:
+    """rows, followed by copies of its first up to DECODE_MIN_ROWS: a product of fewer rows takes a
+    BLAS kernel of other last bits than the full search's chunks of many rows."""
+    short = DECODE_MIN_ROWS - rows.numel()
+    return torch.cat([rows, rows[:1].repeat(short)]) if short > 0 else rows
+
+
 def _decode_windows(flat: torch.Tensor, rows: np.ndarray, start: np.ndarray, width: int, dtype) -> torch.Tensor:
     """Decoded values of the codes flat[rows], each searched on grid points start .. start + width - 1.
 
@@ -229,8 +236,8 @@ def _decode_windows(flat: torch.Tensor, rows: np.ndarray, start: np.ndarray, wid
     dots = torch.empty(rows.size, wide, dtype=dtype)
     gt = grid_g.T  # (5, DECODE_GRID), the operand of the full search
     for a, b, k0 in zip(cuts[:-1].tolist(), cuts[1:].tolist(), first.tolist()):  # one product per group
-        if b - a < DECODE_MIN_ROWS:  # a product of few rows takes another kernel: pad it with copies of its first row
-            dots[a:b] = (x[[a] * (DECODE_MIN_ROWS - b + a) + list(range(a, b))] @ gt[:, k0 : k0 + wide])[DECODE_MIN_ROWS - b + a :]
+        if b - a < DECODE_MIN_ROWS:
+            dots[a:b] = (x[_padded(torch.arange(a, b))] @ gt[:, k0 : k0 + wide])[: b - a]
         else:
             torch.mm(x[a:b], gt[:, k0 : k0 + wide], out=dots[a:b])
         dots[a:b].mul_(-2.0).add_(grid_g2[k0 : k0 + wide])  # |G|^2 - 2 x.G, as the full search
@@ -307,8 +314,7 @@ def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
         if r.numel() == 0:
             continue
         m = r.numel()
-        if m < DECODE_MIN_ROWS and r is not alone:  # padded with copies of its first row: the kernel of the full search's chunks
-            r = torch.cat([r, r[:1].repeat(DECODE_MIN_ROWS - m)])
+        r = r if r is alone else _padded(r)  # the kernel of the full search's chunks of many rows
         out[r[:m]] = _decode_pick(_decode_full(flat[r], grid_g, grid_g2), torch.zeros(r.numel(), dtype=torch.long), grid_v)[:m]
     return out.reshape(g.shape[:-1])
 

@@ -141,13 +141,13 @@ def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1,
         for b in blocks:
             for seed in seeds:
                 name = network_name(b, setup, seed)
-                todo = [n for n in budgets if not _is_done(result_path(folder, name, n), _settings(name, n, seed + EVAL_SEED_OFFSET, scenes))]
+                settings = {n: _settings(name, n, seed + EVAL_SEED_OFFSET, scenes) for n in budgets}
+                todo = [n for n in budgets if not _is_done(result_path(folder, name, n), settings[n])]
                 if not todo:
                     continue
                 checkpoint = (pretrained / f"{name}.pt").read_bytes()  # read once for all its budgets
                 for n in todo:
-                    spec = {**_settings(name, n, seed + EVAL_SEED_OFFSET, scenes), "block": b, "setup": setup, "train_seed": seed,
-                            "kit_version": __version__}
+                    spec = {**settings[n], "block": b, "setup": setup, "train_seed": seed, "kit_version": __version__}
                     tasks.append(Task(f"{name} N={n}", budget_task, (spec, checkpoint, 2 if here else 1),
                                       lambda files, spec=spec: _take_budget(folder, spec, files, written), "evaluate"))
     run_tasks(tasks, executor=executor, jobs=jobs, scheduler=scheduler, progress=progress, desc="recognition budget")
