@@ -9,6 +9,11 @@ The data are bench_train.py's synthetic ones (~100,000 samples, 21 concepts); th
 fixed random ones. Figures are CPU milliseconds per iteration (thread time), so other work on the
 machine hurts them less than wall time; the calls' sum is a little above a plain iteration (each
 call is timed alone).
+
+It also prints a bound for any engine built from library calls, as this one is: the matrix products
+alone, each timed with numpy's BLAS and with torch (its own BLAS) on the same arrays, the faster of
+the two for every product. Whatever the element-wise work costs, an engine made of these calls
+cannot come closer to the roofline than that.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from snnpb.engine import BlockedGradients  # noqa: E402
 from snnpb.model import VALID_SETUPS, ModelConfig  # noqa: E402
 from snnpb.threads import single_threaded_libraries  # noqa: E402
 
+PRODUCTS = ["mm h", "mm vr", "mm mo", "e", "g_sc", "mm d_vr", "g_vr_h", "mm d_h", "g_h_vi"]  # the matrix products
 NAMES = ["mm h", "tanh h", "mm vr", "tanh vr", "mm mo", "sub", "pad", "e", "g_sc", "mm d_vr", "tanh' vr", "g_vr_h", "mm d_h",
          "tanh' h", "g_h_vi"]
 
@@ -47,6 +53,39 @@ def pass_calls(v, w_h_vi, w_vr_h, w_vr_h_t):
             lambda: np.matmul(d_vr, hb.transpose(0, 2, 1), out=v["g_vr_h"]), lambda: np.matmul(w_vr_h_t, d_vr, out=d_h),
             lambda: tb(v["t_d_h"], v["t_h"], grad_input=v["t_d_h"]),
             lambda: np.matmul(d_h, v["x"].transpose(0, 2, 1), out=v["g_h_vi"])]
+
+
+def torch_products(v, w_h_vi, w_vr_h, w_vr_h_t):
+    """The same matrix products as `pass_calls` (by name), with torch.matmul on the same arrays,
+    into scratch outputs of their own (the engine's buffers are left alone)."""
+    t = {k: torch.from_numpy(np.ascontiguousarray(a)) for k, a in
+         dict(x=v["x"], hb=v["hb"], vrb=v["vrb"], r=v["r"], d_vr=v["d_vr"], d_h=v["d_h"], sc=v["sc"], sc_t=v["sc_t"],
+              w1=w_h_vi, w2=w_vr_h, w2t=w_vr_h_t).items()}
+    shapes = dict(h=v["h"].shape, vr=v["vr"].shape, r=v["r"].shape, e=v["e"].shape, g_sc=v["g_sc"].shape,
+                  d_vr=v["d_vr"].shape, g_vr_h=v["g_vr_h"].shape, d_h=v["d_h"].shape, g_h_vi=v["g_h_vi"].shape)
+    o = {k: torch.empty(s) for k, s in shapes.items()}
+    r_row, r_col = t["r"].reshape(len(t["r"]), 1, -1), t["r"].reshape(len(t["r"]), -1, 1)
+    mm = torch.matmul
+    return {"mm h": lambda: mm(t["w1"], t["x"], out=o["h"]), "mm vr": lambda: mm(t["w2"], t["hb"], out=o["vr"]),
+            "mm mo": lambda: mm(t["sc"], t["vrb"], out=o["r"]), "e": lambda: mm(r_row, r_col, out=o["e"]),
+            "g_sc": lambda: mm(t["r"], t["vrb"].transpose(1, 2), out=o["g_sc"]),
+            "mm d_vr": lambda: mm(t["sc_t"], t["r"], out=o["d_vr"]),
+            "g_vr_h": lambda: mm(t["d_vr"], t["hb"].transpose(1, 2), out=o["g_vr_h"]),
+            "mm d_h": lambda: mm(t["w2t"], t["d_vr"], out=o["d_h"]),
+            "g_h_vi": lambda: mm(t["d_h"], t["x"].transpose(1, 2), out=o["g_h_vi"])}
+
+
+def time_calls(calls, names, iterations: int) -> dict:
+    """CPU seconds per name, summed over `iterations` (after 5 warm-up ones) of every pass's calls."""
+    spent = dict.fromkeys(names, 0.0)
+    for it in range(5 + iterations):
+        for pass_ in calls:
+            for name in names:
+                t0 = time.thread_time()
+                pass_[name]()
+                if it >= 5:
+                    spent[name] += time.thread_time() - t0
+    return spent
 
 
 def check_against_engine(engine, weights):
@@ -73,25 +112,27 @@ def main():
     engine.sc_blocks[...] = rng.standard_normal(engine.sc_blocks.shape[1:]).astype(np.float32)
     engine.sc_t_blocks[...] = engine.sc_blocks[:, :, 1:].transpose(0, 2, 1)
     w_vr_h_t = np.ascontiguousarray(w_vr_h[:, 1:].T)
-    calls = [pass_calls(v, w_h_vi, w_vr_h, w_vr_h_t) for v in engine._workers[0].passes]
-    spent = dict.fromkeys(NAMES, 0.0)
+    weights = (w_h_vi, w_vr_h, w_vr_h_t)
+    calls = [dict(zip(NAMES, pass_calls(v, *weights))) for v in engine._workers[0].passes]
     with single_threaded_libraries(), np.errstate(all="ignore"):
-        for it in range(5 + a.iterations):  # 5 warm-up iterations
-            for pass_ in calls:
-                for name, call in zip(NAMES, pass_):
-                    t0 = time.thread_time()
-                    call()
-                    if it >= 5:
-                        spent[name] += time.thread_time() - t0
-        check_against_engine(engine, (w_h_vi, w_vr_h, w_vr_h_t))
+        spent = time_calls(calls, NAMES, a.iterations)
+        check_against_engine(engine, weights)
+        spent_torch = time_calls([torch_products(v, *weights) for v in engine._workers[0].passes], PRODUCTS, a.iterations)
         _, cpu_rates = Sgemm().rates(1)
     roofline = engine.flops_per_iteration / max(cpu_rates) * 1e3
-    total = sum(spent.values()) / a.iterations * 1e3
+    ms = lambda seconds: seconds / a.iterations * 1e3
+    total = ms(sum(spent.values()))
+    products = ms(sum(spent[k] for k in PRODUCTS))
+    best = ms(sum(min(spent[k], spent_torch[k]) for k in PRODUCTS))
     print(f"{a.setup}: blocks of {engine.block_size}, {engine.n_blocks} blocks, {engine.blocks_per_pass} per call, "
           f"{engine.flops_per_iteration / 1e6:.0f} MFLOP per iteration")
     print(f"sum of the calls {total:.2f} ms CPU per iteration; one-thread SGEMM roofline {roofline:.2f} ms -> {total / roofline:.2f}x")
     for name in NAMES:
-        print(f"  {name:9s} {spent[name] / a.iterations * 1e3:6.2f} ms")
+        also = f"   torch {ms(spent_torch[name]):6.2f} ms" if name in PRODUCTS else ""
+        print(f"  {name:9s} {ms(spent[name]):6.2f} ms{also}")
+    print(f"matrix products alone: {products:.2f} ms -> {products / roofline:.2f}x the roofline (numpy, as the engine calls them); "
+          f"the faster of numpy and torch for each: {best:.2f} ms -> {best / roofline:.2f}x")
+    print(f"element-wise calls: {total - products:.2f} ms -> {(total - products) / roofline:.2f}x the roofline")
 
 
 if __name__ == "__main__":

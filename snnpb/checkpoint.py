@@ -22,6 +22,7 @@ says what is wrong.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shlex
 import sys
@@ -39,6 +40,12 @@ FORMAT = "snnpb-checkpoint"
 FORMAT_VERSION = 1
 REQUIRED_METADATA = ("setup", "model_config", "block", "interactions", "seed", "optimiser",
                      "optimiser_settings", "iterations", "final_error", "version", "command")
+
+
+def checkpoint_sha256(data: bytes) -> str:
+    """The SHA-256 of a checkpoint file's bytes (hex): what a result made from it records, so a
+    result is never taken for one of another network (a retrained one under the same name)."""
+    return hashlib.sha256(data).hexdigest()
 
 
 def _plain(x, where: str = "metadata"):

@@ -90,9 +90,11 @@ class BlockedGradients:
     6x plain autograd). The products run at 50-75% of the large SGEMM's rate, tanh and tanh' take
     a quarter of the time, and the input blocks (11.6 MB for Block 4's hue retina) stream from
     memory once per iteration. Two threads help only with many blocks per call: each numpy call
-    holds the GIL for a few microseconds, so short calls queue. Closer to the roofline would need
-    a fused compiled kernel and another summation order, that is, other bits than the shipped
-    networks were trained with.
+    holds the GIL for a few microseconds, so short calls queue. The matrix products alone, each
+    timed by itself with numpy's BLAS or torch's, whichever is faster, take about 2x the
+    roofline's time (benchmarks/profile_engine.py prints this bound): no engine made of library
+    calls comes closer. That would need a fused compiled kernel faster than BLAS on these thin
+    shapes, and another summation order, that is, other bits than the shipped networks have.
     """
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,

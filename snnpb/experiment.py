@@ -13,11 +13,12 @@ from seed s, in streams separate from the training data.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from .checkpoint import load_checkpoint, save_result
+from .checkpoint import checkpoint_sha256, load_checkpoint, save_result
 from .data import Dataset, generate_dataset
 from .episodes import EpisodeSettings
 from .imitation import ImitationConfig, SuccessTable, imitation_test, network_policy_for, still_policy_for
@@ -174,7 +175,8 @@ def evaluate_checkpoint(path, scenes: int = 280, seed: int | None = None, setup:
     seed = int(meta["seed"]) if seed is None else seed
     evaluation = evaluate_network(net, meta["block"], scenes=scenes, seed=seed, jobs=jobs, progress=progress,
                                   recognition_iterations=recognition_iterations)
-    evaluation.metadata.update({"checkpoint": str(path), "block": meta["block"], "setup": meta["setup"], "train_seed": meta["seed"]})
+    evaluation.metadata.update({"checkpoint": str(path), "checkpoint_sha256": checkpoint_sha256(Path(path).read_bytes()),
+                                "block": meta["block"], "setup": meta["setup"], "train_seed": meta["seed"]})
     return evaluation
 
 

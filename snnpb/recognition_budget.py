@@ -16,7 +16,8 @@ The score that picks N was declared before any result was looked at (`CRITERIA`,
 The success criterion of the imitation test is never changed, and nothing is tuned per block.
 
 Results: one JSON per (network, N) in `<folder>/<network>/n<N>.json`, written atomically; a run
-resumes where it stopped, and a file made with other settings (scenes, seed, N) is recomputed.
+resumes where it stopped, and stops at a finished file made with other settings (scenes, seed, N,
+or another checkpoint under the network's name: each file records its checkpoint's SHA-256).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ BUDGETS = (10, 30, 100, 300, 1000, 10_000)  # recognition iterations; 10,000 is 
 CONVERGED = 10_000  # the shipped recognition (RecognitionConfig's default): converged, see book/02
 EVAL_SEED_OFFSET = 100  # evaluation seed = training seed + 100: examples and scenes the shipped tables never saw
 SCENES = 280  # imitation scenes per interaction, as the shipped tables
-FORMAT_VERSION = 1  # of the result files; a file of another version is recomputed
+FORMAT_VERSION = 2  # of the result files; a file of another version is finished work of other settings (2: records checkpoint_sha256)
 CYAN, ROW = COLOURS.index("cyan"), {name: r for r, name in enumerate(ROW_NAMES)}
 
 
@@ -87,16 +88,18 @@ def result_path(folder, network: str, iterations: int) -> Path:
     return Path(folder) / network / f"n{iterations}.json"
 
 
-def _settings(network: str, iterations: int, eval_seed: int, scenes: int) -> dict:
+def _settings(network: str, iterations: int, eval_seed: int, scenes: int, checkpoint_sha256: str) -> dict:
+    """What a result file must hold to count as the one asked for (and what budget_task writes)."""
     return {"format_version": FORMAT_VERSION, "network": network, "recognition_iterations": iterations,
-            "eval_seed": eval_seed, "scenes": scenes}
+            "eval_seed": eval_seed, "scenes": scenes, "checkpoint_sha256": checkpoint_sha256}
 
 
 def _is_done(path: Path, settings: dict) -> bool:
     """True if `path` holds a valid result made with exactly `settings`; False if it is missing or
     does not parse or validate (it is then made again, with a message). A valid result made with
-    other settings is finished work: the run stops and names the file and the mismatch."""
-    from .validate import check_cells, read_json
+    other settings (or from another checkpoint) is finished work: the run stops and names the file
+    and the mismatch."""
+    from .validate import check_cells, mismatches, read_json
 
     if not path.exists():
         return False
@@ -106,17 +109,10 @@ def _is_done(path: Path, settings: dict) -> bool:
     except (OSError, ValueError) as e:
         print(f"{e}: evaluating again", flush=True)
         return False
-    stale = _mismatches(payload, settings)
+    stale = mismatches(payload, settings)
     if stale:
-        raise ValueError(f"{path}: made with other settings ("
-                         + ", ".join(f"{k} {old!r}, asked for now: {new!r}" for k, (old, new) in stale.items())
-                         + "); move it away or choose another --out")
+        raise ValueError(f"{path}: made with other settings ({', '.join(stale)}); move it away or choose another --out")
     return True
-
-
-def _mismatches(payload: dict, settings: dict) -> dict:
-    """{setting: (the file's value, the value asked for)} where a result disagrees with `settings`."""
-    return {k: (payload.get(k), v) for k, v in settings.items() if payload.get(k) != v}
 
 
 def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=BUDGETS,
@@ -129,6 +125,7 @@ def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1,
     with 'dask', on the workers of the scheduler at `scheduler`. The results do not depend on
     where they ran. Raises executors.TasksFailed at the end if some failed (the others are written)."""
     from . import __version__
+    from .checkpoint import checkpoint_sha256
     from .executors import Task, check_executor, run_tasks
     from .reproduction import PRETRAINED, network_name
 
@@ -141,11 +138,10 @@ def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1,
         for b in blocks:
             for seed in seeds:
                 name = network_name(b, setup, seed)
-                settings = {n: _settings(name, n, seed + EVAL_SEED_OFFSET, scenes) for n in budgets}
-                todo = [n for n in budgets if not _is_done(result_path(folder, name, n), settings[n])]
-                if not todo:
-                    continue
                 checkpoint = (pretrained / f"{name}.pt").read_bytes()  # read once for all its budgets
+                digest = checkpoint_sha256(checkpoint)
+                settings = {n: _settings(name, n, seed + EVAL_SEED_OFFSET, scenes, digest) for n in budgets}
+                todo = [n for n in budgets if not _is_done(result_path(folder, name, n), settings[n])]
                 for n in todo:
                     spec = {**settings[n], "block": b, "setup": setup, "train_seed": seed, "kit_version": __version__}
                     tasks.append(Task(f"{name} N={n}", budget_task, (spec, checkpoint, 2 if here else 1),
@@ -158,17 +154,16 @@ def budget_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes
     """One network re-evaluated with recognition stopped after spec["recognition_iterations"]
     iterations, on the evaluation seed: {'<network>/n<N>.json': the result's bytes}. A pure
     function of spec and the checkpoint's bytes (it runs wherever the executor puts it)."""
-    from .checkpoint import load_checkpoint_bytes
+    from .checkpoint import checkpoint_sha256, load_checkpoint_bytes
     from .executors import check_kit_version, json_bytes
     from .experiment import evaluate_network
-    from .recognition import RecognitionConfig
 
     check_kit_version(spec["kit_version"])
     name, n, b, setup, seed, scenes = (spec[k] for k in ("network", "recognition_iterations", "block", "setup", "train_seed", "scenes"))
     net = load_checkpoint_bytes(checkpoint, name, setup=setup)[0]
     evaluation = evaluate_network(net, b, scenes=scenes, seed=spec["eval_seed"], jobs=jobs,
-                                  recognition_config=RecognitionConfig(iterations=n))
-    payload = {**_settings(name, n, spec["eval_seed"], scenes), "block": b, "setup": setup, "train_seed": seed, **evaluation.to_json_dict(),
+                                  recognition_iterations=None if n == CONVERGED else n)  # N < 10,000: "recognition_budget": true
+    payload = {**_settings(name, n, spec["eval_seed"], scenes, checkpoint_sha256(checkpoint)), "block": b, "setup": setup, "train_seed": seed, **evaluation.to_json_dict(),
                "recognition": "converged (the default)" if n == CONVERGED else f"momentum rule from u = 0, stopped after {n} iterations",
                "command": f"python -m snnpb recognition-budget --blocks {b} --setups {setup} --seeds {seed} --budgets {n} --scenes {scenes}"}
     return {f"{name}/n{n}.json": json_bytes(payload)}
@@ -180,14 +175,14 @@ def _take_budget(folder: Path, spec: dict, files: dict, written: list) -> str:
     import json
 
     from .executors import expect_files, write_bytes
-    from .validate import check_cells
+    from .validate import check_cells, mismatches
 
     name, n = spec["network"], spec["recognition_iterations"]
     key = f"{name}/n{n}.json"
     data = expect_files(files, [key])[key]
     payload = json.loads(data)
     check_cells(payload, f"the result made for {key}")
-    bad = _mismatches(payload, _settings(name, n, spec["eval_seed"], spec["scenes"]))
+    bad = mismatches(payload, _settings(name, n, spec["eval_seed"], spec["scenes"], spec["checkpoint_sha256"]))
     if bad:
         raise ValueError(f"the result made for {key} does not hold what was asked: {', '.join(bad)}")
     path = result_path(folder, name, n)

@@ -118,6 +118,7 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
             notes.append(f"{e}: evaluating again")
         else:
             bad = mismatches(payload, expected_result(block_name, setup, seed, model, iterations, scenes, recognition_iterations), RESULT_DEFAULTS)
+            bad += made_from_another_checkpoint(payload, ckpt)
             if not bad:
                 return "done", notes, stale
             stale.append(f"{result}: {', '.join(bad)}")
@@ -132,6 +133,20 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
     if bad:
         stale.append(f"{ckpt}: {', '.join(bad)}")
     return "evaluate", notes, stale
+
+
+def made_from_another_checkpoint(payload: dict, checkpoint) -> list[str]:
+    """['checkpoint_sha256 ... (the checkpoint now: ...)'] when a result records the SHA-256 of the
+    checkpoint it was made from and the file `checkpoint` now holds other bytes (the network was
+    trained again); [] when they agree, the checkpoint is not there, or the result is older than
+    the record (every shipped result has it, tests/test_reproduction.py)."""
+    from .checkpoint import checkpoint_sha256
+
+    made_from = payload.get("checkpoint_sha256")
+    if made_from is None or not Path(checkpoint).exists():
+        return []
+    now = checkpoint_sha256(Path(checkpoint).read_bytes())
+    return [] if made_from == now else [f"checkpoint_sha256 {made_from[:12]}... (the checkpoint now: {now[:12]}...)"]
 
 
 def _refuse_stale(stale: list[str], folder) -> None:
@@ -198,7 +213,7 @@ def train_task(spec: dict, threads: int = 1, progress: bool = False) -> dict[str
 def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes]:
     """Recognition and the imitation test of one trained network, given its checkpoint's bytes:
     {'<name>.json': the result's bytes}. A pure function of spec and the checkpoint."""
-    from .checkpoint import load_checkpoint_bytes
+    from .checkpoint import checkpoint_sha256, load_checkpoint_bytes
     from .executors import check_kit_version, json_bytes
     from .experiment import evaluate_network
 
@@ -211,6 +226,7 @@ def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, byt
     budget = "" if n is None else f" --recognition-iterations {n}"
     payload.update({"network": name, "block": str(block_name), "setup": setup, "train_seed": seed, "result_format": RESULT_FORMAT,
                     "final_training_error": meta["final_error"], "iterations": meta["iterations"], "optimiser": meta["optimiser"],
+                    "checkpoint_sha256": checkpoint_sha256(checkpoint),
                     "command": f"python -m snnpb evaluate --checkpoint {name}.pt --scenes {scenes} --seed {seed}{budget} --json {name}.json"})
     if model != "snnpb":
         payload.update({"model": model, "train_seconds": meta.get("seconds"), "iterations_choice": meta.get("iterations_choice")})
@@ -250,6 +266,7 @@ def _take_result(folder, spec: dict, files: dict) -> str:
         raise ValueError(f"the result made for {name} is not JSON: {e}") from None
     check_result(payload, f"the result made for {name}")
     bad = mismatches(payload, _expected(spec, "result"), RESULT_DEFAULTS)
+    bad += made_from_another_checkpoint(payload, Path(folder) / f"{name}.pt") if "checkpoint_sha256" in payload else ["no checkpoint_sha256"]
     if bad:
         raise ValueError(f"the result made for {name} does not hold what was asked: {', '.join(bad)}")
     write_bytes(path, data)
@@ -280,7 +297,7 @@ def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, mo
     """Re-evaluate trained baselines with recognition restarted from zero and from each of the
     network's trained concept vectors (`baselines.recognise_baseline`, a deviation from the
     paper's protocol, kept apart): writes <folder>/restarts/<name>.json; resumable, atomic."""
-    from .checkpoint import load_checkpoint
+    from .checkpoint import checkpoint_sha256, load_checkpoint
     from .experiment import evaluate_network
     from .atomic import write_json
 
@@ -303,6 +320,7 @@ def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, mo
                         else:
                             bad = mismatches(payload, {"block": str(b), "setup": setup, "model": m, "train_seed": k, "scenes": scenes,
                                                        "result_format": RESULT_FORMAT}, RESULT_DEFAULTS)
+                            bad += made_from_another_checkpoint(payload, ckpt)
                             _refuse_stale([f"{result}: {', '.join(bad)}"] if bad else [], out)
                             continue
                     t0 = time.perf_counter()
@@ -310,6 +328,7 @@ def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, mo
                     evaluation = evaluate_network(net, b, scenes=scenes, seed=k, jobs=2, recognition_starts=u)
                     payload = evaluation.to_json_dict()
                     payload.update({"network": name, "block": str(b), "setup": setup, "train_seed": k, "model": m, "result_format": RESULT_FORMAT,
+                                    "checkpoint_sha256": checkpoint_sha256(ckpt.read_bytes()),
                                     "recognition": "restarts: from zero and from each trained concept vector (a deviation from the paper's protocol)",
                                     "command": f"python -m snnpb reproduce --model {m} --blocks {b} --setups {setup} --seeds {k} --recognition-restarts"})
                     write_json(result, payload)

@@ -76,3 +76,39 @@ def test_step_scale_multiplies_the_colour_step():
     concepts = {lab: CONCEPTS[lab] for lab in _trained("3")}
     u, _ = ar.synthesise("moveto-green", concepts, step_scale=2.0)
     assert np.array_equal(u, concepts["moveto-blue"] + 2.0 * (concepts["orientto-green+0"] - concepts["orientto-blue+0"]))
+
+
+def test_run_arithmetic_resumes_and_stops_at_results_of_other_settings_or_another_network(tmp_path):
+    import json
+    import shutil
+
+    from snnpb.checkpoint import checkpoint_sha256
+    from snnpb.reproduction import PRETRAINED
+
+    mine = tmp_path / "block3-hue-linear-seed0.pt"
+    shutil.copy(PRETRAINED / mine.name, mine)
+    run = lambda scenes=1: ar.run_arithmetic(blocks=("3",), seeds=(0,), folder=tmp_path, scenes=scenes, jobs=1)
+    assert len(run()) == 1
+    result = tmp_path / ar.ARITHMETIC / "block3-hue-linear-seed0.json"
+    assert json.loads(result.read_text())["checkpoint_sha256"] == checkpoint_sha256(mine.read_bytes())
+    assert run() == []  # finished: kept
+    with pytest.raises(ValueError, match=r"block3-hue-linear-seed0\.json: made with other settings \(scenes 1 \(asked for now: 2\)"):
+        run(scenes=2)
+    shutil.copy(PRETRAINED / "block3-hue-linear-seed1.pt", mine)  # another network under the name
+    with pytest.raises(ValueError, match=r"checkpoint_sha256 \w+\.\.\. \(the checkpoint now"):
+        run()
+    result.write_text("{")  # a truncated file is made again
+    assert len(run()) == 1
+
+
+def test_every_shipped_arithmetic_result_records_the_shipped_checkpoint_it_was_made_from():
+    import json
+
+    from snnpb.checkpoint import checkpoint_sha256
+    from snnpb.reproduction import PRETRAINED
+
+    files = sorted((PRETRAINED / ar.ARITHMETIC).glob("*.json"))
+    assert len(files) == 15
+    for f in files:
+        payload = json.loads(f.read_text())
+        assert payload.get("checkpoint_sha256") == checkpoint_sha256((PRETRAINED / f"{payload['network']}.pt").read_bytes()), f.name

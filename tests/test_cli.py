@@ -4,6 +4,7 @@
 The commands run as real subprocesses (`python -m snnpb ...`), so a traceback would show. A
 Python start that imports the kit takes a few seconds, so the four runs start together."""
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -150,6 +151,7 @@ def test_evaluate_with_a_recognition_budget_says_so(budget_folder, tmp_path, cap
     assert out[3]["recognition_budget"] is True and out[3]["recognition_config"]["iterations"] == 3
     assert "--recognition-iterations 3" in out[3]["command"]
     assert out[3]["concept_vectors"] != out[None]["concept_vectors"], "three iterations stop short of the optimum"
+    assert out[3]["checkpoint_sha256"] == hashlib.sha256(ckpt.read_bytes()).hexdigest()  # which network it was
 
 
 def test_what_it_takes_with_a_recognition_budget(tmp_path, capsys):

@@ -57,8 +57,9 @@ def results(folder) -> dict:
 
 def assert_same_result(a: dict, b: dict) -> None:
     """Every entry equal, but the errors the imitation test does not read (their last bits depend
-    on the thread counts of the engine and of BLAS: a Dask worker runs on one of each)."""
-    loose = {"final_training_error", "recognition_error"}
+    on the thread counts of the engine and of BLAS: a Dask worker runs on one of each), and so the
+    SHA-256 of the checkpoint each was made from."""
+    loose = {"final_training_error", "recognition_error", "checkpoint_sha256"}
     assert {k: v for k, v in a.items() if k not in loose} == {k: v for k, v in b.items() if k not in loose}
     assert ("final_training_error" in a) == ("final_training_error" in b)
     if "final_training_error" in a:  # a re-evaluation (the recognition budget) carries none

@@ -187,6 +187,21 @@ def test_3_a_block2_checkpoint_under_a_block1_name_is_not_evaluated_as_block1(fo
     assert not (folder / f"{NAME}.json").exists()
 
 
+def test_3_a_result_of_a_network_trained_again_stops_the_resumed_run(folder):
+    ckpt = folder / f"{NAME}.pt"
+    contents = torch.load(ckpt, weights_only=True)
+    contents["weights"]["w_h_vi"] = contents["weights"]["w_h_vi"] + 1e-3  # trained again: other weights, same settings
+    torch.save(contents, ckpt)
+    result = folder / f"{NAME}.json"
+    before = digest(result)
+    with pytest.raises(ValueError, match=rf"{NAME}\.json: .*checkpoint_sha256 \w+\.\.\. \(the checkpoint now: \w+\.\.\.\)"):
+        reproduce(folder=folder, **TINY)
+    assert digest(result) == before
+    result.unlink()  # removed, as the message says: evaluated again, from the new checkpoint
+    reproduce(folder=folder, **TINY)
+    assert json.loads(result.read_text())["checkpoint_sha256"] == digest(ckpt)
+
+
 def test_3_what_it_takes_with_other_scenes_stops_naming_the_file(tmp_path, monkeypatch):
     monkeypatch.setattr(S, "run_network", no_work)
     shipped = S.result_path("recognition-30", "1", 0, S.RESULTS)

@@ -90,14 +90,20 @@ def _result(settings: dict, value=0.5) -> dict:
 
 
 def test_a_result_counts_as_done_only_with_the_same_settings_and_valid_cells(tmp_path, capsys):
-    settings = rb._settings("block1-hue-linear-seed0", 30, 100, 280)
+    settings = rb._settings("block1-hue-linear-seed0", 30, 100, 280, "ab" * 32)
     path = tmp_path / "n30.json"
     path.write_text(json.dumps(_result(settings)))
     assert rb._is_done(path, settings)
-    with pytest.raises(ValueError, match=r"n30.json: made with other settings \(scenes 280, asked for now: 140"):
-        rb._is_done(path, rb._settings("block1-hue-linear-seed0", 30, 100, 140))
-    with pytest.raises(ValueError, match="recognition_iterations 30, asked for now: 100"):
-        rb._is_done(path, rb._settings("block1-hue-linear-seed0", 100, 100, 280))
+    with pytest.raises(ValueError, match=r"n30.json: made with other settings \(scenes 280 \(asked for now: 140\)"):
+        rb._is_done(path, rb._settings("block1-hue-linear-seed0", 30, 100, 140, "ab" * 32))
+    with pytest.raises(ValueError, match=r"recognition_iterations 30 \(asked for now: 100\)"):
+        rb._is_done(path, rb._settings("block1-hue-linear-seed0", 100, 100, 280, "ab" * 32))
+    with pytest.raises(ValueError, match=r"checkpoint_sha256 'abab.*' \(asked for now: 'cdcd"):  # the network was trained again
+        rb._is_done(path, rb._settings("block1-hue-linear-seed0", 30, 100, 280, "cd" * 32))
+    older = {k: v for k, v in _result(settings).items() if k != "checkpoint_sha256"} | {"format_version": 1}
+    path.write_text(json.dumps(older))
+    with pytest.raises(ValueError, match=r"format_version 1 \(asked for now: 2\).*no checkpoint_sha256"):
+        rb._is_done(path, settings)
     path.write_text(json.dumps(_result(settings, value=1.5)))
     assert not rb._is_done(path, settings)  # out of range
     path.write_text(json.dumps(_result(settings))[:-20])
@@ -112,7 +118,41 @@ def test_run_budget_writes_resumable_results(tmp_path):
     payload = json.loads(written[0].read_text())
     assert payload["recognition_iterations"] == 10 and payload["eval_seed"] == rb.EVAL_SEED_OFFSET
     assert payload["recognition_config"]["iterations"] == 10 and "stopped after 10 iterations" in payload["recognition"]
+    assert payload["recognition_budget"] is True  # not the converged recognition, as the file says
     assert rb.run_budget(blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path, scenes=2, jobs=1) == []
+    from snnpb.checkpoint import checkpoint_sha256
+    from snnpb.reproduction import PRETRAINED
+
+    assert payload["checkpoint_sha256"] == checkpoint_sha256((PRETRAINED / "block1-hue-linear-seed0.pt").read_bytes())  # the shipped network's
+
+
+def test_budget_results_of_a_network_trained_again_are_not_taken_for_its_own(tmp_path):
+    import shutil
+
+    from snnpb.reproduction import PRETRAINED
+
+    nets = tmp_path / "nets"
+    nets.mkdir()
+    shutil.copy(PRETRAINED / "block1-hue-linear-seed0.pt", nets)
+    rb.run_budget(blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path / "budget", scenes=1, jobs=1, pretrained=nets)
+    shutil.copy(PRETRAINED / "block1-hue-linear-seed1.pt", nets / "block1-hue-linear-seed0.pt")  # another network, same name
+    with pytest.raises(ValueError, match=r"n10.json: made with other settings \(checkpoint_sha256"):
+        rb.run_budget(blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path / "budget", scenes=1, jobs=1, pretrained=nets)
+
+
+def test_every_shipped_budget_result_records_the_shipped_checkpoint_it_was_made_from():
+    from snnpb.checkpoint import checkpoint_sha256
+    from snnpb.reproduction import PRETRAINED
+
+    files = sorted((PRETRAINED / "recognition-budget").glob("*/n*.json"))
+    assert len(files) == 4 * 3 * 3 * len(rb.BUDGETS)  # blocks x setups x seeds x budgets
+    digests = {}
+    for f in files:
+        name = f.parent.name
+        digests.setdefault(name, checkpoint_sha256((PRETRAINED / f"{name}.pt").read_bytes()))
+        payload = json.loads(f.read_text())
+        assert payload.get("checkpoint_sha256") == digests[name], f
+        assert payload["recognition_budget"] is (payload["recognition_iterations"] != rb.CONVERGED), f
 
 
 def test_budget_figure_marks_met_and_unmet_points():

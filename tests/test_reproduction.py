@@ -88,12 +88,12 @@ def test_reproduce_runs_the_longest_networks_first(tmp_path, monkeypatch):
 
 def test_shipped_results_were_made_by_the_current_evaluation():
     """Every shipped result of the main runs carries the current result format (results of an
-    older evaluation lacked 'recognition_method' and differed from a re-evaluation in 1-4 cells),
-    and recognising a shipped network again gives its shipped concept vectors: a linear one, and
+    older evaluation lacked 'recognition_method' and differed from a re-evaluation in 1-4 cells)
+    and the SHA-256 of the shipped checkpoint it was made from, and recognising a shipped network again gives its shipped concept vectors: a linear one, and
     a Gaussian Block 2 one whose recognition needs the lowered alpha."""
     import torch
 
-    from snnpb.checkpoint import load_checkpoint
+    from snnpb.checkpoint import checkpoint_sha256, load_checkpoint
     from snnpb.recognition import recognise, recognition_dataset
     from snnpb.reproduction import PRETRAINED
 
@@ -101,6 +101,9 @@ def test_shipped_results_were_made_by_the_current_evaluation():
     assert len(results) == 36 + 14 + 40 + 12  # main runs, seeds 3-9 of Blocks 3-4, the baselines, their restarts
     old = [p.name for p in results if "recognition_method" not in json.loads(p.read_text())]
     assert not old, old
+    made_from = {p: json.loads(p.read_text()).get("checkpoint_sha256") for p in results}  # and from the shipped network
+    assert all(made_from[p] == checkpoint_sha256((PRETRAINED / f"{json.loads(p.read_text())['network']}.pt").read_bytes())
+               for p in results), [p.name for p in results if made_from[p] is None][:5]
     for name in ("block4-hue-linear-seed0", "block2-hue-gaussian-seed0"):
         shipped = json.loads((PRETRAINED / f"{name}.json").read_text())
         net = load_checkpoint(PRETRAINED / f"{name}.pt")[0]
