@@ -49,7 +49,7 @@ from .atomic import clean_orphans
 from .calibration import DEFAULT_CALIBRATION
 from .episodes import EpisodeSettings
 from .interactions import COLOURS, ROW_NAMES, block
-from .reproduction import PRETRAINED, _cells_to_table, _refuse_stale, network_name
+from .reproduction import PRETRAINED, _cells_to_table, _refuse_stale, made_from_another_checkpoint, network_name
 from .validate import RESULT_FORMAT, check_cells, check_fields, check_output_folder, mismatches, read_json
 from .vision import RetinaConfig
 
@@ -190,6 +190,7 @@ def plan(v: Variant, block_name, seed: int, scenes: int, folder=DEFAULT_OUT, rec
             notes.append(f"{e}: running it again")
         else:
             bad = mismatches(payload, expected_result(v, block_name, seed, scenes, "diverged" in payload, recognition_iterations), RESULT_DEFAULTS)
+            bad += made_from_another_checkpoint(payload, _source_checkpoint(v, block_name, seed, folder))
             if not bad:
                 return "done", notes, stale
             stale.append(f"{path}: {', '.join(bad)}")
@@ -275,7 +276,7 @@ def train_task(spec: dict, progress: bool = False) -> dict[str, bytes]:
 def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes]:
     """Evaluate one grid network (its checkpoint's bytes) under its variant's settings:
     {'<variant>/block<N>-seed<K>.json': bytes}."""
-    from .checkpoint import load_checkpoint_bytes
+    from .checkpoint import checkpoint_sha256, load_checkpoint_bytes
     from .executors import check_kit_version, json_bytes
     from .experiment import evaluate_network
 
@@ -288,7 +289,8 @@ def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, byt
     seconds = time.perf_counter() - t0 + (meta.get("seconds", 0.0) if v.retrains else 0.0)  # training (where retrained) and evaluation
     payload = {**_payload_head(spec), **evaluation.to_json_dict()}
     payload.update({"variant": v.name, "block": spec["block"], "setup": SETUP, "train_seed": spec["seed"],
-                    "final_training_error": meta["final_error"], "iterations": meta["iterations"], "seconds": round(seconds, 1)})
+                    "final_training_error": meta["final_error"], "iterations": meta["iterations"], "seconds": round(seconds, 1),
+                    "checkpoint_sha256": checkpoint_sha256(checkpoint)})
     return {_result_name(spec): json_bytes(payload)}
 
 
@@ -334,11 +336,17 @@ def _take_training(folder, spec: dict, eval_jobs: int, files: dict):
     return _evaluation(folder, spec, eval_jobs)
 
 
+def _source_checkpoint(v: Variant, block_name, seed: int, folder) -> Path:
+    """The checkpoint a grid result is made from: the variant's own network in `folder` where it
+    retrains, else the shipped network."""
+    return checkpoint_path(v, block_name, seed, folder) if v.retrains else PRETRAINED / f"{network_name(block_name, SETUP, seed)}.pt"
+
+
 def _evaluation(folder, spec: dict, eval_jobs: int):
     from .executors import Task
 
     v = spec["variant"]
-    ckpt = checkpoint_path(v, spec["block"], spec["seed"], folder) if v.retrains else PRETRAINED / f"{network_name(spec['block'], SETUP, spec['seed'])}.pt"
+    ckpt = _source_checkpoint(v, spec["block"], spec["seed"], folder)
     return Task(_result_name(spec), evaluate_task, (spec, ckpt.read_bytes(), eval_jobs), partial(_take_result, folder, spec), "evaluate")
 
 

@@ -142,3 +142,26 @@ def test_every_shipped_grid_result_counts_as_done_with_its_own_settings():
         assert S.status(v, b, k, scenes, S.RESULTS) == (True, [], []), (v.name, b, k)
     done, _, stale = S.status(S.variant("pb-4"), "1", 0, 2, S.RESULTS)
     assert not done and "scenes 140 (asked for now: 2)" in stale[0]
+
+
+def test_grid_results_from_the_shipped_networks_record_which_and_go_stale_when_it_changes(tmp_path, monkeypatch):
+    """The variants that only change recognition evaluate the shipped networks: each result records
+    the SHA-256 of the one it was made from, and a result from another network is not done."""
+    import hashlib
+    import shutil
+
+    reusing = [v for v in S.VARIANTS if not v.retrains]
+    assert [v.name for v in reusing] == ["recognition-30", "recognition-100"]
+    for v in reusing:
+        for b in S.GRID_BLOCKS:
+            for k in S.GRID_SEEDS:
+                payload = json.loads(S.result_path(v.name, b, k, S.RESULTS).read_text())
+                shipped = S.PRETRAINED / f"{S.network_name(b, S.SETUP, k)}.pt"
+                assert payload.get("checkpoint_sha256") == hashlib.sha256(shipped.read_bytes()).hexdigest(), (v.name, b, k)
+    v = S.variant("recognition-30")
+    nets = tmp_path / "nets"
+    nets.mkdir()
+    shutil.copy(S.PRETRAINED / f"{S.network_name('1', S.SETUP, 1)}.pt", nets / f"{S.network_name('1', S.SETUP, 0)}.pt")
+    monkeypatch.setattr(S, "PRETRAINED", nets)  # the shipped block 1 seed 0 trained again (here: seed 1's network)
+    done, _, stale = S.status(v, "1", 0, S.GRID_SCENES, S.RESULTS)
+    assert not done and "checkpoint_sha256" in stale[0], stale
