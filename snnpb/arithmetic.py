@@ -152,35 +152,19 @@ def arithmetic_test(checkpoint, scenes: int = 280, seed: int | None = None, carr
     }
 
 
-def _arithmetic_done(path: Path, checkpoint: Path, settings: dict) -> bool:
-    """True if `path` holds a result made with `settings` from the checkpoint there now; False if it
-    is missing or does not parse (made again, with a message). A result made with other settings
-    or from another checkpoint (the network trained again) stops the run, naming the file."""
-    from .reproduction import made_from_another_checkpoint
-    from .validate import mismatches, read_json
-
-    if not path.exists():
-        return False
-    try:
-        payload = read_json(path)
-        if not isinstance(payload.get("cells"), dict):
-            raise ValueError(f"{path}: no cells")
-    except (OSError, ValueError) as e:
-        print(f"{e}: testing again", flush=True)
-        return False
-    stale = mismatches(payload, settings) + made_from_another_checkpoint(payload, checkpoint)
-    if stale:
-        raise ValueError(f"{path}: made with other settings ({', '.join(stale)}); move it away or choose another folder")
-    return True
+def _check_arithmetic(payload: dict, path) -> None:
+    if not isinstance(payload.get("cells"), dict):
+        raise ValueError(f"{path}: no cells")
 
 
 def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2), folder=None, scenes: int = 280,
                    carriers: str = "any", model: str = "snnpb", jobs: int = 2, step_scale: float = 1.0) -> list[str]:
     """arithmetic_test for each shipped network; writes <folder>/arithmetic/<name>.json (atomic;
     resumable: a finished file made with these settings from the network there now is kept, see
-    `_arithmetic_done`). Returns one line per network run."""
+    `validate.finished`). Returns one line per network run."""
     from .atomic import write_json
     from .reproduction import PRETRAINED, network_name
+    from .validate import finished
 
     folder = Path(folder or PRETRAINED)
     out = folder / ARITHMETIC
@@ -191,7 +175,8 @@ def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2)
             name = network_name(b, setup, k, model)
             path = out / f"{name}{_suffix(carriers, step_scale)}.json"
             settings = {"scenes": scenes, "carriers": carriers, "step_scale": step_scale, "seed": k}
-            if not (folder / f"{name}.pt").exists() or _arithmetic_done(path, folder / f"{name}.pt", settings):
+            ckpt = folder / f"{name}.pt"
+            if not ckpt.exists() or finished(path, settings, _check_arithmetic, checkpoint=ckpt, again="testing again"):
                 continue
             t0 = time.perf_counter()
             payload = arithmetic_test(folder / f"{name}.pt", scenes=scenes, carriers=carriers, jobs=jobs, step_scale=step_scale)

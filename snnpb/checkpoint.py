@@ -48,6 +48,18 @@ def checkpoint_sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def made_from_another_checkpoint(payload: dict, checkpoint) -> list[str]:
+    """['checkpoint_sha256 ... (the checkpoint now: ...)'] when a result records the SHA-256 of the
+    checkpoint it was made from and the file `checkpoint` now holds other bytes (the network was
+    trained again); [] when they agree, the checkpoint is not there, or the result is older than
+    the record (every shipped result has it, tests/test_reproduction.py)."""
+    made_from = payload.get("checkpoint_sha256")
+    if made_from is None or not Path(checkpoint).exists():
+        return []
+    now = checkpoint_sha256(Path(checkpoint).read_bytes())
+    return [] if made_from == now else [f"checkpoint_sha256 {made_from[:12]}... (the checkpoint now: {now[:12]}...)"]
+
+
 def _plain(x, where: str = "metadata"):
     """x as plain str/int/float/bool/None/list/dict (what weights_only loading accepts)."""
     if x is None or isinstance(x, (str, bool, int, float)):

@@ -95,24 +95,11 @@ def _settings(network: str, iterations: int, eval_seed: int, scenes: int, checkp
 
 
 def _is_done(path: Path, settings: dict) -> bool:
-    """True if `path` holds a valid result made with exactly `settings`; False if it is missing or
-    does not parse or validate (it is then made again, with a message). A valid result made with
-    other settings (or from another checkpoint) is finished work: the run stops and names the file
-    and the mismatch."""
-    from .validate import check_cells, mismatches, read_json
+    """`validate.finished` for one budget result: valid cells, exactly `settings` (the checkpoint's
+    SHA-256 among them)."""
+    from .validate import check_cells, finished
 
-    if not path.exists():
-        return False
-    try:
-        payload = read_json(path)
-        check_cells(payload, path)
-    except (OSError, ValueError) as e:
-        print(f"{e}: evaluating again", flush=True)
-        return False
-    stale = mismatches(payload, settings)
-    if stale:
-        raise ValueError(f"{path}: made with other settings ({', '.join(stale)}); move it away or choose another --out")
-    return True
+    return finished(path, settings, check_cells, again="evaluating again")
 
 
 def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=BUDGETS,

@@ -106,7 +106,7 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
     """(action, notes, stale) for one network: action 'done', 'evaluate' or 'train'; notes: files
     found unreadable or invalid (to be made again); stale: files made with other settings.
     recognition_iterations: None for converged recognition, else the recognition budget asked for."""
-    from .checkpoint import load_checkpoint
+    from .checkpoint import load_checkpoint, made_from_another_checkpoint
 
     name = network_name(block_name, setup, seed, model)
     ckpt, result = Path(folder) / f"{name}.pt", Path(folder) / f"{name}.json"
@@ -133,20 +133,6 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
     if bad:
         stale.append(f"{ckpt}: {', '.join(bad)}")
     return "evaluate", notes, stale
-
-
-def made_from_another_checkpoint(payload: dict, checkpoint) -> list[str]:
-    """['checkpoint_sha256 ... (the checkpoint now: ...)'] when a result records the SHA-256 of the
-    checkpoint it was made from and the file `checkpoint` now holds other bytes (the network was
-    trained again); [] when they agree, the checkpoint is not there, or the result is older than
-    the record (every shipped result has it, tests/test_reproduction.py)."""
-    from .checkpoint import checkpoint_sha256
-
-    made_from = payload.get("checkpoint_sha256")
-    if made_from is None or not Path(checkpoint).exists():
-        return []
-    now = checkpoint_sha256(Path(checkpoint).read_bytes())
-    return [] if made_from == now else [f"checkpoint_sha256 {made_from[:12]}... (the checkpoint now: {now[:12]}...)"]
 
 
 def _refuse_stale(stale: list[str], folder) -> None:
@@ -265,8 +251,8 @@ def _take_result(folder, spec: dict, files: dict) -> str:
     except ValueError as e:
         raise ValueError(f"the result made for {name} is not JSON: {e}") from None
     check_result(payload, f"the result made for {name}")
-    bad = mismatches(payload, _expected(spec, "result"), RESULT_DEFAULTS)
-    bad += made_from_another_checkpoint(payload, Path(folder) / f"{name}.pt") if "checkpoint_sha256" in payload else ["no checkpoint_sha256"]
+    made_from = {k: spec[k] for k in ("checkpoint_sha256",) if k in spec}  # set by _evaluation: the bytes the task was given
+    bad = mismatches(payload, {**_expected(spec, "result"), **made_from}, RESULT_DEFAULTS)
     if bad:
         raise ValueError(f"the result made for {name} does not hold what was asked: {', '.join(bad)}")
     write_bytes(path, data)
@@ -274,9 +260,11 @@ def _take_result(folder, spec: dict, files: dict) -> str:
 
 
 def _evaluation(folder, spec: dict, eval_jobs: int):
+    from .checkpoint import checkpoint_sha256
     from .executors import Task
 
     checkpoint = (Path(folder) / f"{_name(spec)}.pt").read_bytes()
+    spec = {**spec, "checkpoint_sha256": checkpoint_sha256(checkpoint)}  # what its result must record
     return Task(_name(spec), evaluate_task, (spec, checkpoint, eval_jobs), partial(_take_result, folder, spec), "evaluate")
 
 
@@ -297,7 +285,7 @@ def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, mo
     """Re-evaluate trained baselines with recognition restarted from zero and from each of the
     network's trained concept vectors (`baselines.recognise_baseline`, a deviation from the
     paper's protocol, kept apart): writes <folder>/restarts/<name>.json; resumable, atomic."""
-    from .checkpoint import checkpoint_sha256, load_checkpoint
+    from .checkpoint import checkpoint_sha256, load_checkpoint, made_from_another_checkpoint
     from .experiment import evaluate_network
     from .atomic import write_json
 

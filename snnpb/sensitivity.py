@@ -49,7 +49,8 @@ from .atomic import clean_orphans
 from .calibration import DEFAULT_CALIBRATION
 from .episodes import EpisodeSettings
 from .interactions import COLOURS, ROW_NAMES, block
-from .reproduction import PRETRAINED, _cells_to_table, _refuse_stale, made_from_another_checkpoint, network_name
+from .checkpoint import made_from_another_checkpoint
+from .reproduction import PRETRAINED, _cells_to_table, _refuse_stale, network_name
 from .validate import RESULT_FORMAT, check_cells, check_fields, check_output_folder, mismatches, read_json
 from .vision import RetinaConfig
 

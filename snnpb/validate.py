@@ -164,6 +164,31 @@ def mismatches(payload: dict, expect: dict, defaults: dict | None = None) -> lis
     return out
 
 
+def finished(path, expect: dict, check=check_cells, checkpoint=None, again: str = "making it again") -> bool:
+    """Whether a resumed run may keep the result at `path`: True if it holds a valid result made
+    with `expect` (and, given `checkpoint`, from that checkpoint file as it is now); False if it is
+    missing, or does not parse or pass check(payload, path) (printed with `again`: it holds nothing
+    worth keeping). A valid result made otherwise is finished work: ValueError naming the file
+    and the mismatch."""
+    path = Path(path)
+    if not path.exists():
+        return False
+    try:
+        payload = read_json(path)
+        check(payload, path)
+    except (OSError, ValueError) as e:
+        print(f"{e}: {again}", flush=True)
+        return False
+    stale = mismatches(payload, expect)
+    if checkpoint is not None:
+        from .checkpoint import made_from_another_checkpoint
+
+        stale += made_from_another_checkpoint(payload, checkpoint)
+    if stale:
+        raise ValueError(f"{path}: made with other settings ({', '.join(stale)}); move it away or choose another folder")
+    return True
+
+
 # --- checkpoints --------------------------------------------------------------------------------
 
 METADATA_TYPES = {"setup": str, "block": str, "interactions": list, "seed": int, "optimiser": str, "optimiser_settings": dict,
