@@ -14,6 +14,12 @@ It also prints a bound for any engine built from library calls, as this one is: 
 alone, each timed with numpy's BLAS and with torch (its own BLAS) on the same arrays, the faster of
 the two for every product. Whatever the element-wise work costs, an engine made of these calls
 cannot come closer to the roofline than that.
+
+`--compiled MODE` also times the whole pass as one function compiled by torch.compile (inductor,
+which fuses the element-wise work into C++ loops; it needs a C++ compiler) on the same arrays, and
+checks it against the engine's partial sums to float32 tolerance. MODE is torch.compile's mode
+("default" or "max-autotune-no-cudagraphs", whose GEMM templates are specialised to the shapes); a
+mode that fails to compile is reported, not raised.
 """
 
 from __future__ import annotations
@@ -88,6 +94,58 @@ def time_calls(calls, names, iterations: int) -> dict:
     return spent
 
 
+def compiled_pass(engine, w_h_vi, w_vr_h, mode: str):
+    """(zero-argument function, its outputs) for the engine's whole pass over all blocks as one
+    torch function compiled with torch.compile(mode=mode), forward and hand-written backward as in
+    `_Worker.run` (batched over the blocks, not one pass of k blocks at a time)."""
+    x, t, mask = (torch.from_numpy(a) for a in (engine.x, engine.t, engine.mask))  # (P, 1+N_VI, C), (P, N_MO, C), (P, 1, C)
+    sc = torch.from_numpy(engine.sc_blocks)  # (P, N_MO, 1+N_VR)
+    w1, w2 = torch.from_numpy(w_h_vi), torch.from_numpy(w_vr_h)
+    ones = torch.ones(x.shape[0], 1, x.shape[2])  # (P, 1, C) bias row
+
+    def one_pass(x, t, mask, sc, w1, w2):
+        h = torch.tanh(torch.matmul(w1, x))  # (P, N_H, C)
+        hb = torch.cat([ones, h], 1)
+        vr = torch.tanh(torch.matmul(w2, hb))  # (P, N_VR, C)
+        vrb = torch.cat([ones, vr], 1)
+        r = (torch.matmul(sc, vrb) - t) * mask  # (P, N_MO, C)
+        e = (r * r).sum((1, 2))  # (P,)
+        g_sc = torch.matmul(r, vrb.transpose(1, 2))
+        d_vr = torch.matmul(sc[:, :, 1:].transpose(1, 2), r) * (1 - vr * vr)
+        g_vr_h = torch.matmul(d_vr, hb.transpose(1, 2))
+        d_h = torch.matmul(w2[:, 1:].T, d_vr) * (1 - h * h)
+        g_h_vi = torch.matmul(d_h, x.transpose(1, 2))
+        return g_h_vi, g_vr_h, g_sc, e
+
+    f = torch.compile(one_pass, mode=mode)
+    return lambda: f(x, t, mask, sc, w1, w2)
+
+
+def time_compiled(engine, weights, mode: str, iterations: int) -> str:
+    """One line: the compiled pass's CPU ms per iteration and its ratio to the roofline, or why
+    it could not be timed."""
+    try:
+        with torch.no_grad():
+            run = compiled_pass(engine, weights[0], weights[1], mode)
+            t0 = time.perf_counter()
+            out = run()
+            compile_s = time.perf_counter() - t0
+            for _ in range(3):
+                run()
+            spent = 0.0
+            for _ in range(iterations):
+                t0 = time.thread_time()
+                run()
+                spent += time.thread_time() - t0
+    except Exception as e:  # noqa: BLE001 - a compiler bug or a missing C++ compiler is a result here
+        return f"failed to compile ({type(e).__name__}: {str(e).strip().splitlines()[0][:120] if str(e).strip() else ''})"
+    mine = (engine.g_h_vi, engine.g_vr_h, engine.g_sc, engine.e_blocks.reshape(-1))
+    close = all(np.allclose(o.numpy(), m, rtol=1e-3, atol=1e-3) for o, m in zip(out, mine))
+    if not close:
+        raise SystemExit("the compiled pass does not compute what the engine computes")
+    return f"{spent / iterations * 1e3:.2f} ms (compiled in {compile_s:.0f} s)"
+
+
 def check_against_engine(engine, weights):
     """The calls above are a copy of `_Worker.run`: they must leave the same partial gradients and
     squared residuals, bit for bit, or the profile times something the engine no longer does."""
@@ -102,6 +160,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
     p.add_argument("--iterations", type=int, default=20)
+    p.add_argument("--compiled", metavar="MODE", help="also time the pass compiled by torch.compile in this mode")
     a = p.parse_args()
     cfg = ModelConfig(a.setup)
     vi, t, c, n_concepts = make_data(100_000, setup=a.setup)
@@ -118,6 +177,7 @@ def main():
         spent = time_calls(calls, NAMES, a.iterations)
         check_against_engine(engine, weights)
         spent_torch = time_calls([torch_products(v, *weights) for v in engine._workers[0].passes], PRODUCTS, a.iterations)
+        compiled = time_compiled(engine, weights, a.compiled, a.iterations) if a.compiled else None
         _, cpu_rates = Sgemm().rates(1)
     roofline = engine.flops_per_iteration / max(cpu_rates) * 1e3
     ms = lambda seconds: seconds / a.iterations * 1e3
@@ -133,6 +193,10 @@ def main():
     print(f"matrix products alone: {products:.2f} ms -> {products / roofline:.2f}x the roofline (numpy, as the engine calls them); "
           f"the faster of numpy and torch for each: {best:.2f} ms -> {best / roofline:.2f}x")
     print(f"element-wise calls: {total - products:.2f} ms -> {(total - products) / roofline:.2f}x the roofline")
+    if compiled:
+        ms_compiled = compiled.split(" ms")[0]
+        ratio = f" -> {float(ms_compiled) / roofline:.2f}x the roofline" if not compiled.startswith("failed") else ""
+        print(f"the whole pass by torch.compile(mode={a.compiled!r}): {compiled}{ratio}")
 
 
 if __name__ == "__main__":
