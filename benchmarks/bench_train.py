@@ -2,6 +2,8 @@
 
 Measures, in the same run and interleaved (so a busy machine hurts all alike):
   fast      snnpb.engine.BlockedGradients + the paper's momentum rule (what `train` runs)
+  fused     snnpb.fused.FusedGradients + the same rule (`train --engine fused`: one compiled loop;
+            skipped, with the reason, where no C compiler can build it)
   roofline  the same floating-point operations as the fast engine's matrix products, at the
             rate of the fastest of several large square SGEMMs (numpy's BLAS, 1024^3) timed
             between the rounds: on the engine's threads (wall clock) and on one thread (CPU time)
@@ -12,7 +14,7 @@ Two clocks: wall time, and CPU time (all threads of this process); on a machine 
 other work the CPU-time ratio (engine CPU time / one-thread SGEMM CPU time of the same FLOPs) is
 the steadier figure, since time the scheduler gives to other processes counts in neither.
 
-    python benchmarks/bench_train.py [--samples 100000] [--json out.json]
+    python benchmarks/bench_train.py [--samples 100000] [--engines blocked fused] [--json out.json]
 
 The data are synthetic but shaped like the real thing: VI as the 27-value hue retina (9 sectors x
 (fraction covered, cos H, sin H), empty sectors all zero, one or two objects in view), targets in
@@ -75,11 +77,16 @@ def make_data(samples: int, seed: int = 0, setup: str = "hue-linear"):
 
 
 class Fast:
-    """What snnpb.learning.train does per iteration (engine 'blocked', paper optimiser)."""
+    """What snnpb.learning.train does per iteration (engine 'blocked' or 'fused', paper optimiser)."""
 
-    def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig):
-        self.engine = BlockedGradients(vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32,
-                                       tc.threads, tc.block_size, tc.blocks_per_pass)
+    def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig, engine: str = "blocked"):
+        data = (vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32, tc.threads, tc.block_size)
+        if engine == "blocked":
+            self.engine = BlockedGradients(*data, tc.blocks_per_pass)
+        else:
+            from snnpb.fused import FusedGradients
+
+            self.engine = FusedGradients(*data)
         w = init_weights(cfg, 0)
         self.params = [w[k].numpy().copy() for k in WEIGHT_NAMES] + [np.zeros((n_concepts, cfg.n_pb), np.float32)]
         self.opt = PaperMomentum(self.params, [tc.alpha_w] * 3 + [tc.alpha_u], [tc.eta_w] * 3 + [tc.eta_u])
@@ -169,6 +176,8 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=0, help="worker threads of the fast engine (0: min(2, CPUs))")
     ap.add_argument("--blocks-per-pass", type=int, default=0, help="blocks per numpy call (0: calibrated, cached per machine)")
     ap.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
+    ap.add_argument("--engines", nargs="+", default=["blocked", "fused"], choices=("blocked", "fused"),
+                    help="training engines to time (fused: skipped where it cannot be built)")
     ap.add_argument("--json", type=Path, help="write the numbers to this file")
     args = ap.parse_args(argv)
 
@@ -176,21 +185,35 @@ def main(argv=None):
     cfg = ModelConfig(args.setup)
     tc = TrainConfig(threads=args.threads, blocks_per_pass=args.blocks_per_pass)
     vi, target, concept, n_concepts = make_data(args.samples, setup=args.setup)
-    fast = Fast(vi, target, concept, n_concepts, cfg, tc)
+    engines = {}
+    for name in args.engines:
+        if name == "fused":
+            from snnpb.fused import available
+
+            why = available(cfg)
+            if why:
+                print(f"fused engine skipped: {why}")
+                continue
+        engines[name] = Fast(vi, target, concept, n_concepts, cfg, tc, name)
     base = Baseline(vi, target, concept, n_concepts, cfg, tc)
     sgemm = Sgemm()
-    fast_ms, fast_cpu, base_ms, base_cpu, rate_wall, rate_cpu = [], [], [], [], [], []
+    wall_ms, cpu_ms = {k: [] for k in engines}, {k: [] for k in engines}
+    base_ms, base_cpu, rate_wall, rate_cpu = [], [], [], []
+    threads = max(e.engine.threads for e in engines.values())
     busy0, own0, wall0 = busy_jiffies(), sum(os.times()[:2]), time.perf_counter()
     with single_threaded_libraries():
-        time_steps(fast, 20)  # warm-up
+        for fast in engines.values():
+            time_steps(fast, 20)  # warm-up
     time_steps(base, 3)
     for _ in range(args.rounds):
-        with single_threaded_libraries():
-            fast_ms += time_steps(fast, args.fast_steps, fast_cpu)
-        w, c = sgemm.rates(fast.engine.threads)
+        for name, fast in engines.items():
+            with single_threaded_libraries():
+                wall_ms[name] += time_steps(fast, args.fast_steps, cpu_ms[name])
+        w, c = sgemm.rates(threads)
         rate_wall, rate_cpu = rate_wall + w, rate_cpu + c
         base_ms += time_steps(base, args.baseline_steps, base_cpu)
-    fast.engine.close()
+    for fast in engines.values():
+        fast.engine.close()
     if busy0 is not None:  # how much of the two cores other processes took meanwhile
         hz = os.sysconf("SC_CLK_TCK")
         others = (busy_jiffies() - busy0) / hz - (sum(os.times()[:2]) - own0)
@@ -198,29 +221,37 @@ def main(argv=None):
         if share > 0.05:
             print(f"WARNING: other processes used {100 * share:.0f}% of the CPUs during the measurement; "
                   "the numbers are pessimistic")
-    eng, med = fast.engine, statistics.median
-    f, b, fc, bc = med(fast_ms), med(base_ms), med(fast_cpu), med(base_cpu)
-    flops = eng.flops_per_iteration
+    med = statistics.median
+    first = next(iter(engines.values())).engine
+    flops = first.flops_per_iteration
     roof, roof_cpu = flops / max(rate_wall) * 1e3, flops / max(rate_cpu) * 1e3  # ms, at the fastest SGEMM: a limit
+    b, bc = med(base_ms), med(base_cpu)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"samples {args.samples} ({eng.padded_samples} padded, blocks of {eng.block_size}, {eng.blocks_per_pass} per call, "
-          f"{eng.threads} thread(s)), {n_concepts} concepts, {args.setup}; {flops / 1e6:.0f} MFLOP per iteration; "
-          f"load average {load:.1f} on {os.cpu_count()} CPUs")
-    print(f"fast (blocked, Algorithm 1):   {f:7.2f} ms/iteration wall, {fc:6.2f} ms CPU  (median of {len(fast_ms)}; "
-          f"min {min(fast_ms):.2f}) -> 30,000 iterations in {f * 30:.0f} s")
-    print(f"SGEMM roofline, same FLOPs:    {roof:7.2f} ms wall ({eng.threads} thread(s), {max(rate_wall) / 1e9:.0f} GFLOP/s), "
+    print(f"samples {args.samples} ({first.padded_samples} padded, blocks of {first.block_size}, {threads} thread(s)), "
+          f"{n_concepts} concepts, {args.setup}; {flops / 1e6:.0f} MFLOP per iteration; load average {load:.1f} on {os.cpu_count()} CPUs")
+    print(f"SGEMM roofline, same FLOPs:    {roof:7.2f} ms wall ({threads} thread(s), {max(rate_wall) / 1e9:.0f} GFLOP/s), "
           f"{roof_cpu:6.2f} ms CPU (1 thread, {max(rate_cpu) / 1e9:.0f} GFLOP/s)")
-    print(f"fast / roofline:               {f / roof:7.2f} x wall, {fc / roof_cpu:5.2f} x CPU time")
     print(f"baseline (plain autograd):     {b:7.2f} ms/iteration wall, {bc:6.2f} ms CPU  (median of {len(base_ms)}; "
           f"min {min(base_ms):.2f})")
-    print(f"speed-up over autograd:        {b / f:7.2f} x wall, {bc / fc:5.2f} x CPU time")
+    results = {}
+    for name, fast in engines.items():
+        f, fc = med(wall_ms[name]), med(cpu_ms[name])
+        extra = f", {fast.engine.blocks_per_pass} blocks per call" if name == "blocked" else ""
+        print(f"{name} engine (Algorithm 1){extra}:")
+        print(f"  {f:7.2f} ms/iteration wall, {fc:6.2f} ms CPU  (median of {len(wall_ms[name])}; min {min(wall_ms[name]):.2f}) "
+              f"-> 30,000 iterations in {f * 30:.0f} s")
+        print(f"  / roofline: {f / roof:5.2f} x wall, {fc / roof_cpu:5.2f} x CPU time;  speed-up over autograd: "
+              f"{b / f:5.2f} x wall, {bc / fc:5.2f} x CPU time")
+        results[name] = {"ms_per_iteration": f, "cpu_ms_per_iteration": fc, "roofline_ratio": f / roof,
+                         "roofline_ratio_cpu": fc / roof_cpu, "speedup": b / f, "speedup_cpu": bc / fc,
+                         "threads": fast.engine.threads}
+        if name == "blocked":
+            results[name]["blocks_per_pass"] = fast.engine.blocks_per_pass
     if args.json:
         args.json.write_text(json.dumps({
-            "ms_per_iteration": f, "cpu_ms_per_iteration": fc, "baseline_ms_per_iteration": b,
-            "baseline_cpu_ms_per_iteration": bc, "roofline_ms": roof, "roofline_cpu_ms": roof_cpu,
-            "roofline_ratio": f / roof, "roofline_ratio_cpu": fc / roof_cpu, "speedup": b / f, "speedup_cpu": bc / fc,
-            "flops_per_iteration": flops, "block_size": eng.block_size, "blocks_per_pass": eng.blocks_per_pass,
-            "threads": eng.threads, "samples": args.samples, "setup": args.setup, "load_average": load}, indent=2) + "\n")
+            "engines": results, "baseline_ms_per_iteration": b, "baseline_cpu_ms_per_iteration": bc,
+            "roofline_ms": roof, "roofline_cpu_ms": roof_cpu, "flops_per_iteration": flops, "block_size": first.block_size,
+            "samples": args.samples, "setup": args.setup, "load_average": load}, indent=2) + "\n")
 
 
 if __name__ == "__main__":

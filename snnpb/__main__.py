@@ -73,9 +73,10 @@ def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: in
 
 
 def train(block_name: str, setup: str, seed: int, out: str, iterations: int | None = None, optimiser: str = "paper", jobs: int = 1,
-          progress: bool = True, model: str = "snnpb"):
+          progress: bool = True, model: str = "snnpb", engine: str = "blocked"):
     """Train one network (the sNNPB, or a baseline: model 'nnpb' / 'rnnpb') on a block with
-    Algorithm 1 and save its checkpoint to `out`. iterations: None for the model's default."""
+    Algorithm 1 and save its checkpoint to `out`. iterations: None for the model's default.
+    engine: "blocked" (the shipped networks') or "fused" (compiled, faster; the sNNPB only)."""
     from .experiment import train_network
     from .learning import TrainConfig, paper_train_config
     from .model import check_setup
@@ -86,14 +87,17 @@ def train(block_name: str, setup: str, seed: int, out: str, iterations: int | No
     check_seed(seed)
     check_output(out, "--out")
     flag = "" if model == "snnpb" else f" --model {model}"
+    flag += "" if engine == "blocked" else f" --engine {engine}"
     command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
     if model == "snnpb":
-        config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress)
+        config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress, engine=engine)
     else:
         from .baselines import baseline_train_config
 
         if optimiser != "paper":
             raise ValueError(f"the {model} baseline is trained with the paper's rule only (--optimiser paper)")
+        if engine != "blocked":
+            raise ValueError(f"the {model} baseline is trained with the blocked engine only (--engine blocked)")
         config = baseline_train_config(model, setup, iterations=iterations, seed=seed, threads=1, progress=progress)
     result = train_network(block_name, setup, seed, train_config=config, out=out, jobs=jobs, command=command, model=model)
     note = " (a deviation from the paper's rule)" if optimiser != "paper" else ""
@@ -201,6 +205,8 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--optimiser", default="paper", choices=("paper", "adam"), help="adam is a deviation from the paper")
     tr.add_argument("--model", default="snnpb", choices=VALID_MODELS, help="the sNNPB or a first-order baseline (snnpb.baselines)")
     tr.add_argument("--jobs", type=_positive, default=1, help="processes for data generation")
+    tr.add_argument("--engine", default="blocked", choices=("blocked", "fused"),
+                    help="fused: one compiled loop, faster, needs a C compiler; other bits than the shipped networks (snnpb.fused)")
 
     ev = sub.add_parser("evaluate", help="recognition + imitation test of a saved network")
     ev.add_argument("--checkpoint", required=True)
@@ -298,7 +304,8 @@ def main(argv=None) -> int:
         elif args.command == "teacher-check":
             teacher_check(args.json_path, scenes=args.scenes, sequences=args.sequences, seed=args.seed, jobs=args.jobs)
         elif args.command == "train":
-            train(args.block, args.setup, args.seed, args.out, iterations=args.iterations, optimiser=args.optimiser, jobs=args.jobs, model=args.model)
+            train(args.block, args.setup, args.seed, args.out, iterations=args.iterations, optimiser=args.optimiser, jobs=args.jobs, model=args.model,
+                  engine=args.engine)
         elif args.command == "evaluate":
             evaluate(args.checkpoint, args.json_path, scenes=args.scenes, seed=args.seed, jobs=args.jobs, model=args.model,
                      recognition_iterations=args.recognition_iterations)

@@ -63,8 +63,11 @@ def choose_block_size(counts: np.ndarray, lo: int = 768, hi: int = 1664, step: i
 _choose_block_size = choose_block_size  # the earlier private name
 
 
-class BlockedGradients:
-    """E and its exact gradients, Eq. (7)-(12), by a hand-written backward pass over blocks.
+class BlockLayout:
+    """The training data cut into blocks of C samples of one concept, and what an engine does with
+    the per-block partial results (`error_and_gradients`); the engines differ only in
+    `_run_workers`, the forward and backward pass over the blocks (`BlockedGradients` here with
+    numpy and torch calls, `snnpb.fused.FusedGradients` with one compiled loop).
 
     Layout (built once): samples are grouped by concept (any input order is accepted) and cut into
     blocks of C samples of a single concept, feature-major:
@@ -75,30 +78,13 @@ class BlockedGradients:
         concept (P,)          concept index of each block
 
     so the second-order layer (Eq. 8) of a block is one small product sC_i @ [1; VR] and
-    dE/dsC_i is a sum over blocks. Every product is a batched numpy matmul (one BLAS call per
-    block: thin products that BLAS's small-matrix kernels handle without packing), tanh is numpy's
-    (SIMD) and tanh' is torch's fused tanh_backward. The blocks are shared out among `threads`
-    worker threads (numpy and torch release the GIL inside each call), each with its own scratch
-    buffers for `blocks_per_pass` blocks at a time (0: calibrated, see the module docstring).
-
-    Results do not depend on the threads or the blocks per pass: every block writes its own
-    partial gradient and its own squared-residual sum, and these are added in block order.
-
-    Speed (benchmarks/bench_train.py prints it beside an SGEMM roofline of the same FLOPs): on a
-    2-core AVX-512 Xeon one Block 4 iteration takes about 2.8-3x the CPU time of a large SGEMM of
-    the same FLOPs on one thread, and about 4x its wall time on two (5.4 ms, 8 blocks per call;
-    6x plain autograd). The products run at 50-75% of the large SGEMM's rate, tanh and tanh' take
-    a quarter of the time, and the input blocks (11.6 MB for Block 4's hue retina) stream from
-    memory once per iteration. Two threads help only with many blocks per call: each numpy call
-    holds the GIL for a few microseconds, so short calls queue. The matrix products alone, each
-    timed by itself with numpy's BLAS or torch's, whichever is faster, take about 2x the
-    roofline's time (benchmarks/profile_engine.py prints this bound): no engine made of library
-    calls comes closer. That would need a fused compiled kernel faster than BLAS on these thin
-    shapes, and another summation order, that is, other bits than the shipped networks have.
+    dE/dsC_i is a sum over blocks. The blocks are shared out among `threads` workers in
+    contiguous runs; every block writes its own partial gradient and squared-residual sum, and
+    these are added in block order, so the threads change no bit of the results.
     """
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
-                 dtype=np.float32, threads: int = 0, block_size: int = 0, blocks_per_pass: int = 0):
+                 dtype=np.float32, threads: int = 0, block_size: int = 0):
         vi = np.asarray(vi, dtype=dtype)
         mo_target = np.asarray(mo_target, dtype=dtype)
         concept_index = np.asarray(concept_index, dtype=np.int64)
@@ -142,22 +128,6 @@ class BlockedGradients:
         self.threads = max(1, min(n_threads, p))
         self._cuts = np.linspace(0, p, self.threads + 1).round().astype(int)  # blocks of each thread
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
-        self._workers = []
-        if int(blocks_per_pass) < 0:
-            raise ValueError(f"blocks_per_pass must be >= 0 (0: calibrated), got {blocks_per_pass}")
-        self.blocks_per_pass = int(blocks_per_pass) or calibrated_blocks_per_pass(self)
-        self._use(self.blocks_per_pass)
-
-    # -- set-up -------------------------------------------------------------------------------
-
-    def _use(self, blocks_per_pass: int):
-        """Worker scratch and views for `blocks_per_pass` blocks per numpy call."""
-        self._workers = [_Worker(self, a, b, blocks_per_pass) for a, b in zip(self._cuts[:-1], self._cuts[1:]) if b > a]
-        self.blocks_per_pass = int(blocks_per_pass)
-
-    @property
-    def blocks_per_thread(self) -> int:
-        return int(max(np.diff(self._cuts)))
 
     @property
     def flops_per_iteration(self) -> int:
@@ -179,19 +149,9 @@ class BlockedGradients:
     def __exit__(self, *exc):
         self.close()
 
-    # -- one iteration ----------------------------------------------------------------------------
-
     def _run_workers(self, args):
-        """Every worker's forward and backward pass over its blocks: the first in this thread, the
-        others in the pool."""
-        if self._pool is None or len(self._workers) == 1:
-            for w in self._workers:
-                w.run(*args)
-            return
-        futures = [self._pool.submit(w.run, *args) for w in self._workers[1:]]
-        self._workers[0].run(*args)
-        for f in futures:
-            f.result()
+        """The engine's forward and backward pass over every block, writing the partial arrays."""
+        raise NotImplementedError
 
     def squared_residuals(self) -> float:
         """Sum of squared residuals of the last pass over the blocks, added in block order."""
@@ -218,6 +178,66 @@ class BlockedGradients:
             g_u = g_sc @ w_sc_pb[:, 1:]  # (n_c, N_PB)                  dE/du_i
             e = scale * self.squared_residuals()
         return e, (g_h_vi.astype(self.dtype), g_vr_h.astype(self.dtype), g_sc_pb.astype(self.dtype)), g_u.astype(self.dtype)
+
+
+class BlockedGradients(BlockLayout):
+    """E and its exact gradients, Eq. (7)-(12), by a hand-written backward pass over blocks.
+
+    The layout is `BlockLayout`'s. Every product is a batched numpy matmul (one BLAS call per
+    block: thin products that BLAS's small-matrix kernels handle without packing), tanh is numpy's
+    (SIMD) and tanh' is torch's fused tanh_backward. The blocks are shared out among `threads`
+    worker threads (numpy and torch release the GIL inside each call), each with its own scratch
+    buffers for `blocks_per_pass` blocks at a time (0: calibrated, see the module docstring).
+
+    Results do not depend on the threads or the blocks per pass: every block writes its own
+    partial gradient and its own squared-residual sum, and these are added in block order.
+
+    Speed (benchmarks/bench_train.py prints it beside an SGEMM roofline of the same FLOPs): on a
+    2-core AVX-512 Xeon one Block 4 iteration takes about 2.8-3x the CPU time of a large SGEMM of
+    the same FLOPs on one thread, and about 4x its wall time on two (5.4 ms, 8 blocks per call;
+    6x plain autograd). The products run at 50-75% of the large SGEMM's rate, tanh and tanh' take
+    a quarter of the time, and the input blocks (11.6 MB for Block 4's hue retina) stream from
+    memory once per iteration. Two threads help only with many blocks per call: each numpy call
+    holds the GIL for a few microseconds, so short calls queue. The matrix products alone, each
+    timed by itself with numpy's BLAS or torch's, whichever is faster, take about 2x the
+    roofline's time (benchmarks/profile_engine.py prints this bound): no engine made of library
+    calls comes closer. `snnpb.fused.FusedGradients` does (one compiled loop, about 1.6x the
+    roofline), with another summation order, that is, other bits than the shipped networks have.
+    """
+
+    def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
+                 dtype=np.float32, threads: int = 0, block_size: int = 0, blocks_per_pass: int = 0):
+        super().__init__(vi, mo_target, concept_index, n_concepts, config, dtype, threads, block_size)
+        self._workers = []
+        if int(blocks_per_pass) < 0:
+            raise ValueError(f"blocks_per_pass must be >= 0 (0: calibrated), got {blocks_per_pass}")
+        self.blocks_per_pass = int(blocks_per_pass) or calibrated_blocks_per_pass(self)
+        self._use(self.blocks_per_pass)
+
+    # -- set-up -------------------------------------------------------------------------------
+
+    def _use(self, blocks_per_pass: int):
+        """Worker scratch and views for `blocks_per_pass` blocks per numpy call."""
+        self._workers = [_Worker(self, a, b, blocks_per_pass) for a, b in zip(self._cuts[:-1], self._cuts[1:]) if b > a]
+        self.blocks_per_pass = int(blocks_per_pass)
+
+    @property
+    def blocks_per_thread(self) -> int:
+        return int(max(np.diff(self._cuts)))
+
+    # -- one iteration ----------------------------------------------------------------------------
+
+    def _run_workers(self, args):
+        """Every worker's forward and backward pass over its blocks: the first in this thread, the
+        others in the pool."""
+        if self._pool is None or len(self._workers) == 1:
+            for w in self._workers:
+                w.run(*args)
+            return
+        futures = [self._pool.submit(w.run, *args) for w in self._workers[1:]]
+        self._workers[0].run(*args)
+        for f in futures:
+            f.result()
 
 
 class _Worker:
@@ -282,9 +302,10 @@ class _Worker:
 # ---------------------------------------------------------------------------------------------
 
 
-def calibration_file() -> Path | None:
-    """Where the calibrations are cached: $SNNPB_CACHE_DIR, else $XDG_CACHE_HOME/snnpb, else
-    ~/.cache/snnpb; file engine-calibration.json. None when no home folder is known."""
+def cache_folder() -> Path | None:
+    """The kit's cache of per-machine files (engine calibrations, compiled fused engines):
+    $SNNPB_CACHE_DIR, else $XDG_CACHE_HOME/snnpb, else ~/.cache/snnpb. None when no home folder
+    is known."""
     folder = os.environ.get("SNNPB_CACHE_DIR")
     if not folder:
         base = os.environ.get("XDG_CACHE_HOME")
@@ -294,7 +315,13 @@ def calibration_file() -> Path | None:
             except RuntimeError:
                 return None
         folder = os.path.join(base, "snnpb")
-    return Path(folder) / "engine-calibration.json"
+    return Path(folder)
+
+
+def calibration_file() -> Path | None:
+    """Where the calibrations are cached: engine-calibration.json in `cache_folder()`."""
+    folder = cache_folder()
+    return None if folder is None else folder / "engine-calibration.json"
 
 
 @functools.lru_cache(maxsize=None)

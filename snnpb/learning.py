@@ -84,7 +84,7 @@ class TrainConfig:
     adam_eps: float = 1e-8  # Adam denominator guard (torch default)
     seed: int = 0  # seeds W^0 (torch.Generator); U^0 is zero; nothing else is random
     dtype: str = "float32"  # "float32" for speed, "float64" for gradient checks
-    engine: str = "blocked"  # "blocked": hand-written backward (fast); "autograd": the plain reference
+    engine: str = "blocked"  # "blocked": hand-written backward (fast, the shipped networks'); "fused": the same in one compiled loop (faster, needs a C compiler, float32; snnpb.fused); "autograd": the plain reference
     record_every: int = 10  # learning curve: E every this many iterations (plus the last)
     progress: bool = True  # tqdm progress bar with the current error
     explode_factor: float = DIVERGENCE_FACTOR  # stop when E > explode_factor * E(initial) (or E is NaN/inf)
@@ -99,8 +99,10 @@ class TrainConfig:
             raise ValueError(f"error_normalisation must be 'mean' or 'sum', got {self.error_normalisation!r}")
         if self.dtype not in ("float32", "float64"):
             raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
-        if self.engine not in ("blocked", "autograd"):
-            raise ValueError(f"engine must be 'blocked' or 'autograd', got {self.engine!r}")
+        if self.engine not in ("blocked", "fused", "autograd"):
+            raise ValueError(f"engine must be 'blocked', 'fused' or 'autograd', got {self.engine!r}")
+        if self.engine == "fused" and self.dtype != "float32":
+            raise ValueError(f"the fused engine computes in float32, not {self.dtype}: use engine='blocked'")
         if self.iterations < 0 or self.record_every < 1:
             raise ValueError("iterations must be >= 0 and record_every >= 1")
 
@@ -335,9 +337,15 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     w0 = init_weights(model_config, cfg.seed, tdtype)
     params = [w0[k].numpy().copy() for k in WEIGHT_NAMES] + [initial_concept_vectors(n_concepts, model_config, tdtype).numpy()]
     extra = {}
-    if cfg.engine == "blocked":
-        engine = BlockedGradients(vi.detach().numpy(), mo_target.detach().numpy(), concept_index.numpy(), n_concepts, model_config,
-                                  params[0].dtype, cfg.threads, cfg.block_size, cfg.blocks_per_pass)
+    if cfg.engine in ("blocked", "fused"):
+        data = (vi.detach().numpy(), mo_target.detach().numpy(), concept_index.numpy(), n_concepts, model_config, params[0].dtype,
+                cfg.threads, cfg.block_size)
+        if cfg.engine == "blocked":
+            engine = BlockedGradients(*data, cfg.blocks_per_pass)
+        else:
+            from .fused import FusedGradients
+
+            engine = FusedGradients(*data)
         extra = {"block_size": engine.block_size, "padded_samples": engine.padded_samples}
 
         def gradients():
@@ -353,7 +361,7 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
                                                      model_config.n_mo, scale)
             return e, [gw[k].numpy() for k in WEIGHT_NAMES] + [gu.numpy()]
 
-    with engine, single_threaded_libraries() if cfg.engine == "blocked" else contextlib.nullcontext():
+    with engine, single_threaded_libraries() if cfg.engine != "autograd" else contextlib.nullcontext():
         curve_t, curve_e, e0, seconds = algorithm1(gradients, params, cfg, what="training")
 
     model = SNNPB(model_config, dtype=tdtype, weights={k: torch.from_numpy(p.copy()) for k, p in zip(WEIGHT_NAMES, params[:3])})

@@ -1,0 +1,188 @@
+"""The fused engine of Algorithm 1: E and its exact gradients, Eq. (7)-(12), from one compiled C
+loop per block (`fused_pass.c`) instead of a dozen numpy calls (`snnpb.engine.BlockedGradients`).
+
+Chosen with `TrainConfig(engine="fused")` or `python -m snnpb train --engine fused`; the default
+stays "blocked", the engine every shipped network was trained with. Why it exists: on these thin
+layers (27 -> 20 -> 12 -> 2) the library calls of the blocked engine spend about twice the time
+of a large SGEMM of the same FLOPs in their matrix products alone (benchmarks/profile_engine.py);
+the fused loop keeps each chunk of 64 samples in the first-level cache and applies tanh, tanh'
+and the mask while the products are in registers, so one Block 4 iteration takes about 1.5-1.7x
+that SGEMM's time instead of 2.6-3x (benchmarks/bench_train.py prints both).
+
+What the results depend on:
+- The blocks are `engine.BlockLayout`'s (C samples of one concept, C from the data alone), and
+  within a block the order of every sum is fixed by the C source (see its header), never by the
+  threads: one seed gives the same checkpoint on one machine whatever `threads` is
+  (tests/test_fused.py).
+- The summation order differs from the blocked engine's, and tanh is a rational approximation of
+  float precision, so the two engines agree to float32 rounding per iteration (tested against
+  autograd), not bit for bit; over 30,000 iterations the trained weights drift apart as much as
+  a retraining on another CPU does (book/choices.md, "Training engines").
+
+Building: the first use on a machine compiles `fused_pass.c` for the network's layer sizes with
+the system C compiler ($CC, else cc, gcc or clang; GCC >= 12 or Clang) and `-O3 -march=native`,
+and caches the library in `engine.cache_folder()`/fused, keyed by the source, the sizes, the
+compiler and the CPU. Without a compiler the engine raises `FusedUnavailable` saying so; it never
+falls back silently to another engine, since that would change the results.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .engine import BlockLayout, _cpu_name, cache_folder
+from .model import ModelConfig
+
+SOURCE = Path(__file__).with_name("fused_pass.c")
+LANES = 16  # samples per vector in fused_pass.c (L): the block size must be a multiple
+FLAGS = ("-O3", "-ffp-contract=fast", "-shared", "-fPIC")  # always
+NATIVE = ("-march=native",)  # the machine's vector instructions; dropped if the compiler refuses it
+COMPILERS = ("cc", "gcc", "clang")  # tried in this order when $CC is not set
+
+
+class FusedUnavailable(OSError):
+    """The fused engine cannot be built on this machine (no C compiler, or it failed)."""
+
+
+def find_compiler() -> str:
+    """The C compiler to build with: $CC, else the first of cc, gcc, clang on the PATH."""
+    cc = os.environ.get("CC")
+    if cc:
+        return cc
+    for name in COMPILERS:
+        path = shutil.which(name)
+        if path:
+            return path
+    raise FusedUnavailable("the fused engine needs a C compiler (cc, gcc or clang; or set $CC), and none was found: "
+                           "install one (Debian/Ubuntu: apt install gcc; macOS: xcode-select --install) "
+                           "or train with engine='blocked'")
+
+
+def _sizes(config: ModelConfig) -> tuple[int, int, int, int]:
+    """(NX, NH, NVR, NMO) of fused_pass.c for these layer sizes."""
+    return 1 + config.n_vi, config.n_h, config.n_vr, config.n_mo
+
+
+def _compiler_version(cc: str) -> str:
+    try:
+        out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError) as e:
+        raise FusedUnavailable(f"the C compiler {cc!r} does not run: {e}") from None
+    return (out.stdout or out.stderr).splitlines()[0] if (out.stdout or out.stderr) else cc
+
+
+def _library_folder() -> Path:
+    folder = cache_folder()
+    if folder is not None:
+        try:
+            (folder / "fused").mkdir(parents=True, exist_ok=True)
+            return folder / "fused"
+        except OSError:
+            pass
+    folder = Path(tempfile.gettempdir()) / f"snnpb-fused-{os.getuid() if hasattr(os, 'getuid') else 'user'}"
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _compile(cc: str, flags: tuple[str, ...], defines: list[str], target: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([cc, *flags, *defines, str(SOURCE), "-o", str(target)], capture_output=True, text=True, timeout=300)
+
+
+def build_library(sizes: tuple[int, int, int, int]) -> Path:
+    """The compiled fused pass for these sizes: from the cache, else compiled now (written
+    atomically, so two processes building at once both end with a whole library)."""
+    cc = find_compiler()
+    source = SOURCE.read_bytes()
+    key = hashlib.sha256(b"\0".join([source, repr((sizes, FLAGS, NATIVE)).encode(), _compiler_version(cc).encode(),
+                                     _cpu_name().encode()])).hexdigest()[:16]
+    folder = _library_folder()
+    target = folder / f"snnpb-fused-{'-'.join(map(str, sizes))}-{key}.so"
+    if target.exists():
+        return target
+    defines = [f"-D{name}={value}" for name, value in zip(("NX", "NH", "NVR", "NMO"), sizes)]
+    tmp = folder / f".{target.name}.{os.getpid()}.tmp"
+    out = _compile(cc, FLAGS + NATIVE, defines, tmp)
+    if out.returncode != 0:  # e.g. a compiler without -march=native: portable code, slower
+        out = _compile(cc, FLAGS, defines, tmp)
+    if out.returncode != 0:
+        tmp.unlink(missing_ok=True)
+        raise FusedUnavailable(f"compiling the fused engine with {cc!r} failed (GCC >= 12 or Clang needed):\n{out.stderr.strip()[-2000:]}")
+    os.replace(tmp, target)
+    return target
+
+
+@functools.lru_cache(maxsize=None)
+def load_library(sizes: tuple[int, int, int, int]) -> ctypes.CDLL:
+    """The fused pass for these sizes, built if needed, with its argument types set and its
+    compiled sizes checked."""
+    lib = ctypes.CDLL(str(build_library(sizes)))
+    compiled = (ctypes.c_int * 5)()
+    lib.snnpb_sizes(compiled)
+    if tuple(compiled[:4]) != tuple(sizes) or compiled[4] != LANES:
+        raise FusedUnavailable(f"the cached fused engine was compiled for sizes {tuple(compiled)}, not {sizes}: delete it")
+    lib.snnpb_scratch_floats.restype = ctypes.c_long
+    lib.snnpb_pass.restype = None
+    lib.snnpb_pass.argtypes = [ctypes.c_int] * 3 + [ctypes.c_void_p] * 13
+    return lib
+
+
+def available(config: ModelConfig = ModelConfig()) -> str | None:
+    """None when the fused engine can be built here for these layer sizes, else why not."""
+    try:
+        load_library(_sizes(config))
+    except (FusedUnavailable, OSError) as e:
+        return str(e)
+    return None
+
+
+def _pointer(a: np.ndarray) -> int:
+    if not (a.flags.c_contiguous and a.dtype == np.float32):
+        raise ValueError("the fused engine needs C-contiguous float32 arrays")
+    return a.ctypes.data
+
+
+class FusedGradients(BlockLayout):
+    """E and its exact gradients, Eq. (7)-(12), by the compiled fused pass (`fused_pass.c`) over
+    `BlockLayout`'s blocks; the blocks are shared out among `threads` threads in contiguous runs
+    (the compiled call releases the GIL), each with scratch of its own. float32 only; the block
+    size must be a multiple of 16 (the kit's choice, `engine.choose_block_size`, always is)."""
+
+    def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
+                 dtype=np.float32, threads: int = 0, block_size: int = 0):
+        if np.dtype(dtype) != np.float32:
+            raise ValueError(f"the fused engine computes in float32, not {np.dtype(dtype).name}: use engine='blocked' for float64")
+        if block_size and int(block_size) % LANES:
+            raise ValueError(f"the fused engine needs a block size that is a multiple of {LANES}, got {block_size}")
+        self._lib = load_library(_sizes(config))  # before the layout: fail fast without a compiler
+        super().__init__(vi, mo_target, concept_index, n_concepts, config, dtype, threads, block_size)
+        n_scratch = int(self._lib.snnpb_scratch_floats())
+        self._scratch = [np.zeros(n_scratch, np.float32) for _ in range(self.threads)]  # one per thread
+        self._arrays = [_pointer(a) for a in (self.x, self.t, self.mask, self.sc_blocks, self.sc_t_blocks)]
+        self._partials = [_pointer(a) for a in (self.g_h_vi, self.g_vr_h, self.g_sc, self.e_blocks)]
+
+    def _pass(self, k: int, weights: list[int]):
+        """Thread k's blocks."""
+        lo, hi = int(self._cuts[k]), int(self._cuts[k + 1])
+        if hi > lo:
+            self._lib.snnpb_pass(lo, hi, self.block_size, *self._arrays, *weights, _pointer(self._scratch[k]), *self._partials)
+
+    def _run_workers(self, args):
+        """The fused pass over every block: thread 0's share here, the others in the pool."""
+        keep = [np.ascontiguousarray(w, dtype=np.float32) for w in args]  # w_h_vi, w_vr_h, w_vr_h_t
+        weights = [_pointer(w) for w in keep]
+        if self._pool is None:
+            self._pass(0, weights)
+            return
+        futures = [self._pool.submit(self._pass, k, weights) for k in range(1, self.threads)]
+        self._pass(0, weights)
+        for f in futures:
+            f.result()

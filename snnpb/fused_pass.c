@@ -1,0 +1,283 @@
+/* The fused engine's pass (snnpb/fused.py): E and its per-block partial gradients, Eq. (7)-(12),
+   for blocks [lo, hi) of the training data, in one compiled loop. What snnpb/engine.py does with a
+   dozen library calls per pass of blocks is done here chunk by chunk (S = 64 samples), so that a
+   chunk's activations and errors stay in the first-level cache and tanh, tanh' and the mask are
+   applied to the products while they are still in registers:
+
+     forward   H = tanh(w_H<-VI [1; VI]), VR = tanh(w_VR<-H [1; H])              Eq. (7)
+               r = (sC [1; VR] - MO_hat) * mask                                  Eq. (8), (12)
+     backward  d_VR = sC[:, 1:]^T r * (1 - VR^2),  d_H = w_VR<-H[:, 1:]^T d_VR * (1 - H^2)
+     partials  d_H [1; VI]^T,  d_VR [1; H]^T,  r [1; VR]^T,  sum r^2   (without the factor 2 scale)
+
+   Layout: the engine's own arrays (BlockedGradients), feature-major per block of C samples
+   (C a multiple of L):
+     x (P, NX, C)  t (P, NMO, C)  mask (P, 1, C)  sc (P, NMO, NVR+1)  sct (P, NVR, NMO)
+     partials g_h_vi (P, NH, NX)  g_vr_h (P, NVR, NH+1)  g_sc (P, NMO, NVR+1)  e (P)
+   Sizes are compile-time macros: NX = 1 + N_VI, NH, NVR, NMO (snnpb/fused.py compiles one library
+   per set of sizes).
+
+   Summation order, fixed by the data alone (never by threads or timings): the gradients of the
+   weights into the hidden and visual layers add the samples of a block one after another, in
+   sample order (vector lanes hold the columns of the result: x and d_VR are transposed in
+   registers); dE/dsC and E add each of L lanes' samples in order, then the lanes. Blocks are
+   independent, so which thread takes which block changes no bit.
+
+   Portable C with GCC/Clang vector extensions (L floats a vector; __builtin_shufflevector needs
+   GCC >= 12 or Clang); on AVX-512 the clamp of tanh uses min/max instructions. */
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
+#define L 16                                   /* samples per vector */
+#define TS 4                                   /* sample vectors per chunk */
+#define S (TS * L)                             /* samples per chunk */
+#define TI 4                                   /* rows of a layer's register tile */
+#define NHB (NH + 1)                           /* [1; H] */
+#define NVRB (NVR + 1)                         /* [1; VR] */
+#define KV ((NX + L - 1) / L)                  /* vectors of a transposed [1; VI] sample */
+#define JV ((NVR + L - 1) / L)                 /* vectors of a transposed d_VR sample */
+#define ACC 26                                 /* accumulators a gradient pass keeps in registers */
+#define PASSES1 ((NH * KV + ACC - 1) / ACC)
+#define IB ((NH + PASSES1 - 1) / PASSES1)      /* rows of dE/dw_H<-VI per pass */
+#define PASSES2 ((NHB * JV + ACC - 1) / ACC)
+#define QB ((NHB + PASSES2 - 1) / PASSES2)     /* rows of (dE/dw_VR<-H)^T per pass */
+
+typedef float v __attribute__((vector_size(L * 4)));
+typedef int vi __attribute__((vector_size(L * 4)));
+typedef float vu __attribute__((vector_size(L * 4), aligned(4), may_alias));  /* unaligned access */
+#define INL static inline __attribute__((always_inline))
+#define NOINL static __attribute__((noinline))
+#define UNROLL _Pragma("GCC unroll 32")
+
+INL v load(const float *p) { return *(const vu *)p; }
+INL void store(float *p, v a) { *(vu *)p = a; }
+INL v splat(float a) { return (v){} + a; }
+
+/* tanh to float precision: a rational approximation (the one the Eigen library uses), clamped
+   where tanh rounds to +-1 */
+INL v vtanh(v x) {
+  const float clamp = 7.90531110763549805f;
+#if defined(__AVX512F__) && L == 16
+  x = (v)_mm512_min_ps(_mm512_max_ps((__m512)x, _mm512_set1_ps(-clamp)), _mm512_set1_ps(clamp));
+#else
+  vi hi = x > clamp, lo = x < -clamp;
+  x = (v)(((vi)x & ~(hi | lo)) | ((vi)splat(clamp) & hi) | ((vi)splat(-clamp) & lo));
+#endif
+  v x2 = x * x;
+  v p = x2 * -2.76076847742355e-16f + 2.00018790482477e-13f;
+  p = x2 * p + -8.60467152213735e-11f;
+  p = x2 * p + 5.12229709037114e-08f;
+  p = x2 * p + 1.48572235717979e-05f;
+  p = x2 * p + 6.37261928875436e-04f;
+  p = x2 * p + 4.89352455891786e-03f;
+  p = x * p;
+  v q = x2 * 1.19825839466702e-06f + 1.18534705686654e-04f;
+  q = x2 * q + 2.26843463243900e-03f;
+  q = x2 * q + 4.89352518554385e-03f;
+  return p / q;
+}
+
+/* 16 x 16 transpose in registers, r[i][l] -> r[l][i]: four butterfly stages of two-vector shuffles */
+#define LO1 0, 16, 2, 18, 4, 20, 6, 22, 8, 24, 10, 26, 12, 28, 14, 30
+#define HI1 1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29, 15, 31
+#define LO2 0, 1, 16, 17, 4, 5, 20, 21, 8, 9, 24, 25, 12, 13, 28, 29
+#define HI2 2, 3, 18, 19, 6, 7, 22, 23, 10, 11, 26, 27, 14, 15, 30, 31
+#define LO4 0, 1, 2, 3, 16, 17, 18, 19, 8, 9, 10, 11, 24, 25, 26, 27
+#define HI4 4, 5, 6, 7, 20, 21, 22, 23, 12, 13, 14, 15, 28, 29, 30, 31
+#define LO8 0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23
+#define HI8 8, 9, 10, 11, 12, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31
+#define STAGE(b) UNROLL for (int i = 0; i < 16; i++) if (!(i & b)) { v a = r[i], c = r[i | b]; \
+    r[i] = __builtin_shufflevector(a, c, LO##b); r[i | b] = __builtin_shufflevector(a, c, HI##b); }
+INL void transpose16(v r[16]) { STAGE(1) STAGE(2) STAGE(4) STAGE(8) }
+
+/* rows 16 rb .. 16 rb + 15 (zero from row n on) of an (n, ld) array, 16 samples from p, stored
+   transposed: sample l at out[l * ldo + 16 rb ...] */
+INL void transpose_rows(const float *p, int ld, int n, int rb, float *out, int ldo) {
+  v r[16];
+  UNROLL for (int i = 0; i < 16; i++) r[i] = (16 * rb + i < n) ? load(p + (long)(16 * rb + i) * ld) : (v){};
+  transpose16(r);
+  UNROLL for (int l = 0; l < 16; l++) store(out + (long)l * ldo + 16 * rb, r[l]);
+}
+
+/* what a layer does to its products before they are stored */
+enum { TANH, TANH_GRAD, RESIDUAL };
+
+/* n rows x ns sample vectors of out = epi(w x), w (n, K) with row stride ldw, x (K, ns L):
+   TANH tanh(a); TANH_GRAD a (1 - y^2) with y = aux; RESIDUAL (a - aux) mask, and e += out^2 */
+INL void rows(int n, int ns, int epi, int K, const float *w, int ldw, const float *x, int ldx,
+              float *out, int ldo, const float *aux, int lda, const float *mask, v *e) {
+  v acc[TI][TS];
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int b = 0; b < ns; b++) acc[a][b] = (v){};
+  for (int k = 0; k < K; k++) {
+    v xk[TS];
+    UNROLL for (int b = 0; b < ns; b++) xk[b] = load(x + (long)k * ldx + b * L);
+    UNROLL for (int a = 0; a < n; a++) {
+      float wk = w[a * ldw + k];
+      UNROLL for (int b = 0; b < ns; b++) acc[a][b] += xk[b] * wk;
+    }
+  }
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int b = 0; b < ns; b++) {
+    v y = acc[a][b];
+    if (epi == TANH) y = vtanh(y);
+    else if (epi == TANH_GRAD) { v t = load(aux + (long)a * lda + b * L); y = y * (1.f - t * t); }
+    else { y = (y - load(aux + (long)a * lda + b * L)) * load(mask + b * L); e[b] += y * y; }
+    store(out + (long)a * ldo + b * L, y);
+  }
+}
+
+INL void layer_ns(int ns, int epi, int M, int K, const float *w, int ldw, const float *x, int ldx,
+                  float *out, int ldo, const float *aux, int lda, const float *mask, v *e) {
+  int i = 0;
+  for (; i + TI <= M; i += TI)
+    rows(TI, ns, epi, K, w + i * ldw, ldw, x, ldx, out + (long)i * ldo, ldo, aux ? aux + (long)i * lda : 0, lda, mask, e);
+  if (M % TI)
+    rows(M % TI, ns, epi, K, w + i * ldw, ldw, x, ldx, out + (long)i * ldo, ldo, aux ? aux + (long)i * lda : 0, lda, mask, e);
+}
+
+/* M rows of out = epi(w x) for the ns sample vectors of one chunk (ns a constant in each case) */
+INL void layer(int ns, int epi, int M, int K, const float *w, int ldw, const float *x, int ldx,
+               float *out, int ldo, const float *aux, int lda, const float *mask, v *e) {
+  switch (ns) {
+    case 4: layer_ns(4, epi, M, K, w, ldw, x, ldx, out, ldo, aux, lda, mask, e); break;
+    case 3: layer_ns(3, epi, M, K, w, ldw, x, ldx, out, ldo, aux, lda, mask, e); break;
+    case 2: layer_ns(2, epi, M, K, w, ldw, x, ldx, out, ldo, aux, lda, mask, e); break;
+    default: layer_ns(1, epi, M, K, w, ldw, x, ldx, out, ldo, aux, lda, mask, e);
+  }
+}
+
+/* forward and backward of one chunk: hb (NHB, S), vrb (NVRB, S) with their bias rows set,
+   r (NMO, S), d_vr (NVR, S), d_h (NH, S); x, t, mask point at the chunk (row stride C) */
+NOINL void forward_backward(int ns, const float *x, int C, const float *t, const float *mask, const float *sc,
+                            const float *sct, const float *w1, const float *w2, const float *w2t,
+                            float *hb, float *vrb, float *r, float *d_vr, float *d_h, v *e) {
+  layer(ns, TANH, NH, NX, w1, NX, x, C, hb + S, S, 0, 0, 0, 0);                /* H */
+  layer(ns, TANH, NVR, NHB, w2, NHB, hb, S, vrb + S, S, 0, 0, 0, 0);           /* VR */
+  layer(ns, RESIDUAL, NMO, NVRB, sc, NVRB, vrb, S, r, S, t, C, mask, e);       /* r */
+  layer(ns, TANH_GRAD, NVR, NMO, sct, NMO, r, S, d_vr, S, vrb + S, S, 0, 0);   /* d_VR */
+  layer(ns, TANH_GRAD, NH, NVR, w2t, NVR, d_vr, S, d_h, S, hb + S, S, 0, 0);   /* d_H */
+}
+
+/* the chunk's [1; VI] (KV vectors a sample) and d_VR (JV vectors a sample), sample-major */
+NOINL void transposes(int ns, const float *x, int C, const float *d_vr, float *xT, float *dvrT) {
+  for (int g = 0; g < ns; g++) {
+    UNROLL for (int rb = 0; rb < KV; rb++) transpose_rows(x + g * L, C, NX, rb, xT + (long)g * L * KV * L, KV * L);
+    UNROLL for (int rb = 0; rb < JV; rb++) transpose_rows(d_vr + g * L, S, NVR, rb, dvrT + (long)g * L * JV * L, JV * L);
+  }
+}
+
+/* rows i0 .. i0 + n of acc1 (NH, KV vectors; lanes: columns of dE/dw_H<-VI) += d_H x^T, sample by sample */
+INL void g1_rows(int n, int i0, int samples, const float *d_h, const float *xT, v *acc1) {
+  v acc[IB][KV];
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < KV; c++) acc[a][c] = acc1[(i0 + a) * KV + c];
+  for (int s = 0; s < samples; s++) {
+    v xv[KV];
+    UNROLL for (int c = 0; c < KV; c++) xv[c] = load(xT + (long)s * KV * L + c * L);
+    UNROLL for (int a = 0; a < n; a++) {
+      float d = d_h[(long)(i0 + a) * S + s];
+      UNROLL for (int c = 0; c < KV; c++) acc[a][c] += xv[c] * d;
+    }
+  }
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < KV; c++) acc1[(i0 + a) * KV + c] = acc[a][c];
+}
+NOINL void grad_h_vi(int samples, const float *d_h, const float *xT, v *acc1) {
+  int i = 0;
+  for (; i + IB <= NH; i += IB) g1_rows(IB, i, samples, d_h, xT, acc1);
+  if (NH % IB) g1_rows(NH % IB, i, samples, d_h, xT, acc1);
+}
+
+/* rows q0 .. q0 + n of acc2 (NHB, JV vectors; lanes: rows of dE/dw_VR<-H) += [1; H] d_VR^T */
+INL void g2_rows(int n, int q0, int samples, const float *hb, const float *dvrT, v *acc2) {
+  v acc[QB][JV];
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < JV; c++) acc[a][c] = acc2[(q0 + a) * JV + c];
+  for (int s = 0; s < samples; s++) {
+    v dv[JV];
+    UNROLL for (int c = 0; c < JV; c++) dv[c] = load(dvrT + (long)s * JV * L + c * L);
+    UNROLL for (int a = 0; a < n; a++) {
+      float h = hb[(long)(q0 + a) * S + s];
+      UNROLL for (int c = 0; c < JV; c++) acc[a][c] += dv[c] * h;
+    }
+  }
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < JV; c++) acc2[(q0 + a) * JV + c] = acc[a][c];
+}
+NOINL void grad_vr_h(int samples, const float *hb, const float *dvrT, v *acc2) {
+  int q = 0;
+  for (; q + QB <= NHB; q += QB) g2_rows(QB, q, samples, hb, dvrT, acc2);
+  if (NHB % QB) g2_rows(NHB % QB, q, samples, hb, dvrT, acc2);
+}
+
+/* rows o0 .. o0 + n of acc3 (NMO, NVRB; lanes: samples) += r [1; VR]^T */
+INL void g3_rows(int n, int ns, int o0, const float *r, const float *vrb, v *acc3) {
+  v rr[4][TS];
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int b = 0; b < ns; b++) rr[a][b] = load(r + (long)(o0 + a) * S + b * L);
+  for (int m = 0; m < NVRB; m++) {
+    v vb[TS];
+    UNROLL for (int b = 0; b < ns; b++) vb[b] = load(vrb + (long)m * S + b * L);
+    UNROLL for (int a = 0; a < n; a++) {
+      v acc = acc3[(o0 + a) * NVRB + m];
+      UNROLL for (int b = 0; b < ns; b++) acc += rr[a][b] * vb[b];
+      acc3[(o0 + a) * NVRB + m] = acc;
+    }
+  }
+}
+INL void g3_ns(int ns, const float *r, const float *vrb, v *acc3) {
+  int o = 0;
+  for (; o + 4 <= NMO; o += 4) g3_rows(4, ns, o, r, vrb, acc3);
+  for (; o < NMO; o++) g3_rows(1, ns, o, r, vrb, acc3);
+}
+NOINL void grad_sc(int ns, const float *r, const float *vrb, v *acc3) {
+  switch (ns) {
+    case 4: g3_ns(4, r, vrb, acc3); break;
+    case 3: g3_ns(3, r, vrb, acc3); break;
+    case 2: g3_ns(2, r, vrb, acc3); break;
+    default: g3_ns(1, r, vrb, acc3);
+  }
+}
+
+INL float lane_sum(v a) {
+  float sum = 0.f;
+  for (int l = 0; l < L; l++) sum += a[l];
+  return sum;
+}
+
+/* one block of C samples; scratch: snnpb_scratch_floats() floats of this caller's own */
+static void block(int C, const float *x, const float *t, const float *mask, const float *sc, const float *sct,
+                  const float *w1, const float *w2, const float *w2t, float *scratch,
+                  float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
+  float *hb = scratch, *vrb = hb + NHB * S, *r = vrb + NVRB * S, *d_vr = r + NMO * S, *d_h = d_vr + NVR * S;
+  float *xT = d_h + NH * S, *dvrT = xT + S * KV * L;
+  v acc1[NH * KV], acc2[NHB * JV], acc3[NMO * NVRB], e_lanes[TS];
+  for (int i = 0; i < NH * KV; i++) acc1[i] = (v){};
+  for (int i = 0; i < NHB * JV; i++) acc2[i] = (v){};
+  for (int i = 0; i < NMO * NVRB; i++) acc3[i] = (v){};
+  for (int b = 0; b < TS; b++) { e_lanes[b] = (v){}; store(hb + b * L, splat(1.f)); store(vrb + b * L, splat(1.f)); }
+  for (int s0 = 0; s0 < C; s0 += S) {
+    int ns = (C - s0) / L < TS ? (C - s0) / L : TS;
+    forward_backward(ns, x + s0, C, t + s0, mask + s0, sc, sct, w1, w2, w2t, hb, vrb, r, d_vr, d_h, e_lanes);
+    transposes(ns, x + s0, C, d_vr, xT, dvrT);
+    grad_h_vi(ns * L, d_h, xT, acc1);
+    grad_vr_h(ns * L, hb, dvrT, acc2);
+    grad_sc(ns, r, vrb, acc3);
+  }
+  for (int i = 0; i < NH; i++) for (int k = 0; k < NX; k++) g_h_vi[i * NX + k] = acc1[i * KV + k / L][k % L];
+  for (int j = 0; j < NVR; j++) for (int q = 0; q < NHB; q++) g_vr_h[j * NHB + q] = acc2[q * JV + j / L][j % L];
+  for (int o = 0; o < NMO; o++) for (int m = 0; m < NVRB; m++) g_sc[o * NVRB + m] = lane_sum(acc3[o * NVRB + m]);
+  *e = lane_sum(e_lanes[0] + e_lanes[1] + e_lanes[2] + e_lanes[3]);
+}
+
+/* ---- the library's interface (snnpb/fused.py) ---- */
+
+/* sizes the library was compiled for: NX, NH, NVR, NMO, L */
+void snnpb_sizes(int *out) { out[0] = NX; out[1] = NH; out[2] = NVR; out[3] = NMO; out[4] = L; }
+
+/* floats of scratch one caller of snnpb_pass needs */
+long snnpb_scratch_floats(void) { return (long)(NHB + NVRB + NMO + NVR + NH) * S + (long)S * (KV + JV) * L; }
+
+/* the partials of blocks [lo, hi); C (samples per block) a multiple of L */
+void snnpb_pass(int lo, int hi, int C, const float *x, const float *t, const float *mask, const float *sc,
+                const float *sct, const float *w1, const float *w2, const float *w2t, float *scratch,
+                float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
+  for (int b = lo; b < hi; b++)
+    block(C, x + (long)b * NX * C, t + (long)b * NMO * C, mask + (long)b * C, sc + (long)b * NMO * NVRB,
+          sct + (long)b * NVR * NMO, w1, w2, w2t, scratch,
+          g_h_vi + (long)b * NH * NX, g_vr_h + (long)b * NVR * NHB, g_sc + (long)b * NMO * NVRB, e + b);
+}
