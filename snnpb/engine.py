@@ -2,7 +2,9 @@
 blocked backward pass (`BlockedGradients`).
 
 `learning.train` calls `BlockedGradients.error_and_gradients` once per iteration; the NNPB baseline
-(`baselines.engines.FirstOrderBlocked`) runs on the same blocks. The plain autograd version of the
+(`baselines.engines.FirstOrderBlocked`) runs on the same blocks, and so does the fused engine
+(`snnpb.fused`, one compiled loop instead of these library calls, chosen with engine="fused"):
+`BlockLayout` is the part they share. The plain autograd version of the
 same computation (`learning.autograd_error_and_gradients`) is the reference this engine is tested
 against (tests/test_learning.py) and the baseline of `benchmarks/bench_train.py`.
 
@@ -21,7 +23,7 @@ What the results depend on, and what they do not:
   any bit from one block per call is never chosen.
 - Across machines (other CPUs, BLAS builds) float32 kernels differ in their last bits already.
 
-Length: about 420 lines, because the blocked gradients, their worker threads and the run-time calibration of bit-neutral settings must be read together to see why results do not depend on the calibration.
+Length: about 460 lines, because the blocked gradients, their worker threads and the run-time calibration of bit-neutral settings must be read together to see why results do not depend on the calibration.
 """
 
 from __future__ import annotations

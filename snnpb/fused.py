@@ -17,7 +17,7 @@ What the results depend on:
 - The summation order differs from the blocked engine's, and tanh is a rational approximation of
   float precision, so the two engines agree to float32 rounding per iteration (tested against
   autograd), not bit for bit; over 30,000 iterations the trained weights drift apart as much as
-  a retraining on another CPU does (book/choices.md, "Training engines").
+  a retraining on another CPU does (book/choices.md, Learning, "Training engines").
 
 Building: the first use on a machine compiles `fused_pass.c` for the network's layer sizes with
 the system C compiler ($CC, else cc, gcc or clang; GCC >= 12 or Clang) and `-O3 -march=native`,
@@ -131,7 +131,7 @@ def load_library(sizes: tuple[int, int, int, int]) -> ctypes.CDLL:
         raise FusedUnavailable(f"the cached fused engine was compiled for sizes {tuple(compiled)}, not {sizes}: delete it")
     lib.snnpb_scratch_floats.restype = ctypes.c_long
     lib.snnpb_pass.restype = None
-    lib.snnpb_pass.argtypes = [ctypes.c_int] * 3 + [ctypes.c_void_p] * 13
+    lib.snnpb_pass.argtypes = [ctypes.c_void_p] + [ctypes.c_int] * 2 + [ctypes.c_void_p] * 13
     return lib
 
 
@@ -152,9 +152,11 @@ def _pointer(a: np.ndarray) -> int:
 
 class FusedGradients(BlockLayout):
     """E and its exact gradients, Eq. (7)-(12), by the compiled fused pass (`fused_pass.c`) over
-    `BlockLayout`'s blocks; the blocks are shared out among `threads` threads in contiguous runs
-    (the compiled call releases the GIL), each with scratch of its own. float32 only; the block
-    size must be a multiple of 16 (the kit's choice, `engine.choose_block_size`, always is)."""
+    `BlockLayout`'s blocks, on `threads` threads (the compiled call releases the GIL), each with
+    scratch of its own, that take the next block not yet taken until none is left: a thread that
+    other work slows takes fewer blocks, and no bit changes, since every block writes its own
+    partial results. float32 only; the block size must be a multiple of 16 (the kit's choice,
+    `engine.choose_block_size`, always is)."""
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
                  dtype=np.float32, threads: int = 0, block_size: int = 0):
@@ -168,17 +170,18 @@ class FusedGradients(BlockLayout):
         self._scratch = [np.zeros(n_scratch, np.float32) for _ in range(self.threads)]  # one per thread
         self._arrays = [_pointer(a) for a in (self.x, self.t, self.mask, self.sc_blocks, self.sc_t_blocks)]
         self._partials = [_pointer(a) for a in (self.g_h_vi, self.g_vr_h, self.g_sc, self.e_blocks)]
+        self._next = np.zeros(1, np.int32)  # the next block not yet taken, shared by the threads of a pass
 
     def _pass(self, k: int, weights: list[int]):
-        """Thread k's blocks."""
-        lo, hi = int(self._cuts[k]), int(self._cuts[k + 1])
-        if hi > lo:
-            self._lib.snnpb_pass(lo, hi, self.block_size, *self._arrays, *weights, _pointer(self._scratch[k]), *self._partials)
+        """Thread k's part: blocks until none is left."""
+        self._lib.snnpb_pass(self._next.ctypes.data, self.n_blocks, self.block_size, *self._arrays, *weights,
+                             _pointer(self._scratch[k]), *self._partials)
 
     def _run_workers(self, args):
-        """The fused pass over every block: thread 0's share here, the others in the pool."""
+        """The fused pass over every block: one thread here, the others in the pool."""
         keep = [np.ascontiguousarray(w, dtype=np.float32) for w in args]  # w_h_vi, w_vr_h, w_vr_h_t
         weights = [_pointer(w) for w in keep]
+        self._next[0] = 0
         if self._pool is None:
             self._pass(0, weights)
             return

@@ -20,7 +20,8 @@
    weights into the hidden and visual layers add the samples of a block one after another, in
    sample order (vector lanes hold the columns of the result: x and d_VR are transposed in
    registers); dE/dsC and E add each of L lanes' samples in order, then the lanes. Blocks are
-   independent, so which thread takes which block changes no bit.
+   independent, so which thread takes which block (they share them out as they go, so that a
+   thread slowed by other work takes fewer) changes no bit.
 
    Portable C with GCC/Clang vector extensions (L floats a vector; __builtin_shufflevector needs
    GCC >= 12 or Clang); on AVX-512 the clamp of tanh uses min/max instructions. */
@@ -272,11 +273,14 @@ void snnpb_sizes(int *out) { out[0] = NX; out[1] = NH; out[2] = NVR; out[3] = NM
 /* floats of scratch one caller of snnpb_pass needs */
 long snnpb_scratch_floats(void) { return (long)(NHB + NVRB + NMO + NVR + NH) * S + (long)S * (KV + JV) * L; }
 
-/* the partials of blocks [lo, hi); C (samples per block) a multiple of L */
-void snnpb_pass(int lo, int hi, int C, const float *x, const float *t, const float *mask, const float *sc,
+/* the partials of blocks *next .. n_blocks - 1, each taken by whichever caller asks first
+   (*next is shared by every thread of one pass and counted up atomically; a block's partials
+   depend on the block alone, so who takes it changes no bit); C (samples per block) a multiple
+   of L */
+void snnpb_pass(int *next, int n_blocks, int C, const float *x, const float *t, const float *mask, const float *sc,
                 const float *sct, const float *w1, const float *w2, const float *w2t, float *scratch,
                 float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
-  for (int b = lo; b < hi; b++)
+  for (int b = __atomic_fetch_add(next, 1, __ATOMIC_RELAXED); b < n_blocks; b = __atomic_fetch_add(next, 1, __ATOMIC_RELAXED))
     block(C, x + (long)b * NX * C, t + (long)b * NMO * C, mask + (long)b * C, sc + (long)b * NMO * NVRB,
           sct + (long)b * NVR * NMO, w1, w2, w2t, scratch,
           g_h_vi + (long)b * NH * NX, g_vr_h + (long)b * NVR * NHB, g_sc + (long)b * NMO * NVRB, e + b);

@@ -55,6 +55,8 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
     cfg = train_config
     if cfg.optimiser != "paper":
         raise ValueError("the baselines are trained with the paper's rule only (optimiser='paper')")
+    if cfg.engine == "fused":
+        raise ValueError("the fused engine trains the sNNPB only; train a baseline with engine='blocked' or 'autograd'")
     dtype = cfg.torch_dtype
     vi = torch.as_tensor(vi, dtype=dtype)
     mo_target = torch.as_tensor(mo_target, dtype=dtype)
@@ -67,8 +69,6 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
     scale = error_scale(len(vi), cfg.error_normalisation)
     weights = [getattr(net, k).detach().numpy().copy() for k in BASELINE_WEIGHT_NAMES]  # W^0 (model.init_weights)
     params = weights + [np.zeros((n_concepts, config.n_pb), weights[0].dtype)]  # U^0 = 0
-    if cfg.engine == "fused":
-        raise ValueError("the fused engine trains the sNNPB only; train a baseline with engine='blocked' or 'autograd'")
     blocked = cfg.engine == "blocked"  # hand-written gradients; engine="autograd": the reference
     if blocked and config.recurrent:
         engine = RecurrentEngine(data, n_concepts, config, params[0].dtype)

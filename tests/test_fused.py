@@ -1,0 +1,120 @@
+"""The fused engine (snnpb/fused.py, fused_pass.c): the exact gradients of Eq. (7)-(12) to float32
+rounding, results that no thread count changes, and clear errors where it cannot be used."""
+
+import numpy as np
+import pytest
+import torch
+
+from snnpb import fused
+from snnpb.fused import FusedGradients, FusedUnavailable
+from snnpb.learning import WEIGHT_NAMES, TrainConfig, autograd_error_and_gradients, train
+from snnpb.model import ModelConfig, encode_motor, init_weights
+
+QUIET = dict(progress=False)
+NOT_HERE = fused.available()
+needs_compiler = pytest.mark.skipif(NOT_HERE is not None, reason=f"the fused engine cannot be built here: {NOT_HERE}")
+
+
+def problem(setup="hue-linear", s=1500, n_concepts=5, seed=0):
+    """Random retina-like inputs, targets in the setup's motor code, concepts of uneven size (so
+    that most blocks end in padding), concept 3 without samples."""
+    cfg = ModelConfig(setup)
+    rng = np.random.default_rng(seed)
+    vi = (rng.random((s, cfg.n_vi)) * (rng.random((s, cfg.n_vi)) < 0.4)).astype(np.float32)
+    speeds = torch.from_numpy(rng.uniform(-1, 1, (s, 2)).astype(np.float32))
+    mo = encode_motor(speeds, setup).float().numpy()
+    concept = np.minimum(rng.geometric(0.35, s) - 1, n_concepts - 1)
+    concept[concept == 3] = 4
+    return cfg, vi, mo, concept, n_concepts
+
+
+def point(cfg, nc, seed=1):
+    """Weights away from their small initial values, and random concept vectors (float32)."""
+    w = init_weights(cfg, seed, torch.float32)
+    rng = np.random.default_rng(seed)
+    return [w[k].numpy() * 6 for k in WEIGHT_NAMES] + [rng.standard_normal((nc, cfg.n_pb)).astype(np.float32)]
+
+
+def fused_results(cfg, vi, mo, concept, nc, threads=1, block_size=0):
+    with FusedGradients(vi, mo, concept, nc, cfg, np.float32, threads, block_size) as fg:
+        e, gw, gu = fg.error_and_gradients(*point(cfg, nc), 1.0 / len(vi))
+    return [np.array([e])] + list(gw) + [gu]
+
+
+@needs_compiler
+@pytest.mark.parametrize("setup", ["hue-linear", "rgb-linear", "hue-gaussian"])
+@pytest.mark.parametrize("block_size", [0, 48, 160])  # 48: chunks shorter than 64 samples; 0: the kit's choice
+def test_fused_gradients_equal_autograd(setup, block_size):
+    cfg, vi, mo, concept, nc = problem(setup)
+    params = point(cfg, nc)
+    w = {k: torch.from_numpy(p).double() for k, p in zip(WEIGHT_NAMES, params)}
+    scale = 1.0 / len(vi)
+    e_ref, gw_ref, gu_ref = autograd_error_and_gradients(w, torch.from_numpy(params[3]).double(), torch.from_numpy(vi).double(),
+                                                         torch.from_numpy(mo).double(), torch.from_numpy(concept), cfg.n_mo, scale)
+    got = fused_results(cfg, vi, mo, concept, nc, block_size=block_size)
+    assert got[0][0] == pytest.approx(e_ref, rel=2e-5)
+    for name, g, ref in zip([*WEIGHT_NAMES, "u"], got[1:], [gw_ref[k] for k in WEIGHT_NAMES] + [gu_ref]):
+        ref = ref.numpy()
+        np.testing.assert_allclose(g, ref, rtol=0, atol=2e-5 * np.abs(ref).max(), err_msg=name)
+    assert np.all(got[4][3] == 0)  # concept 3 has no samples
+
+
+@needs_compiler
+@pytest.mark.parametrize("setup", ["hue-linear", "hue-gaussian"])
+def test_threads_change_no_bit(setup):
+    cfg, vi, mo, concept, nc = problem(setup, s=3000)
+    ref = fused_results(cfg, vi, mo, concept, nc, threads=1, block_size=96)
+    for threads in (2, 3, 7):
+        got = fused_results(cfg, vi, mo, concept, nc, threads=threads, block_size=96)
+        for name, a, b in zip(["E", *WEIGHT_NAMES, "u"], got, ref):
+            assert a.tobytes() == b.tobytes(), f"{name} differs with {threads} threads"
+
+
+@needs_compiler
+def test_training_is_reproducible_and_close_to_the_blocked_engine():
+    cfg, vi, mo, concept, nc = problem(s=2000)
+    runs = {e: train(vi, mo, concept, cfg, TrainConfig(iterations=200, engine=e, threads=t, **QUIET))
+            for e, t in (("fused", 1), ("blocked", 2))}
+    again = train(vi, mo, concept, cfg, TrainConfig(iterations=200, engine="fused", threads=2, **QUIET))
+    for k in WEIGHT_NAMES:
+        assert torch.equal(runs["fused"].model.weights()[k], again.model.weights()[k]), k
+        torch.testing.assert_close(runs["fused"].model.weights()[k], runs["blocked"].model.weights()[k], rtol=0, atol=1e-4)
+    assert runs["fused"].metadata["engine"] == "fused" and runs["blocked"].metadata["engine"] == "blocked"
+    assert runs["fused"].curve_error[-1] < runs["fused"].curve_error[0]  # it descends (random targets: not far)
+
+
+@needs_compiler
+def test_what_the_fused_engine_refuses():
+    cfg, vi, mo, concept, nc = problem(s=300)
+    with pytest.raises(ValueError, match="multiple of 16"):
+        FusedGradients(vi, mo, concept, nc, cfg, np.float32, 1, 100)
+    with pytest.raises(ValueError, match="float32"):
+        FusedGradients(vi, mo, concept, nc, cfg, np.float64)
+    with pytest.raises(ValueError, match="float32"):
+        TrainConfig(engine="fused", dtype="float64")
+    from snnpb.baselines import BaselineConfig, train_baseline
+
+    with pytest.raises(ValueError, match="sNNPB only"):
+        train_baseline(vi, mo, concept, np.array([len(vi)]), BaselineConfig("nnpb"), TrainConfig(engine="fused", **QUIET))
+
+
+def test_no_compiler_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    with pytest.raises(FusedUnavailable, match="needs a C compiler.*engine='blocked'"):
+        fused.build_library((28, 20, 12, 2))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    with pytest.raises(FusedUnavailable, match="does not run"):
+        fused.build_library((28, 20, 12, 2))
+    assert "does not run" in fused.available(ModelConfig(n_h=19))  # sizes not loaded before: built now, and refused
+
+
+@needs_compiler
+def test_the_library_is_built_once_and_checked(tmp_path, monkeypatch):
+    monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
+    path = fused.build_library((28, 20, 12, 2))
+    assert path.parent == tmp_path / "fused" and path.exists()
+    mtime = path.stat().st_mtime_ns
+    assert fused.build_library((28, 20, 12, 2)) == path and path.stat().st_mtime_ns == mtime  # from the cache
+    assert not list((tmp_path / "fused").glob("*.tmp"))
