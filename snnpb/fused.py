@@ -43,7 +43,7 @@ from .engine import BlockLayout, _cpu_name, cache_folder
 from .model import ModelConfig
 
 SOURCE = Path(__file__).with_name("fused_pass.c")
-LANES = 16  # samples per vector in fused_pass.c (L): the block size must be a multiple
+BLOCK_MULTIPLE = 16  # the block size must be a multiple of the vector width L of fused_pass.c (4, 8 or 16)
 FLAGS = ("-O3", "-ffp-contract=fast", "-shared", "-fPIC")  # always
 NATIVE = ("-march=native",)  # the machine's vector instructions; dropped if the compiler refuses it
 COMPILERS = ("cc", "gcc", "clang")  # tried in this order when $CC is not set
@@ -97,12 +97,14 @@ def _compile(cc: str, flags: tuple[str, ...], defines: list[str], target: Path) 
     return subprocess.run([cc, *flags, *defines, str(SOURCE), "-o", str(target)], capture_output=True, text=True, timeout=300)
 
 
-def build_library(sizes: tuple[int, int, int, int]) -> Path:
+def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...] = NATIVE) -> Path:
     """The compiled fused pass for these sizes: from the cache, else compiled now (written
-    atomically, so two processes building at once both end with a whole library)."""
+    atomically, so two processes building at once both end with a whole library).
+    target_flags: the instruction set to compile for (default this machine's; the tests also
+    build older ones, e.g. ("-march=haswell",) for AVX2 or () for the compiler's baseline)."""
     cc = find_compiler()
     source = SOURCE.read_bytes()
-    key = hashlib.sha256(b"\0".join([source, repr((sizes, FLAGS, NATIVE)).encode(), _compiler_version(cc).encode(),
+    key = hashlib.sha256(b"\0".join([source, repr((sizes, FLAGS, target_flags)).encode(), _compiler_version(cc).encode(),
                                      _cpu_name().encode()])).hexdigest()[:16]
     folder = _library_folder()
     target = folder / f"snnpb-fused-{'-'.join(map(str, sizes))}-{key}.so"
@@ -110,8 +112,8 @@ def build_library(sizes: tuple[int, int, int, int]) -> Path:
         return target
     defines = [f"-D{name}={value}" for name, value in zip(("NX", "NH", "NVR", "NMO"), sizes)]
     tmp = folder / f".{target.name}.{os.getpid()}.tmp"
-    out = _compile(cc, FLAGS + NATIVE, defines, tmp)
-    if out.returncode != 0:  # e.g. a compiler without -march=native: portable code, slower
+    out = _compile(cc, FLAGS + tuple(target_flags), defines, tmp)
+    if out.returncode != 0 and target_flags:  # e.g. a compiler without -march=native: portable code, slower
         out = _compile(cc, FLAGS, defines, tmp)
     if out.returncode != 0:
         tmp.unlink(missing_ok=True)
@@ -121,13 +123,13 @@ def build_library(sizes: tuple[int, int, int, int]) -> Path:
 
 
 @functools.lru_cache(maxsize=None)
-def load_library(sizes: tuple[int, int, int, int]) -> ctypes.CDLL:
+def load_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...] = NATIVE) -> ctypes.CDLL:
     """The fused pass for these sizes, built if needed, with its argument types set and its
     compiled sizes checked."""
-    lib = ctypes.CDLL(str(build_library(sizes)))
+    lib = ctypes.CDLL(str(build_library(sizes, target_flags)))
     compiled = (ctypes.c_int * 5)()
     lib.snnpb_sizes(compiled)
-    if tuple(compiled[:4]) != tuple(sizes) or compiled[4] != LANES:
+    if tuple(compiled[:4]) != tuple(sizes) or BLOCK_MULTIPLE % compiled[4]:
         raise FusedUnavailable(f"the cached fused engine was compiled for sizes {tuple(compiled)}, not {sizes}: delete it")
     lib.snnpb_scratch_floats.restype = ctypes.c_long
     lib.snnpb_pass.restype = None
@@ -156,15 +158,15 @@ class FusedGradients(BlockLayout):
     scratch of its own, that take the next block not yet taken until none is left: a thread that
     other work slows takes fewer blocks, and no bit changes, since every block writes its own
     partial results. float32 only; the block size must be a multiple of 16 (the kit's choice,
-    `engine.choose_block_size`, always is)."""
+    `engine.choose_block_size`, always is). target_flags: see `build_library`."""
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
-                 dtype=np.float32, threads: int = 0, block_size: int = 0):
+                 dtype=np.float32, threads: int = 0, block_size: int = 0, target_flags: tuple[str, ...] = NATIVE):
         if np.dtype(dtype) != np.float32:
             raise ValueError(f"the fused engine computes in float32, not {np.dtype(dtype).name}: use engine='blocked' for float64")
-        if block_size and int(block_size) % LANES:
-            raise ValueError(f"the fused engine needs a block size that is a multiple of {LANES}, got {block_size}")
-        self._lib = load_library(_sizes(config))  # before the layout: fail fast without a compiler
+        if block_size and int(block_size) % BLOCK_MULTIPLE:
+            raise ValueError(f"the fused engine needs a block size that is a multiple of {BLOCK_MULTIPLE}, got {block_size}")
+        self._lib = load_library(_sizes(config), tuple(target_flags))  # before the layout: fail fast without a compiler
         super().__init__(vi, mo_target, concept_index, n_concepts, config, dtype, threads, block_size)
         n_scratch = int(self._lib.snnpb_scratch_floats())
         self._scratch = [np.zeros(n_scratch, np.float32) for _ in range(self.threads)]  # one per thread

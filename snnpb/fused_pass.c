@@ -23,25 +23,37 @@
    independent, so which thread takes which block (they share them out as they go, so that a
    thread slowed by other work takes fewer) changes no bit.
 
-   Portable C with GCC/Clang vector extensions (L floats a vector; __builtin_shufflevector needs
-   GCC >= 12 or Clang); on AVX-512 the clamp of tanh uses min/max instructions. */
+   Portable C with GCC/Clang vector extensions (__builtin_shufflevector needs GCC >= 12 or Clang).
+   The vector width L and the register tiles follow the machine it is compiled for (-march=native):
+   16 floats and 32 registers with AVX-512, 8 and 16 with AVX/AVX2, 4 and 32 on 64-bit ARM (NEON),
+   4 and 16 otherwise (SSE2); L changes the order of the lane sums, as any other CPU does. */
 #if defined(__AVX512F__)
 #include <immintrin.h>
-#endif
-
 #define L 16                                   /* samples per vector */
-#define TS 4                                   /* sample vectors per chunk */
-#define S (TS * L)                             /* samples per chunk */
+#define NREG 32                                /* vector registers */
+#elif defined(__AVX__)
+#include <immintrin.h>
+#define L 8
+#define NREG 16
+#elif defined(__aarch64__)
+#define L 4
+#define NREG 32
+#else
+#define L 4
+#define NREG 16
+#endif
+#define S 64                                   /* samples per chunk */
+#define TS (NREG == 32 ? 4 : 2)                /* sample vectors of a layer's register tile */
 #define TI 4                                   /* rows of a layer's register tile */
 #define NHB (NH + 1)                           /* [1; H] */
 #define NVRB (NVR + 1)                         /* [1; VR] */
 #define KV ((NX + L - 1) / L)                  /* vectors of a transposed [1; VI] sample */
 #define JV ((NVR + L - 1) / L)                 /* vectors of a transposed d_VR sample */
-#define ACC 26                                 /* accumulators a gradient pass keeps in registers */
-#define PASSES1 ((NH * KV + ACC - 1) / ACC)
-#define IB ((NH + PASSES1 - 1) / PASSES1)      /* rows of dE/dw_H<-VI per pass */
-#define PASSES2 ((NHB * JV + ACC - 1) / ACC)
-#define QB ((NHB + PASSES2 - 1) / PASSES2)     /* rows of (dE/dw_VR<-H)^T per pass */
+#define ACC (NREG - 6)                         /* accumulators a gradient pass keeps in registers */
+#define MIN(a, b) ((a) < (b) ? (a) : (b))
+#define MAX(a, b) ((a) > (b) ? (a) : (b))
+#define IB MIN(NH, MAX(1, ACC / KV))           /* rows of dE/dw_H<-VI per pass */
+#define QB MIN(NHB, MAX(1, ACC / JV))          /* rows of (dE/dw_VR<-H)^T per pass */
 
 typedef float v __attribute__((vector_size(L * 4)));
 typedef int vi __attribute__((vector_size(L * 4)));
@@ -58,8 +70,10 @@ INL v splat(float a) { return (v){} + a; }
    where tanh rounds to +-1 */
 INL v vtanh(v x) {
   const float clamp = 7.90531110763549805f;
-#if defined(__AVX512F__) && L == 16
+#if L == 16 && defined(__AVX512F__)
   x = (v)_mm512_min_ps(_mm512_max_ps((__m512)x, _mm512_set1_ps(-clamp)), _mm512_set1_ps(clamp));
+#elif L == 8 && defined(__AVX__)
+  x = (v)_mm256_min_ps(_mm256_max_ps((__m256)x, _mm256_set1_ps(-clamp)), _mm256_set1_ps(clamp));
 #else
   vi hi = x > clamp, lo = x < -clamp;
   x = (v)(((vi)x & ~(hi | lo)) | ((vi)splat(clamp) & hi) | ((vi)splat(-clamp) & lo));
@@ -78,7 +92,8 @@ INL v vtanh(v x) {
   return p / q;
 }
 
-/* 16 x 16 transpose in registers, r[i][l] -> r[l][i]: four butterfly stages of two-vector shuffles */
+/* L x L transpose in registers, r[i][l] -> r[l][i]: log2(L) butterfly stages of two-vector shuffles */
+#if L == 16
 #define LO1 0, 16, 2, 18, 4, 20, 6, 22, 8, 24, 10, 26, 12, 28, 14, 30
 #define HI1 1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29, 15, 31
 #define LO2 0, 1, 16, 17, 4, 5, 20, 21, 8, 9, 24, 25, 12, 13, 28, 29
@@ -87,17 +102,38 @@ INL v vtanh(v x) {
 #define HI4 4, 5, 6, 7, 20, 21, 22, 23, 12, 13, 14, 15, 28, 29, 30, 31
 #define LO8 0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23
 #define HI8 8, 9, 10, 11, 12, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31
-#define STAGE(b) UNROLL for (int i = 0; i < 16; i++) if (!(i & b)) { v a = r[i], c = r[i | b]; \
+#elif L == 8
+#define LO1 0, 8, 2, 10, 4, 12, 6, 14
+#define HI1 1, 9, 3, 11, 5, 13, 7, 15
+#define LO2 0, 1, 8, 9, 4, 5, 12, 13
+#define HI2 2, 3, 10, 11, 6, 7, 14, 15
+#define LO4 0, 1, 2, 3, 8, 9, 10, 11
+#define HI4 4, 5, 6, 7, 12, 13, 14, 15
+#else
+#define LO1 0, 4, 2, 6
+#define HI1 1, 5, 3, 7
+#define LO2 0, 1, 4, 5
+#define HI2 2, 3, 6, 7
+#endif
+#define STAGE(b) UNROLL for (int i = 0; i < L; i++) if (!(i & b)) { v a = r[i], c = r[i | b]; \
     r[i] = __builtin_shufflevector(a, c, LO##b); r[i | b] = __builtin_shufflevector(a, c, HI##b); }
-INL void transpose16(v r[16]) { STAGE(1) STAGE(2) STAGE(4) STAGE(8) }
+INL void transpose(v r[L]) {
+  STAGE(1) STAGE(2)
+#if L >= 8
+  STAGE(4)
+#endif
+#if L >= 16
+  STAGE(8)
+#endif
+}
 
-/* rows 16 rb .. 16 rb + 15 (zero from row n on) of an (n, ld) array, 16 samples from p, stored
-   transposed: sample l at out[l * ldo + 16 rb ...] */
+/* rows L rb .. L rb + L - 1 (zero from row n on) of an (n, ld) array, L samples from p, stored
+   transposed: sample l at out[l * ldo + L rb ...] */
 INL void transpose_rows(const float *p, int ld, int n, int rb, float *out, int ldo) {
-  v r[16];
-  UNROLL for (int i = 0; i < 16; i++) r[i] = (16 * rb + i < n) ? load(p + (long)(16 * rb + i) * ld) : (v){};
-  transpose16(r);
-  UNROLL for (int l = 0; l < 16; l++) store(out + (long)l * ldo + 16 * rb, r[l]);
+  v r[L];
+  UNROLL for (int i = 0; i < L; i++) r[i] = (L * rb + i < n) ? load(p + (long)(L * rb + i) * ld) : (v){};
+  transpose(r);
+  UNROLL for (int l = 0; l < L; l++) store(out + (long)l * ldo + L * rb, r[l]);
 }
 
 /* what a layer does to its products before they are stored */
@@ -135,32 +171,32 @@ INL void layer_ns(int ns, int epi, int M, int K, const float *w, int ldw, const 
     rows(M % TI, ns, epi, K, w + i * ldw, ldw, x, ldx, out + (long)i * ldo, ldo, aux ? aux + (long)i * lda : 0, lda, mask, e);
 }
 
-/* M rows of out = epi(w x) for the ns sample vectors of one chunk (ns a constant in each case) */
-INL void layer(int ns, int epi, int M, int K, const float *w, int ldw, const float *x, int ldx,
+/* M rows of out = epi(w x) for the nv sample vectors of one chunk, TS vectors at a time (the
+   tile's width a constant in each call); e: the lane sums of the residuals' squares (TS vectors) */
+INL void layer(int nv, int epi, int M, int K, const float *w, int ldw, const float *x, int ldx,
                float *out, int ldo, const float *aux, int lda, const float *mask, v *e) {
-  switch (ns) {
-    case 4: layer_ns(4, epi, M, K, w, ldw, x, ldx, out, ldo, aux, lda, mask, e); break;
-    case 3: layer_ns(3, epi, M, K, w, ldw, x, ldx, out, ldo, aux, lda, mask, e); break;
-    case 2: layer_ns(2, epi, M, K, w, ldw, x, ldx, out, ldo, aux, lda, mask, e); break;
-    default: layer_ns(1, epi, M, K, w, ldw, x, ldx, out, ldo, aux, lda, mask, e);
-  }
+  int b = 0;
+  for (; b + TS <= nv; b += TS)
+    layer_ns(TS, epi, M, K, w, ldw, x + b * L, ldx, out + b * L, ldo, aux ? aux + b * L : 0, lda, mask ? mask + b * L : 0, e);
+  for (; b < nv; b++)
+    layer_ns(1, epi, M, K, w, ldw, x + b * L, ldx, out + b * L, ldo, aux ? aux + b * L : 0, lda, mask ? mask + b * L : 0, e);
 }
 
-/* forward and backward of one chunk: hb (NHB, S), vrb (NVRB, S) with their bias rows set,
+/* forward and backward of one chunk (nv sample vectors): hb (NHB, S), vrb (NVRB, S) with their bias rows set,
    r (NMO, S), d_vr (NVR, S), d_h (NH, S); x, t, mask point at the chunk (row stride C) */
-NOINL void forward_backward(int ns, const float *x, int C, const float *t, const float *mask, const float *sc,
+NOINL void forward_backward(int nv, const float *x, int C, const float *t, const float *mask, const float *sc,
                             const float *sct, const float *w1, const float *w2, const float *w2t,
                             float *hb, float *vrb, float *r, float *d_vr, float *d_h, v *e) {
-  layer(ns, TANH, NH, NX, w1, NX, x, C, hb + S, S, 0, 0, 0, 0);                /* H */
-  layer(ns, TANH, NVR, NHB, w2, NHB, hb, S, vrb + S, S, 0, 0, 0, 0);           /* VR */
-  layer(ns, RESIDUAL, NMO, NVRB, sc, NVRB, vrb, S, r, S, t, C, mask, e);       /* r */
-  layer(ns, TANH_GRAD, NVR, NMO, sct, NMO, r, S, d_vr, S, vrb + S, S, 0, 0);   /* d_VR */
-  layer(ns, TANH_GRAD, NH, NVR, w2t, NVR, d_vr, S, d_h, S, hb + S, S, 0, 0);   /* d_H */
+  layer(nv, TANH, NH, NX, w1, NX, x, C, hb + S, S, 0, 0, 0, 0);                /* H */
+  layer(nv, TANH, NVR, NHB, w2, NHB, hb, S, vrb + S, S, 0, 0, 0, 0);           /* VR */
+  layer(nv, RESIDUAL, NMO, NVRB, sc, NVRB, vrb, S, r, S, t, C, mask, e);       /* r */
+  layer(nv, TANH_GRAD, NVR, NMO, sct, NMO, r, S, d_vr, S, vrb + S, S, 0, 0);   /* d_VR */
+  layer(nv, TANH_GRAD, NH, NVR, w2t, NVR, d_vr, S, d_h, S, hb + S, S, 0, 0);   /* d_H */
 }
 
 /* the chunk's [1; VI] (KV vectors a sample) and d_VR (JV vectors a sample), sample-major */
-NOINL void transposes(int ns, const float *x, int C, const float *d_vr, float *xT, float *dvrT) {
-  for (int g = 0; g < ns; g++) {
+NOINL void transposes(int nv, const float *x, int C, const float *d_vr, float *xT, float *dvrT) {
+  for (int g = 0; g < nv; g++) {
     UNROLL for (int rb = 0; rb < KV; rb++) transpose_rows(x + g * L, C, NX, rb, xT + (long)g * L * KV * L, KV * L);
     UNROLL for (int rb = 0; rb < JV; rb++) transpose_rows(d_vr + g * L, S, NVR, rb, dvrT + (long)g * L * JV * L, JV * L);
   }
@@ -225,13 +261,10 @@ INL void g3_ns(int ns, const float *r, const float *vrb, v *acc3) {
   for (; o + 4 <= NMO; o += 4) g3_rows(4, ns, o, r, vrb, acc3);
   for (; o < NMO; o++) g3_rows(1, ns, o, r, vrb, acc3);
 }
-NOINL void grad_sc(int ns, const float *r, const float *vrb, v *acc3) {
-  switch (ns) {
-    case 4: g3_ns(4, r, vrb, acc3); break;
-    case 3: g3_ns(3, r, vrb, acc3); break;
-    case 2: g3_ns(2, r, vrb, acc3); break;
-    default: g3_ns(1, r, vrb, acc3);
-  }
+NOINL void grad_sc(int nv, const float *r, const float *vrb, v *acc3) {
+  int b = 0;
+  for (; b + TS <= nv; b += TS) g3_ns(TS, r + b * L, vrb + b * L, acc3);
+  for (; b < nv; b++) g3_ns(1, r + b * L, vrb + b * L, acc3);
 }
 
 INL float lane_sum(v a) {
@@ -250,19 +283,22 @@ static void block(int C, const float *x, const float *t, const float *mask, cons
   for (int i = 0; i < NH * KV; i++) acc1[i] = (v){};
   for (int i = 0; i < NHB * JV; i++) acc2[i] = (v){};
   for (int i = 0; i < NMO * NVRB; i++) acc3[i] = (v){};
-  for (int b = 0; b < TS; b++) { e_lanes[b] = (v){}; store(hb + b * L, splat(1.f)); store(vrb + b * L, splat(1.f)); }
+  for (int b = 0; b < TS; b++) e_lanes[b] = (v){};
+  for (int b = 0; b < S / L; b++) { store(hb + b * L, splat(1.f)); store(vrb + b * L, splat(1.f)); }  /* bias rows */
   for (int s0 = 0; s0 < C; s0 += S) {
-    int ns = (C - s0) / L < TS ? (C - s0) / L : TS;
-    forward_backward(ns, x + s0, C, t + s0, mask + s0, sc, sct, w1, w2, w2t, hb, vrb, r, d_vr, d_h, e_lanes);
-    transposes(ns, x + s0, C, d_vr, xT, dvrT);
-    grad_h_vi(ns * L, d_h, xT, acc1);
-    grad_vr_h(ns * L, hb, dvrT, acc2);
-    grad_sc(ns, r, vrb, acc3);
+    int nv = MIN(S, C - s0) / L;  /* sample vectors of this chunk */
+    forward_backward(nv, x + s0, C, t + s0, mask + s0, sc, sct, w1, w2, w2t, hb, vrb, r, d_vr, d_h, e_lanes);
+    transposes(nv, x + s0, C, d_vr, xT, dvrT);
+    grad_h_vi(nv * L, d_h, xT, acc1);
+    grad_vr_h(nv * L, hb, dvrT, acc2);
+    grad_sc(nv, r, vrb, acc3);
   }
   for (int i = 0; i < NH; i++) for (int k = 0; k < NX; k++) g_h_vi[i * NX + k] = acc1[i * KV + k / L][k % L];
   for (int j = 0; j < NVR; j++) for (int q = 0; q < NHB; q++) g_vr_h[j * NHB + q] = acc2[q * JV + j / L][j % L];
   for (int o = 0; o < NMO; o++) for (int m = 0; m < NVRB; m++) g_sc[o * NVRB + m] = lane_sum(acc3[o * NVRB + m]);
-  *e = lane_sum(e_lanes[0] + e_lanes[1] + e_lanes[2] + e_lanes[3]);
+  v lanes = e_lanes[0];
+  for (int b = 1; b < TS; b++) lanes += e_lanes[b];
+  *e = lane_sum(lanes);
 }
 
 /* ---- the library's interface (snnpb/fused.py) ---- */

@@ -35,23 +35,34 @@ def point(cfg, nc, seed=1):
     return [w[k].numpy() * 6 for k in WEIGHT_NAMES] + [rng.standard_normal((nc, cfg.n_pb)).astype(np.float32)]
 
 
-def fused_results(cfg, vi, mo, concept, nc, threads=1, block_size=0):
-    with FusedGradients(vi, mo, concept, nc, cfg, np.float32, threads, block_size) as fg:
+def fused_results(cfg, vi, mo, concept, nc, threads=1, block_size=0, target_flags=fused.NATIVE):
+    with FusedGradients(vi, mo, concept, nc, cfg, np.float32, threads, block_size, target_flags) as fg:
         e, gw, gu = fg.error_and_gradients(*point(cfg, nc), 1.0 / len(vi))
     return [np.array([e])] + list(gw) + [gu]
+
+
+# the instruction sets the kernel is built for on other machines, where this CPU runs them too:
+# AVX2 (8 floats a vector, 16 registers: most laptops and AMD EPYC before Zen 4) and x86-64's
+# baseline SSE2 (4 floats, 16 registers); the default is this machine's own (-march=native)
+OTHER_TARGETS = {"avx2": ("-march=haswell",), "sse2": ("-march=x86-64",)}
+X86 = __import__("platform").machine() in ("x86_64", "AMD64")
 
 
 @needs_compiler
 @pytest.mark.parametrize("setup", ["hue-linear", "rgb-linear", "hue-gaussian"])
 @pytest.mark.parametrize("block_size", [0, 48, 160])  # 48: chunks shorter than 64 samples; 0: the kit's choice
-def test_fused_gradients_equal_autograd(setup, block_size):
+@pytest.mark.parametrize("target", ["native", "avx2", "sse2"])
+def test_fused_gradients_equal_autograd(setup, block_size, target):
+    if target != "native" and not X86:
+        pytest.skip("x86 instruction sets")
+    flags = fused.NATIVE if target == "native" else OTHER_TARGETS[target]
     cfg, vi, mo, concept, nc = problem(setup)
     params = point(cfg, nc)
     w = {k: torch.from_numpy(p).double() for k, p in zip(WEIGHT_NAMES, params)}
     scale = 1.0 / len(vi)
     e_ref, gw_ref, gu_ref = autograd_error_and_gradients(w, torch.from_numpy(params[3]).double(), torch.from_numpy(vi).double(),
                                                          torch.from_numpy(mo).double(), torch.from_numpy(concept), cfg.n_mo, scale)
-    got = fused_results(cfg, vi, mo, concept, nc, block_size=block_size)
+    got = fused_results(cfg, vi, mo, concept, nc, block_size=block_size, target_flags=flags)
     assert got[0][0] == pytest.approx(e_ref, rel=2e-5)
     for name, g, ref in zip([*WEIGHT_NAMES, "u"], got[1:], [gw_ref[k] for k in WEIGHT_NAMES] + [gu_ref]):
         ref = ref.numpy()
