@@ -6,8 +6,11 @@ stays "blocked", the engine every shipped network was trained with. Why it exist
 layers (27 -> 20 -> 12 -> 2) the library calls of the blocked engine spend about twice the time
 of a large SGEMM of the same FLOPs in their matrix products alone (benchmarks/profile_engine.py);
 the fused loop keeps each chunk of 64 samples in the first-level cache and applies tanh, tanh'
-and the mask while the products are in registers, so one Block 4 iteration takes about 1.5-1.7x
-that SGEMM's time instead of 2.6-3x (benchmarks/bench_train.py prints both).
+and the mask while the products are in registers. On a 2-core AVX-512 Xeon one Block 4 iteration
+takes 1.75x that SGEMM's time on one thread and 1.8-2.3x on two (the blocked engine: 3.1x and
+3.8-5.1x; benchmarks/bench_train.py prints both). What is left: tanh (14 vector operations each),
+the in-register transposes and unused vector lanes add about 45% to the products' own
+operations, and two threads slow each other by 15-30% on that machine.
 
 What the results depend on:
 - The blocks are `engine.BlockLayout`'s (C samples of one concept, C from the data alone), and
@@ -137,10 +140,15 @@ def load_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...]
     return lib
 
 
+def library_for(config: ModelConfig, target_flags: tuple[str, ...] = NATIVE) -> ctypes.CDLL:
+    """The fused pass for this network's layer sizes; raises FusedUnavailable saying why not."""
+    return load_library(_sizes(config), tuple(target_flags))
+
+
 def available(config: ModelConfig = ModelConfig()) -> str | None:
     """None when the fused engine can be built here for these layer sizes, else why not."""
     try:
-        load_library(_sizes(config))
+        library_for(config)
     except (FusedUnavailable, OSError) as e:
         return str(e)
     return None
@@ -166,7 +174,7 @@ class FusedGradients(BlockLayout):
             raise ValueError(f"the fused engine computes in float32, not {np.dtype(dtype).name}: use engine='blocked' for float64")
         if block_size and int(block_size) % BLOCK_MULTIPLE:
             raise ValueError(f"the fused engine needs a block size that is a multiple of {BLOCK_MULTIPLE}, got {block_size}")
-        self._lib = load_library(_sizes(config), tuple(target_flags))  # before the layout: fail fast without a compiler
+        self._lib = library_for(config, target_flags)  # before the layout: fail fast without a compiler
         super().__init__(vi, mo_target, concept_index, n_concepts, config, dtype, threads, block_size)
         n_scratch = int(self._lib.snnpb_scratch_floats())
         self._scratch = [np.zeros(n_scratch, np.float32) for _ in range(self.threads)]  # one per thread

@@ -67,14 +67,14 @@ INL void store(float *p, v a) { *(vu *)p = a; }
 INL v splat(float a) { return (v){} + a; }
 
 /* tanh to float precision: a rational approximation (the one the Eigen library uses), clamped
-   where tanh rounds to +-1 */
+   where tanh rounds to +-1; NaN in, NaN out (so a diverged network shows as a non-finite E) */
 INL v vtanh(v x) {
   const float clamp = 7.90531110763549805f;
-#if L == 16 && defined(__AVX512F__)
-  x = (v)_mm512_min_ps(_mm512_max_ps((__m512)x, _mm512_set1_ps(-clamp)), _mm512_set1_ps(clamp));
+#if L == 16 && defined(__AVX512F__)  /* min/max return their second operand when one is NaN: x, so NaN stays NaN */
+  x = (v)_mm512_min_ps(_mm512_set1_ps(clamp), _mm512_max_ps(_mm512_set1_ps(-clamp), (__m512)x));
 #elif L == 8 && defined(__AVX__)
-  x = (v)_mm256_min_ps(_mm256_max_ps((__m256)x, _mm256_set1_ps(-clamp)), _mm256_set1_ps(clamp));
-#else
+  x = (v)_mm256_min_ps(_mm256_set1_ps(clamp), _mm256_max_ps(_mm256_set1_ps(-clamp), (__m256)x));
+#else  /* comparisons with NaN are false: NaN stays NaN */
   vi hi = x > clamp, lo = x < -clamp;
   x = (v)(((vi)x & ~(hi | lo)) | ((vi)splat(clamp) & hi) | ((vi)splat(-clamp) & lo));
 #endif

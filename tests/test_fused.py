@@ -95,6 +95,26 @@ def test_training_is_reproducible_and_close_to_the_blocked_engine():
 
 
 @needs_compiler
+@pytest.mark.parametrize("target", ["native", "avx2", "sse2"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_non_finite_weight_gives_a_non_finite_error(target, bad):
+    """NaN or inf in the first layer's weights must not be clamped away by tanh: the training
+    loop stops on a non-finite E (or on E growing), never trains on with broken weights."""
+    if target != "native" and not X86:
+        pytest.skip("x86 instruction sets")
+    cfg, vi, mo, concept, nc = problem(s=400)
+    params = point(cfg, nc)
+    params[0][3, 5] = bad
+    flags = fused.NATIVE if target == "native" else OTHER_TARGETS[target]
+    with FusedGradients(vi, mo, concept, nc, cfg, np.float32, 1, 0, flags) as fg:
+        e, gw, _ = fg.error_and_gradients(*params, 1.0 / len(vi))
+    if np.isnan(bad):
+        assert np.isnan(e)
+    else:  # tanh(+inf) = 1 where the input is positive, and inf * 0 = NaN where it is 0
+        assert not np.isfinite(e) or not np.isfinite(gw[0]).all()
+
+
+@needs_compiler
 def test_what_the_fused_engine_refuses():
     cfg, vi, mo, concept, nc = problem(s=300)
     with pytest.raises(ValueError, match="multiple of 16"):
@@ -129,3 +149,19 @@ def test_the_library_is_built_once_and_checked(tmp_path, monkeypatch):
     mtime = path.stat().st_mtime_ns
     assert fused.build_library((28, 20, 12, 2)) == path and path.stat().st_mtime_ns == mtime  # from the cache
     assert not list((tmp_path / "fused").glob("*.tmp"))
+
+
+def test_the_command_line_says_at_once_that_it_cannot_build(tmp_path, monkeypatch, capsys):
+    """`train --engine fused` without a working compiler stops before any data are made."""
+    from snnpb.__main__ import main
+
+    monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    fused.load_library.cache_clear()
+    try:
+        assert main(["train", "--block", "1", "--engine", "fused", "--iterations", "5", "--out", str(tmp_path / "n.pt")]) == 2
+    finally:
+        fused.load_library.cache_clear()  # the other tests build with the real compiler again
+    assert "does not run" in capsys.readouterr().err and not (tmp_path / "n.pt").exists()
+    with pytest.raises(SystemExit):
+        main(["train", "--block", "1", "--engine", "fast", "--out", str(tmp_path / "n.pt")])
