@@ -119,9 +119,12 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
         else:
             bad = mismatches(payload, expected_result(block_name, setup, seed, model, iterations, scenes, recognition_iterations), RESULT_DEFAULTS)
             bad += made_from_another_checkpoint(payload, ckpt)
-            if not bad:
+            if bad:
+                stale.append(f"{result}: {', '.join(bad)}")
+            elif not ckpt.exists():  # a result without its network is not a finished network
+                notes.append(f"{result} has no checkpoint {ckpt.name}: training again")
+            else:
                 return "done", notes, stale
-            stale.append(f"{result}: {', '.join(bad)}")
     if not ckpt.exists():
         return "train", notes, stale
     try:

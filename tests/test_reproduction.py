@@ -24,6 +24,17 @@ def test_reproduce_writes_skips_and_resumes(tmp_path):
     (tmp_path / f"{names[1]}.json").unlink()
     reproduce(blocks=["1"], setups=["hue-linear"], seeds=[1], folder=tmp_path, iterations=5, progress=False, scenes=2)
     assert (tmp_path / f"{names[1]}.pt").stat().st_mtime_ns == stamps[f"{names[1]}.pt"]
+    # a result whose network was deleted is not done: the network is trained (and evaluated) again
+    from snnpb.reproduction import plan
+
+    before = (tmp_path / f"{names[0]}.json").read_bytes()
+    (tmp_path / f"{names[0]}.pt").unlink()
+    action, notes, stale = plan(tmp_path, "1", "hue-linear", 0, "snnpb", 5, 2)
+    assert action == "train" and not stale and "has no checkpoint" in notes[0]
+    reproduce(blocks=["1"], setups=["hue-linear"], seeds=[0], folder=tmp_path, iterations=5, progress=False, scenes=2)
+    assert (tmp_path / f"{names[0]}.pt").exists()
+    again = json.loads((tmp_path / f"{names[0]}.json").read_text())
+    assert again["cells"] == json.loads(before)["cells"], "the same seed on the same machine: the same network and table"
     results = load_results(tmp_path)
     assert set(results) == {("1", "hue-linear")} and set(results["1", "hue-linear"]) == {0, 1}
     assert set(load_chance(tmp_path)) == {0, 1}
