@@ -1,5 +1,5 @@
 /* The fused engine's pass (snnpb/fused.py): E and its per-block partial gradients, Eq. (7)-(12),
-   for blocks [lo, hi) of the training data, in one compiled loop. What snnpb/engine.py does with a
+   for every block of the training data, in one compiled loop. What snnpb/engine.py does with a
    dozen library calls per pass of blocks is done here chunk by chunk (S = 64 samples), so that a
    chunk's activations and errors stay in the first-level cache and tanh, tanh' and the mask are
    applied to the products while they are still in registers:
@@ -19,7 +19,7 @@
    Summation order, fixed by the data alone (never by threads or timings): the gradients of the
    weights into the hidden and visual layers add the samples of a block one after another, in
    sample order (vector lanes hold the columns of the result: x and d_VR are transposed in
-   registers); dE/dsC and E add each of L lanes' samples in order, then the lanes. Blocks are
+   registers); dE/dsC and E add each lane's samples in order, then the lanes. Blocks are
    independent, so which thread takes which block (they share them out as they go, so that a
    thread slowed by other work takes fewer) changes no bit.
 
