@@ -23,7 +23,7 @@ What the results depend on:
   a retraining on another CPU does (book/choices.md, Learning, "Training engines").
 
 Building: the first use on a machine compiles `fused_pass.c` for the network's layer sizes with
-the system C compiler ($CC, else cc, gcc or clang; GCC >= 12 or Clang) and `-O3 -march=native`,
+the system C compiler ($CC, else cc, gcc or clang) and `-O3 -march=native`,
 and caches the library in `engine.cache_folder()`/fused, keyed by the source, the sizes, the
 compiler and the CPU. Without a compiler the engine raises `FusedUnavailable` saying so; it never
 falls back silently to another engine, since that would change the results.
@@ -120,7 +120,7 @@ def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...
         out = _compile(cc, FLAGS, defines, tmp)
     if out.returncode != 0:
         tmp.unlink(missing_ok=True)
-        raise FusedUnavailable(f"compiling the fused engine with {cc!r} failed (GCC >= 12 or Clang needed):\n{out.stderr.strip()[-2000:]}")
+        raise FusedUnavailable(f"compiling the fused engine with {cc!r} failed (GCC or Clang needed):\n{out.stderr.strip()[-2000:]}")
     os.replace(tmp, target)
     return target
 

@@ -23,7 +23,7 @@
    independent, so which thread takes which block (they share them out as they go, so that a
    thread slowed by other work takes fewer) changes no bit.
 
-   Portable C with GCC/Clang vector extensions (__builtin_shufflevector needs GCC >= 12 or Clang).
+   Portable C with the vector extensions of GCC and Clang.
    The vector width L and the register tiles follow the machine it is compiled for (-march=native):
    16 floats and 32 registers with AVX-512, 8 and 16 with AVX/AVX2, 4 and 32 on 64-bit ARM (NEON),
    4 and 16 otherwise (SSE2); L changes the order of the lane sums, as any other CPU does. */
@@ -115,8 +115,13 @@ INL v vtanh(v x) {
 #define LO2 0, 1, 4, 5
 #define HI2 2, 3, 6, 7
 #endif
+#if defined(__clang__)  /* a two-vector shuffle: indices into the concatenation of a and b */
+#define SHUFFLE(a, b, ...) __builtin_shufflevector(a, b, __VA_ARGS__)
+#else  /* GCC (every version with vector extensions; __builtin_shufflevector only from GCC 12) */
+#define SHUFFLE(a, b, ...) __builtin_shuffle(a, b, (vi){__VA_ARGS__})
+#endif
 #define STAGE(b) UNROLL for (int i = 0; i < L; i++) if (!(i & b)) { v a = r[i], c = r[i | b]; \
-    r[i] = __builtin_shufflevector(a, c, LO##b); r[i | b] = __builtin_shufflevector(a, c, HI##b); }
+    r[i] = SHUFFLE(a, c, LO##b); r[i | b] = SHUFFLE(a, c, HI##b); }
 INL void transpose(v r[L]) {
   STAGE(1) STAGE(2)
 #if L >= 8
