@@ -35,6 +35,7 @@ import ctypes
 import functools
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -56,15 +57,16 @@ class FusedUnavailable(OSError):
     """The fused engine cannot be built on this machine (no C compiler, or it failed)."""
 
 
-def find_compiler() -> str:
-    """The C compiler to build with: $CC, else the first of cc, gcc, clang on the PATH."""
-    cc = os.environ.get("CC")
+def find_compiler() -> list[str]:
+    """The C compiler to build with, as a command: $CC (which may carry options, e.g. "gcc -m64"),
+    else the first of cc, gcc, clang on the PATH."""
+    cc = os.environ.get("CC", "").strip()
     if cc:
-        return cc
+        return shlex.split(cc)
     for name in COMPILERS:
         path = shutil.which(name)
         if path:
-            return path
+            return [path]
     raise FusedUnavailable("the fused engine needs a C compiler (cc, gcc or clang; or set $CC), and none was found: "
                            "install one (Debian/Ubuntu: apt install gcc; macOS: xcode-select --install) "
                            "or train with engine='blocked'")
@@ -75,12 +77,13 @@ def _sizes(config: ModelConfig) -> tuple[int, int, int, int]:
     return 1 + config.n_vi, config.n_h, config.n_vr, config.n_mo
 
 
-def _compiler_version(cc: str) -> str:
+def _compiler_version(cc: list[str]) -> str:
     try:
-        out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+        out = subprocess.run([*cc, "--version"], capture_output=True, text=True, timeout=30)
     except (OSError, subprocess.SubprocessError) as e:
-        raise FusedUnavailable(f"the C compiler {cc!r} does not run: {e}") from None
-    return (out.stdout or out.stderr).splitlines()[0] if (out.stdout or out.stderr) else cc
+        raise FusedUnavailable(f"the C compiler {shlex.join(cc)!r} does not run: {e}") from None
+    text = out.stdout or out.stderr
+    return text.splitlines()[0] if text else shlex.join(cc)
 
 
 def _library_folder() -> Path:
@@ -96,8 +99,11 @@ def _library_folder() -> Path:
     return folder
 
 
-def _compile(cc: str, flags: tuple[str, ...], defines: list[str], target: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([cc, *flags, *defines, str(SOURCE), "-o", str(target)], capture_output=True, text=True, timeout=300)
+def _compile(cc: list[str], flags: tuple[str, ...], defines: list[str], target: Path) -> subprocess.CompletedProcess:
+    try:
+        return subprocess.run([*cc, *flags, *defines, str(SOURCE), "-o", str(target)], capture_output=True, text=True, timeout=300)
+    except (OSError, subprocess.SubprocessError) as e:
+        raise FusedUnavailable(f"the C compiler {shlex.join(cc)!r} does not run: {e}") from None
 
 
 def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...] = NATIVE) -> Path:
@@ -107,7 +113,7 @@ def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...
     build older ones, e.g. ("-march=haswell",) for AVX2 or () for the compiler's baseline)."""
     cc = find_compiler()
     source = SOURCE.read_bytes()
-    key = hashlib.sha256(b"\0".join([source, repr((sizes, FLAGS, target_flags)).encode(), _compiler_version(cc).encode(),
+    key = hashlib.sha256(b"\0".join([source, repr((sizes, FLAGS, target_flags, cc)).encode(), _compiler_version(cc).encode(),
                                      _cpu_name().encode()])).hexdigest()[:16]
     folder = _library_folder()
     target = folder / f"snnpb-fused-{'-'.join(map(str, sizes))}-{key}.so"
@@ -120,7 +126,7 @@ def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...
         out = _compile(cc, FLAGS, defines, tmp)
     if out.returncode != 0:
         tmp.unlink(missing_ok=True)
-        raise FusedUnavailable(f"compiling the fused engine with {cc!r} failed (GCC or Clang needed):\n{out.stderr.strip()[-2000:]}")
+        raise FusedUnavailable(f"compiling the fused engine with {shlex.join(cc)!r} failed (GCC or Clang needed):\n{out.stderr.strip()[-2000:]}")
     os.replace(tmp, target)
     return target
 

@@ -138,6 +138,14 @@ def test_no_compiler_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     with pytest.raises(FusedUnavailable, match="does not run"):
         fused.build_library((28, 20, 12, 2))
+    fake = tmp_path / "fake-cc"  # runs, but compiles nothing: its error output is passed on
+    fake.write_text("#!/bin/sh\necho 'fake-cc 1.0'\n[ \"$1\" = --version ] && exit 0\necho 'fake-cc: cannot compile' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("CC", f"{fake} -m64")  # $CC may carry options
+    with pytest.raises(FusedUnavailable, match="(?s)failed.*cannot compile"):
+        fused.build_library((28, 20, 12, 2))
+    assert not list(tmp_path.glob("fused/*"))  # nothing half-written is left
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     assert "does not run" in fused.available(ModelConfig(n_h=19))  # sizes not loaded before: built now, and refused
 
 
