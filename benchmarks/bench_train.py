@@ -24,6 +24,7 @@ The data are synthetic but shaped like the real thing: VI as the 27-value hue re
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import statistics
@@ -37,8 +38,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from snnpb.interactions import block  # noqa: E402
-from snnpb.engine import BlockedGradients  # noqa: E402
-from snnpb.learning import WEIGHT_NAMES, PaperMomentum, TrainConfig, autograd_error, error_scale  # noqa: E402
+from snnpb.learning import WEIGHT_NAMES, PaperMomentum, TrainConfig, autograd_error, error_scale, gradient_engine  # noqa: E402
 from snnpb.threads import blas_threads, single_threaded_libraries  # noqa: E402
 from snnpb.model import VALID_SETUPS, ModelConfig, encode_motor, init_weights  # noqa: E402
 
@@ -80,13 +80,8 @@ class Fast:
     """What snnpb.learning.train does per iteration (engine 'blocked' or 'fused', paper optimiser)."""
 
     def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig, engine: str = "blocked"):
-        data = (vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32, tc.threads, tc.block_size)
-        if engine == "blocked":
-            self.engine = BlockedGradients(*data, tc.blocks_per_pass)
-        else:
-            from snnpb.fused import FusedGradients
-
-            self.engine = FusedGradients(*data)
+        tc = dataclasses.replace(tc, engine=engine)
+        self.engine = gradient_engine(vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32, tc)
         w = init_weights(cfg, 0)
         self.params = [w[k].numpy().copy() for k in WEIGHT_NAMES] + [np.zeros((n_concepts, cfg.n_pb), np.float32)]
         self.opt = PaperMomentum(self.params, [tc.alpha_w] * 3 + [tc.alpha_u], [tc.eta_w] * 3 + [tc.eta_u])

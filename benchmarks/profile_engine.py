@@ -121,9 +121,9 @@ def compiled_pass(engine, w_h_vi, w_vr_h, mode: str):
     return lambda: f(x, t, mask, sc, w1, w2)
 
 
-def time_compiled(engine, weights, mode: str, iterations: int) -> str:
-    """One line: the compiled pass's CPU ms per iteration and its ratio to the roofline, or why
-    it could not be timed."""
+def time_compiled(engine, weights, mode: str, iterations: int) -> tuple[float | None, str]:
+    """(CPU ms per iteration, how long compiling took) of the compiled pass, checked against the
+    engine's partial sums; (None, why) when it does not compile."""
     try:
         with torch.no_grad():
             run = compiled_pass(engine, weights[0], weights[1], mode)
@@ -138,12 +138,12 @@ def time_compiled(engine, weights, mode: str, iterations: int) -> str:
                 run()
                 spent += time.thread_time() - t0
     except Exception as e:  # noqa: BLE001 - a compiler bug or a missing C++ compiler is a result here
-        return f"failed to compile ({type(e).__name__}: {str(e).strip().splitlines()[0][:120] if str(e).strip() else ''})"
+        first_line = (str(e).strip().splitlines() or [""])[0][:120]
+        return None, f"failed to compile ({type(e).__name__}: {first_line})"
     mine = (engine.g_h_vi, engine.g_vr_h, engine.g_sc, engine.e_blocks.reshape(-1))
-    close = all(np.allclose(o.numpy(), m, rtol=1e-3, atol=1e-3) for o, m in zip(out, mine))
-    if not close:
+    if not all(np.allclose(o.numpy(), m, rtol=1e-3, atol=1e-3) for o, m in zip(out, mine)):
         raise SystemExit("the compiled pass does not compute what the engine computes")
-    return f"{spent / iterations * 1e3:.2f} ms (compiled in {compile_s:.0f} s)"
+    return spent / iterations * 1e3, f"compiled in {compile_s:.0f} s"
 
 
 def check_against_engine(engine, weights):
@@ -194,9 +194,9 @@ def main():
           f"the faster of numpy and torch for each: {best:.2f} ms -> {best / roofline:.2f}x")
     print(f"element-wise calls: {total - products:.2f} ms -> {(total - products) / roofline:.2f}x the roofline")
     if compiled:
-        ms_compiled = compiled.split(" ms")[0]
-        ratio = f" -> {float(ms_compiled) / roofline:.2f}x the roofline" if not compiled.startswith("failed") else ""
-        print(f"the whole pass by torch.compile(mode={a.compiled!r}): {compiled}{ratio}")
+        ms_compiled, how = compiled
+        timing = f"{ms_compiled:.2f} ms ({how}) -> {ms_compiled / roofline:.2f}x the roofline" if ms_compiled is not None else how
+        print(f"the whole pass by torch.compile(mode={a.compiled!r}): {timing}")
 
 
 if __name__ == "__main__":

@@ -91,11 +91,6 @@ def train(block_name: str, setup: str, seed: int, out: str, iterations: int | No
     command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
     if model == "snnpb":
         config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress, engine=engine)
-        if engine == "fused":  # before the data are made: say at once if it cannot be built here
-            from .fused import library_for
-            from .model import ModelConfig
-
-            library_for(ModelConfig(setup))
     else:
         from .baselines import baseline_train_config
 

@@ -70,6 +70,10 @@ def train_network(
         train_config = train_config or baseline_train_config(model, setup)
     if train_config.seed != seed:
         train_config = replace(train_config, seed=seed)
+    if model == "snnpb" and train_config.engine == "fused":  # before the data are made: say at once if it cannot be built
+        from .fused import library_for
+
+        library_for(model_config)
     dataset = generate_dataset(interactions, seed=seed, settings=settings, jobs=jobs)
     vi, target, concept = training_arrays(dataset, setup)
     if model == "snnpb":

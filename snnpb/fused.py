@@ -184,6 +184,7 @@ class FusedGradients(BlockLayout):
         super().__init__(vi, mo_target, concept_index, n_concepts, config, dtype, threads, block_size)
         n_scratch = int(self._lib.snnpb_scratch_floats())
         self._scratch = [np.zeros(n_scratch, np.float32) for _ in range(self.threads)]  # one per thread
+        self._scratch_pointers = [_pointer(a) for a in self._scratch]
         self._arrays = [_pointer(a) for a in (self.x, self.t, self.mask, self.sc_blocks, self.sc_t_blocks)]
         self._partials = [_pointer(a) for a in (self.g_h_vi, self.g_vr_h, self.g_sc, self.e_blocks)]
         self._next = np.zeros(1, np.int32)  # the next block not yet taken, shared by the threads of a pass
@@ -191,7 +192,7 @@ class FusedGradients(BlockLayout):
     def _pass(self, k: int, weights: list[int]):
         """Thread k's part: blocks until none is left."""
         self._lib.snnpb_pass(self._next.ctypes.data, self.n_blocks, self.block_size, *self._arrays, *weights,
-                             _pointer(self._scratch[k]), *self._partials)
+                             self._scratch_pointers[k], *self._partials)
 
     def _run_workers(self, args):
         """The fused pass over every block: one thread here, the others in the pool."""

@@ -54,6 +54,8 @@
 #define MAX(a, b) ((a) > (b) ? (a) : (b))
 #define IB MIN(NH, MAX(1, ACC / KV))           /* rows of dE/dw_H<-VI per pass */
 #define QB MIN(NHB, MAX(1, ACC / JV))          /* rows of (dE/dw_VR<-H)^T per pass */
+#define WMAX MAX(KV, JV)                       /* the wider of the two transposed rows */
+#define AMAX MAX(IB * KV, QB * JV)             /* the accumulators of a gradient pass */
 
 typedef float v __attribute__((vector_size(L * 4)));
 typedef int vi __attribute__((vector_size(L * 4)));
@@ -207,45 +209,35 @@ NOINL void transposes(int nv, const float *x, int C, const float *d_vr, float *x
   }
 }
 
-/* rows i0 .. i0 + n of acc1 (NH, KV vectors; lanes: columns of dE/dw_H<-VI) += d_H x^T, sample by sample */
-INL void g1_rows(int n, int i0, int samples, const float *d_h, const float *xT, v *acc1) {
-  v acc[IB][KV];
-  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < KV; c++) acc[a][c] = acc1[(i0 + a) * KV + c];
+/* rows r0 .. r0 + n of acc_rows (W vectors a row; lanes: columns of the result) += the chunk's
+   samples' outer products, one sample after another: scalars (rows, S) times T (sample-major, W
+   vectors a sample) */
+INL void outer_rows(int n, int W, int r0, int samples, const float *scalars, const float *T, v *acc_rows) {
+  v acc[AMAX];
+  UNROLL for (int a = 0; a < n * W; a++) acc[a] = acc_rows[r0 * W + a];
   for (int s = 0; s < samples; s++) {
-    v xv[KV];
-    UNROLL for (int c = 0; c < KV; c++) xv[c] = load(xT + (long)s * KV * L + c * L);
+    v t[WMAX];
+    UNROLL for (int c = 0; c < W; c++) t[c] = load(T + (long)s * W * L + c * L);
     UNROLL for (int a = 0; a < n; a++) {
-      float d = d_h[(long)(i0 + a) * S + s];
-      UNROLL for (int c = 0; c < KV; c++) acc[a][c] += xv[c] * d;
+      float d = scalars[(long)(r0 + a) * S + s];
+      UNROLL for (int c = 0; c < W; c++) acc[a * W + c] += t[c] * d;
     }
   }
-  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < KV; c++) acc1[(i0 + a) * KV + c] = acc[a][c];
-}
-NOINL void grad_h_vi(int samples, const float *d_h, const float *xT, v *acc1) {
-  int i = 0;
-  for (; i + IB <= NH; i += IB) g1_rows(IB, i, samples, d_h, xT, acc1);
-  if (NH % IB) g1_rows(NH % IB, i, samples, d_h, xT, acc1);
+  UNROLL for (int a = 0; a < n * W; a++) acc_rows[r0 * W + a] = acc[a];
 }
 
-/* rows q0 .. q0 + n of acc2 (NHB, JV vectors; lanes: rows of dE/dw_VR<-H) += [1; H] d_VR^T */
-INL void g2_rows(int n, int q0, int samples, const float *hb, const float *dvrT, v *acc2) {
-  v acc[QB][JV];
-  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < JV; c++) acc[a][c] = acc2[(q0 + a) * JV + c];
-  for (int s = 0; s < samples; s++) {
-    v dv[JV];
-    UNROLL for (int c = 0; c < JV; c++) dv[c] = load(dvrT + (long)s * JV * L + c * L);
-    UNROLL for (int a = 0; a < n; a++) {
-      float h = hb[(long)(q0 + a) * S + s];
-      UNROLL for (int c = 0; c < JV; c++) acc[a][c] += dv[c] * h;
-    }
-  }
-  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < JV; c++) acc2[(q0 + a) * JV + c] = acc[a][c];
+/* all M rows of acc_rows, P rows (P W accumulators in registers) at a time */
+INL void outer(int M, int P, int W, int samples, const float *scalars, const float *T, v *acc_rows) {
+  int r = 0;
+  for (; r + P <= M; r += P) outer_rows(P, W, r, samples, scalars, T, acc_rows);
+  if (M % P) outer_rows(M % P, W, r, samples, scalars, T, acc_rows);
 }
-NOINL void grad_vr_h(int samples, const float *hb, const float *dvrT, v *acc2) {
-  int q = 0;
-  for (; q + QB <= NHB; q += QB) g2_rows(QB, q, samples, hb, dvrT, acc2);
-  if (NHB % QB) g2_rows(NHB % QB, q, samples, hb, dvrT, acc2);
-}
+
+/* acc1 (NH, KV vectors; lanes: columns of dE/dw_H<-VI) += d_H [1; VI]^T */
+NOINL void grad_h_vi(int samples, const float *d_h, const float *xT, v *acc1) { outer(NH, IB, KV, samples, d_h, xT, acc1); }
+
+/* acc2 (NHB, JV vectors; lanes: rows of dE/dw_VR<-H) += [1; H] d_VR^T */
+NOINL void grad_vr_h(int samples, const float *hb, const float *dvrT, v *acc2) { outer(NHB, QB, JV, samples, hb, dvrT, acc2); }
 
 /* rows o0 .. o0 + n of acc3 (NMO, NVRB; lanes: samples) += r [1; VR]^T */
 INL void g3_rows(int n, int ns, int o0, const float *r, const float *vrb, v *acc3) {

@@ -309,6 +309,19 @@ def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts)
     return vi, mo_target, concept_index.long(), n_concepts
 
 
+def gradient_engine(vi, mo_target, concept_index, n_concepts: int, model_config: ModelConfig, dtype, cfg: TrainConfig):
+    """The engine of cfg.engine ("blocked" or "fused") over these samples (numpy arrays), with
+    cfg's threads, block size and (blocked) blocks per call."""
+    data = (vi, mo_target, concept_index, n_concepts, model_config, dtype, cfg.threads, cfg.block_size)
+    if cfg.engine == "blocked":
+        return BlockedGradients(*data, cfg.blocks_per_pass)
+    if cfg.engine == "fused":
+        from .fused import FusedGradients
+
+        return FusedGradients(*data)
+    raise ValueError(f"engine {cfg.engine!r} has no gradient engine object (autograd is computed in place)")
+
+
 def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(),
           train_config: TrainConfig = TrainConfig(), n_concepts: int | None = None,
           labels: list[str] | None = None, metadata: dict | None = None) -> TrainResult:
@@ -338,14 +351,8 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     params = [w0[k].numpy().copy() for k in WEIGHT_NAMES] + [initial_concept_vectors(n_concepts, model_config, tdtype).numpy()]
     extra = {}
     if cfg.engine in ("blocked", "fused"):
-        data = (vi.detach().numpy(), mo_target.detach().numpy(), concept_index.numpy(), n_concepts, model_config, params[0].dtype,
-                cfg.threads, cfg.block_size)
-        if cfg.engine == "blocked":
-            engine = BlockedGradients(*data, cfg.blocks_per_pass)
-        else:
-            from .fused import FusedGradients
-
-            engine = FusedGradients(*data)
+        engine = gradient_engine(vi.detach().numpy(), mo_target.detach().numpy(), concept_index.numpy(), n_concepts, model_config,
+                                 params[0].dtype, cfg)
         extra = {"block_size": engine.block_size, "padded_samples": engine.padded_samples}
 
         def gradients():
