@@ -85,6 +85,8 @@ class BlockLayout:
     these are added in block order, so the threads change no bit of the results.
     """
 
+    python_threads = True  # `_run_workers` runs on a pool of Python threads (started in __init__)
+
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
                  dtype=np.float32, threads: int = 0, block_size: int = 0):
         vi = np.asarray(vi, dtype=dtype)
@@ -129,7 +131,7 @@ class BlockLayout:
         n_threads = int(threads) or min(2, os.cpu_count() or 1)
         self.threads = max(1, min(n_threads, p))
         self._cuts = np.linspace(0, p, self.threads + 1).round().astype(int)  # blocks of each thread
-        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
+        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 and self.python_threads else None
 
     @property
     def flops_per_iteration(self) -> int:

@@ -12,6 +12,10 @@ takes 1.75x that SGEMM's time on one thread and 1.8-2.3x on two (the blocked eng
 the in-register transposes and unused vector lanes add about 45% to the products' own
 operations, and two threads slow each other by 15-30% on that machine.
 
+Threads: the calling thread and workers that the library starts itself (POSIX threads, alive as
+long as the process, asleep between passes and started afresh in a forked child). Python's
+thread pool cost more per pass: a future, and a wake-up through the interpreter lock each way.
+
 What the results depend on:
 - The blocks are `engine.BlockLayout`'s (C samples of one concept, C from the data alone), and
   within a block the order of every sum is fixed by the C source (see its header), never by the
@@ -26,7 +30,9 @@ Building: the first use on a machine compiles `fused_pass.c` for the network's l
 the system C compiler ($CC, else cc, gcc or clang) and `-O3 -march=native`,
 and caches the library in `engine.cache_folder()`/fused, keyed by the source, the sizes, the
 compiler and the CPU. Without a compiler the engine raises `FusedUnavailable` saying so; it never
-falls back silently to another engine, since that would change the results.
+falls back silently to another engine, since that would change the results. Tested with GCC 12 and
+Clang 22 on x86-64 (AVX-512, AVX2 and SSE2 builds); Clang also compiles it without a warning for
+64-bit ARM (Linux and macOS) and x86-64 macOS, which were not run.
 """
 
 from __future__ import annotations
@@ -48,7 +54,7 @@ from .model import ModelConfig
 
 SOURCE = Path(__file__).with_name("fused_pass.c")
 BLOCK_MULTIPLE = 16  # the block size must be a multiple of the vector width L of fused_pass.c (4, 8 or 16)
-FLAGS = ("-O3", "-ffp-contract=fast", "-shared", "-fPIC")  # always
+FLAGS = ("-O3", "-ffp-contract=fast", "-shared", "-fPIC", "-pthread")  # always
 NATIVE = ("-march=native",)  # the machine's vector instructions; dropped if the compiler refuses it
 COMPILERS = ("cc", "gcc", "clang")  # tried in this order when $CC is not set
 
@@ -141,8 +147,8 @@ def load_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...]
     if tuple(compiled[:4]) != tuple(sizes) or BLOCK_MULTIPLE % compiled[4]:
         raise FusedUnavailable(f"the cached fused engine was compiled for sizes {tuple(compiled)}, not {sizes}: delete it")
     lib.snnpb_scratch_floats.restype = ctypes.c_long
-    lib.snnpb_pass.restype = None
-    lib.snnpb_pass.argtypes = [ctypes.c_void_p] + [ctypes.c_int] * 2 + [ctypes.c_void_p] * 13
+    lib.snnpb_pass.restype = ctypes.c_int
+    lib.snnpb_pass.argtypes = [ctypes.c_int] * 3 + [ctypes.c_void_p] * 9 + [ctypes.c_long] + [ctypes.c_void_p] * 4
     return lib
 
 
@@ -168,11 +174,14 @@ def _pointer(a: np.ndarray) -> int:
 
 class FusedGradients(BlockLayout):
     """E and its exact gradients, Eq. (7)-(12), by the compiled fused pass (`fused_pass.c`) over
-    `BlockLayout`'s blocks, on `threads` threads (the compiled call releases the GIL), each with
-    scratch of its own, that take the next block not yet taken until none is left: a thread that
-    other work slows takes fewer blocks, and no bit changes, since every block writes its own
-    partial results. float32 only; the block size must be a multiple of 16 (the kit's choice,
-    `engine.choose_block_size`, always is). target_flags: see `build_library`."""
+    `BlockLayout`'s blocks, on `threads` threads (the calling one, which releases the GIL, and
+    workers of the compiled library's own), each with scratch of its own, that take the next
+    block not yet taken until none is left: a thread that other work slows takes fewer blocks,
+    and no bit changes, since every block writes its own partial results. float32 only; the
+    block size must be a multiple of 16 (the kit's choice, `engine.choose_block_size`, always
+    is). target_flags: see `build_library`."""
+
+    python_threads = False  # the library runs its own threads (BlockLayout starts no pool)
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
                  dtype=np.float32, threads: int = 0, block_size: int = 0, target_flags: tuple[str, ...] = NATIVE):
@@ -182,27 +191,15 @@ class FusedGradients(BlockLayout):
             raise ValueError(f"the fused engine needs a block size that is a multiple of {BLOCK_MULTIPLE}, got {block_size}")
         self._lib = library_for(config, target_flags)  # before the layout: fail fast without a compiler
         super().__init__(vi, mo_target, concept_index, n_concepts, config, dtype, threads, block_size)
-        n_scratch = int(self._lib.snnpb_scratch_floats())
-        self._scratch = [np.zeros(n_scratch, np.float32) for _ in range(self.threads)]  # one per thread
-        self._scratch_pointers = [_pointer(a) for a in self._scratch]
+        self._n_scratch = int(self._lib.snnpb_scratch_floats())
+        self._scratch = np.zeros((self.threads, self._n_scratch), np.float32)  # (threads, n_scratch) one row per thread
         self._arrays = [_pointer(a) for a in (self.x, self.t, self.mask, self.sc_blocks, self.sc_t_blocks)]
         self._partials = [_pointer(a) for a in (self.g_h_vi, self.g_vr_h, self.g_sc, self.e_blocks)]
-        self._next = np.zeros(1, np.int32)  # the next block not yet taken, shared by the threads of a pass
-
-    def _pass(self, k: int, weights: list[int]):
-        """Thread k's part: blocks until none is left."""
-        self._lib.snnpb_pass(self._next.ctypes.data, self.n_blocks, self.block_size, *self._arrays, *weights,
-                             self._scratch_pointers[k], *self._partials)
+        self.threads_used = 0  # threads the last pass ran on (fewer than `threads` only if the system would not start more)
 
     def _run_workers(self, args):
-        """The fused pass over every block: one thread here, the others in the pool."""
+        """The fused pass over every block, on `threads` threads."""
         keep = [np.ascontiguousarray(w, dtype=np.float32) for w in args]  # w_h_vi, w_vr_h, w_vr_h_t
-        weights = [_pointer(w) for w in keep]
-        self._next[0] = 0
-        if self._pool is None:
-            self._pass(0, weights)
-            return
-        futures = [self._pool.submit(self._pass, k, weights) for k in range(1, self.threads)]
-        self._pass(0, weights)
-        for f in futures:
-            f.result()
+        self.threads_used = self._lib.snnpb_pass(self.threads, self.n_blocks, self.block_size, *self._arrays,
+                                                 *[_pointer(w) for w in keep], _pointer(self._scratch), self._n_scratch,
+                                                 *self._partials)

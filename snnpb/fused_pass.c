@@ -298,23 +298,128 @@ static void block(int C, const float *x, const float *t, const float *mask, cons
   *e = lane_sum(lanes);
 }
 
+/* the partials of blocks *next .. n_blocks - 1, each taken by whichever thread asks first
+   (*next is shared by every thread of one pass and counted up atomically; a block's partials
+   depend on the block alone, so who takes it changes no bit); C (samples per block) a multiple
+   of L */
+static void pass_blocks(int *next, int n_blocks, int C, const float *x, const float *t, const float *mask, const float *sc,
+                        const float *sct, const float *w1, const float *w2, const float *w2t, float *scratch,
+                        float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
+  for (int b = __atomic_fetch_add(next, 1, __ATOMIC_RELAXED); b < n_blocks; b = __atomic_fetch_add(next, 1, __ATOMIC_RELAXED))
+    block(C, x + (long)b * NX * C, t + (long)b * NMO * C, mask + (long)b * C, sc + (long)b * NMO * NVRB,
+          sct + (long)b * NVR * NMO, w1, w2, w2t, scratch,
+          g_h_vi + (long)b * NH * NX, g_vr_h + (long)b * NVR * NHB, g_sc + (long)b * NMO * NVRB, e + b);
+}
+
+/* ---- the threads of a pass: the caller and up to MAXT - 1 workers that live as long as the
+   process and sleep between passes (a condition variable: no CPU time while idle). Python's own
+   thread pool cost more per pass (a future, and a wake-up through the interpreter lock each way). ---- */
+#include <pthread.h>
+#include <sched.h>
+#include <time.h>
+#if defined(__x86_64__) || defined(__i386__)
+#define RELAX() __builtin_ia32_pause()
+#elif defined(__aarch64__)
+#define RELAX() __asm__ __volatile__("yield")
+#else
+#define RELAX() ((void)0)
+#endif
+#define MAXT 64
+#define SPIN_NS 200000L                        /* how long the caller polls for the workers' last blocks before it yields */
+
+static struct {
+  int threads, n_blocks, C, next;
+  const float *x, *t, *mask, *sc, *sct, *w1, *w2, *w2t;
+  float *scratch, *g_h_vi, *g_vr_h, *g_sc, *e;
+  long n_scratch;
+} job;                                         /* the pass now running */
+static int generation, acknowledged, started;  /* passes begun; workers done with this one; workers running */
+static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER, one_pass = PTHREAD_MUTEX_INITIALIZER;
+static pthread_cond_t wake = PTHREAD_COND_INITIALIZER;
+
+static long now_ns(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec * 1000000000L + ts.tv_nsec;
+}
+
+static void thread_blocks(int k) {
+  pass_blocks(&job.next, job.n_blocks, job.C, job.x, job.t, job.mask, job.sc, job.sct, job.w1, job.w2, job.w2t,
+              job.scratch + (long)k * job.n_scratch, job.g_h_vi, job.g_vr_h, job.g_sc, job.e);
+}
+
+static void *worker(void *arg) {  /* arg: its index k + MAXT x the passes begun before it started */
+  int k = (int)((long)arg % MAXT), seen = (int)((long)arg / MAXT);
+  for (;;) {
+    pthread_mutex_lock(&lock);
+    while (generation == seen) pthread_cond_wait(&wake, &lock);
+    pthread_mutex_unlock(&lock);
+    seen++;  /* every worker acknowledges every pass before the next begins, so none is skipped */
+    if (k < job.threads) thread_blocks(k);
+    __atomic_fetch_add(&acknowledged, 1, __ATOMIC_RELEASE);
+  }
+  return 0;
+}
+
+static void after_fork_in_child(void) {  /* the workers do not survive a fork: start afresh */
+  started = acknowledged = generation = 0;
+  pthread_mutex_init(&lock, 0);
+  pthread_mutex_init(&one_pass, 0);
+  pthread_cond_init(&wake, 0);
+}
+
+static int start_workers(int wanted) {  /* workers running after trying to have `wanted` */
+  static int fork_handler;
+  if (!fork_handler) fork_handler = !pthread_atfork(0, 0, after_fork_in_child);
+  while (started < wanted && started < MAXT - 1) {
+    pthread_t th;
+    pthread_attr_t attr;
+    pthread_attr_init(&attr);
+    pthread_attr_setdetachstate(&attr, PTHREAD_CREATE_DETACHED);
+    int failed = pthread_create(&th, &attr, worker, (void *)((long)generation * MAXT + started + 1));
+    pthread_attr_destroy(&attr);
+    if (failed) break;  /* fewer threads: the same bits, later */
+    started++;
+  }
+  return started;
+}
+
 /* ---- the library's interface (snnpb/fused.py) ---- */
 
 /* sizes the library was compiled for: NX, NH, NVR, NMO, L */
 void snnpb_sizes(int *out) { out[0] = NX; out[1] = NH; out[2] = NVR; out[3] = NMO; out[4] = L; }
 
-/* floats of scratch one caller of snnpb_pass needs */
+/* floats of scratch one thread of snnpb_pass needs */
 long snnpb_scratch_floats(void) { return (long)(NHB + NVRB + NMO + NVR + NH) * S + (long)S * (KV + JV) * L; }
 
-/* the partials of blocks *next .. n_blocks - 1, each taken by whichever caller asks first
-   (*next is shared by every thread of one pass and counted up atomically; a block's partials
-   depend on the block alone, so who takes it changes no bit); C (samples per block) a multiple
-   of L */
-void snnpb_pass(int *next, int n_blocks, int C, const float *x, const float *t, const float *mask, const float *sc,
-                const float *sct, const float *w1, const float *w2, const float *w2t, float *scratch,
-                float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
-  for (int b = __atomic_fetch_add(next, 1, __ATOMIC_RELAXED); b < n_blocks; b = __atomic_fetch_add(next, 1, __ATOMIC_RELAXED))
-    block(C, x + (long)b * NX * C, t + (long)b * NMO * C, mask + (long)b * C, sc + (long)b * NMO * NVRB,
-          sct + (long)b * NVR * NMO, w1, w2, w2t, scratch,
-          g_h_vi + (long)b * NH * NX, g_vr_h + (long)b * NVR * NHB, g_sc + (long)b * NMO * NVRB, e + b);
+/* the partials of all n_blocks blocks, on `threads` threads (this one and threads - 1 workers);
+   scratch: threads x n_scratch floats (n_scratch >= snnpb_scratch_floats()); returns the threads
+   that ran (fewer if the system would not start more). One pass at a time: a second caller waits. */
+int snnpb_pass(int threads, int n_blocks, int C, const float *x, const float *t, const float *mask, const float *sc,
+               const float *sct, const float *w1, const float *w2, const float *w2t, float *scratch, long n_scratch,
+               float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
+  pthread_mutex_lock(&one_pass);
+  int workers = threads > 1 ? start_workers(threads - 1) : 0;
+  job.threads = MIN(threads, workers + 1);
+  job.n_blocks = n_blocks; job.C = C; job.next = 0;
+  job.x = x; job.t = t; job.mask = mask; job.sc = sc; job.sct = sct; job.w1 = w1; job.w2 = w2; job.w2t = w2t;
+  job.scratch = scratch; job.n_scratch = n_scratch; job.g_h_vi = g_h_vi; job.g_vr_h = g_vr_h; job.g_sc = g_sc; job.e = e;
+  int used = job.threads;
+  if (used > 1) {
+    __atomic_store_n(&acknowledged, 0, __ATOMIC_RELAXED);
+    pthread_mutex_lock(&lock);
+    generation++;
+    pthread_cond_broadcast(&wake);
+    pthread_mutex_unlock(&lock);
+  }
+  thread_blocks(0);
+  if (used > 1) {
+    long t0 = now_ns();
+    for (int i = 1; __atomic_load_n(&acknowledged, __ATOMIC_ACQUIRE) < workers; i++) {
+      RELAX();
+      if (i % 64 == 0 && now_ns() - t0 > SPIN_NS) sched_yield();
+    }
+  }
+  pthread_mutex_unlock(&one_pass);
+  return used;
 }

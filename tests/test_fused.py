@@ -81,6 +81,61 @@ def test_threads_change_no_bit(setup):
             assert a.tobytes() == b.tobytes(), f"{name} differs with {threads} threads"
 
 
+def _pass_in_child(queue):  # run in a forked child: a pass on 2 threads, after the parent's workers started
+    cfg, vi, mo, concept, nc = problem(s=3000)
+    queue.put(fused_results(cfg, vi, mo, concept, nc, threads=2, block_size=96))
+
+
+@needs_compiler
+def test_the_worker_threads_start_afresh_in_a_forked_child():
+    """The library's worker threads do not survive a fork (the kit's evaluation forks): a child
+    that runs a pass must start its own instead of waiting for the parent's forever."""
+    import multiprocessing as mp
+
+    cfg, vi, mo, concept, nc = problem(s=3000)
+    ref = fused_results(cfg, vi, mo, concept, nc, threads=2, block_size=96)  # starts the parent's worker
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_pass_in_child, args=(queue,))
+    child.start()
+    try:
+        got = queue.get(timeout=20)
+    finally:
+        child.join(10)
+        if child.is_alive():
+            child.kill()
+    assert child.exitcode == 0
+    for a, b in zip(got, ref):
+        assert a.tobytes() == b.tobytes()
+
+
+@needs_compiler
+def test_passes_from_two_python_threads_at_once_give_each_its_own_results():
+    """Two engines of the same layer sizes share one library (and its workers): passes started
+    at the same time from two threads run one after the other, each with its own data."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    problems = [problem(s=2500, seed=seed) for seed in (0, 1)]
+    alone = [fused_results(*pr, threads=2, block_size=96) for pr in problems]
+    engines = [FusedGradients(vi, mo, concept, nc, cfg, np.float32, 2, 96) for cfg, vi, mo, concept, nc in problems]
+    params = [point(pr[0], pr[4]) for pr in problems]
+
+    def many(k):
+        out = []
+        for _ in range(20):
+            e, gw, gu = engines[k].error_and_gradients(*params[k], 1.0 / len(problems[k][1]))
+            out.append([np.array([e])] + list(gw) + [gu])
+        return out
+
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(many, (0, 1)))
+    for k in (0, 1):
+        assert engines[k].threads_used == 2
+        for got in results[k]:
+            for a, b in zip(got, alone[k]):
+                assert a.tobytes() == b.tobytes()
+
+
 @needs_compiler
 def test_training_is_reproducible_and_close_to_the_blocked_engine():
     cfg, vi, mo, concept, nc = problem(s=2000)
