@@ -149,6 +149,8 @@ def load_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...]
     lib.snnpb_scratch_floats.restype = ctypes.c_long
     lib.snnpb_pass.restype = ctypes.c_int
     lib.snnpb_pass.argtypes = [ctypes.c_int] * 3 + [ctypes.c_void_p] * 9 + [ctypes.c_long] + [ctypes.c_void_p] * 4
+    lib.snnpb_tanh.restype = None
+    lib.snnpb_tanh.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
     return lib
 
 

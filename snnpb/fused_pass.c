@@ -68,8 +68,12 @@ INL v load(const float *p) { return *(const vu *)p; }
 INL void store(float *p, v a) { *(vu *)p = a; }
 INL v splat(float a) { return (v){} + a; }
 
-/* tanh to float precision: a rational approximation (the one the Eigen library uses), clamped
-   where tanh rounds to +-1; NaN in, NaN out (so a diverged network shows as a non-finite E) */
+/* tanh to float precision: x P(x^2) / Q(x^2), a [9/8] rational fitted to tanh on [0, 7.905] for
+   the least largest relative error (benchmarks/fit_tanh.py makes the coefficients), clamped where
+   the fit ends. Compiled here it is at most 4.8 units in the last place of float32 from tanh (0.9
+   on average), as close as the [13/6] rational of the Eigen library that it replaced, with one
+   vector operation fewer. NaN in, NaN out, so a diverged network shows as a non-finite E
+   (tests/test_fused.py checks both through snnpb_tanh) */
 INL v vtanh(v x) {
   const float clamp = 7.90531110763549805f;
 #if L == 16 && defined(__AVX512F__)  /* min/max return their second operand when one is NaN: x, so NaN stays NaN */
@@ -81,16 +85,15 @@ INL v vtanh(v x) {
   x = (v)(((vi)x & ~(hi | lo)) | ((vi)splat(clamp) & hi) | ((vi)splat(-clamp) & lo));
 #endif
   v x2 = x * x;
-  v p = x2 * -2.76076847742355e-16f + 2.00018790482477e-13f;
-  p = x2 * p + -8.60467152213735e-11f;
-  p = x2 * p + 5.12229709037114e-08f;
-  p = x2 * p + 1.48572235717979e-05f;
-  p = x2 * p + 6.37261928875436e-04f;
-  p = x2 * p + 4.89352455891786e-03f;
+  v p = x2 * 1.541760497048017e-08f + 2.2016534785507247e-05f;
+  p = x2 * p + 0.00357860722579062f;
+  p = x2 * p + 0.13450302183628082f;
+  p = x2 * p + 1.0f;
   p = x * p;
-  v q = x2 * 1.19825839466702e-06f + 1.18534705686654e-04f;
-  q = x2 * q + 2.26843463243900e-03f;
-  q = x2 * q + 4.89352518554385e-03f;
+  v q = x2 * 8.594786322646542e-07f + 0.00034230065648443997f;
+  q = x2 * q + 0.02619079314172268f;
+  q = x2 * q + 0.46783629059791565f;
+  q = x2 * q + 1.0f;
   return p / q;
 }
 
@@ -147,12 +150,16 @@ INL void transpose_rows(const float *p, int ld, int n, int rb, float *out, int l
 enum { TANH, TANH_GRAD, RESIDUAL };
 
 /* n rows x ns sample vectors of out = epi(w x), w (n, K) with row stride ldw, x (K, ns L):
-   TANH tanh(a); TANH_GRAD a (1 - y^2) with y = aux; RESIDUAL (a - aux) mask, and e += out^2 */
+   TANH tanh(a); TANH_GRAD a (1 - y^2) with y = aux; RESIDUAL (a - aux) mask, and e += out^2.
+   The TANH and RESIDUAL layers read [1; input]: their products start from the bias weights
+   (w[:, 0] * 1, exactly) instead of multiplying row 0. The padding samples of the first layer,
+   whose row 0 is 0, so get tanh(bias) instead of tanh(0); the mask zeroes all they feed. */
 INL void rows(int n, int ns, int epi, int K, const float *w, int ldw, const float *x, int ldx,
               float *out, int ldo, const float *aux, int lda, const float *mask, v *e) {
   v acc[TI][TS];
-  UNROLL for (int a = 0; a < n; a++) UNROLL for (int b = 0; b < ns; b++) acc[a][b] = (v){};
-  for (int k = 0; k < K; k++) {
+  int k0 = epi != TANH_GRAD;  /* the first row of x that is not the bias unit */
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int b = 0; b < ns; b++) acc[a][b] = k0 ? splat(w[a * ldw]) : (v){};
+  for (int k = k0; k < K; k++) {
     v xk[TS];
     UNROLL for (int b = 0; b < ns; b++) xk[b] = load(x + (long)k * ldx + b * L);
     UNROLL for (int a = 0; a < n; a++) {
@@ -388,6 +395,11 @@ static int start_workers(int wanted) {  /* workers running after trying to have 
 
 /* sizes the library was compiled for: NX, NH, NVR, NMO, L */
 void snnpb_sizes(int *out) { out[0] = NX; out[1] = NH; out[2] = NVR; out[3] = NMO; out[4] = L; }
+
+/* out[i] = the pass's tanh of in[i], i < n (n a multiple of L): for the tests */
+void snnpb_tanh(int n, const float *in, float *out) {
+  for (int i = 0; i + L <= n; i += L) store(out + i, vtanh(load(in + i)));
+}
 
 /* floats of scratch one thread of snnpb_pass needs */
 long snnpb_scratch_floats(void) { return (long)(NHB + NVRB + NMO + NVR + NH) * S + (long)S * (KV + JV) * L; }

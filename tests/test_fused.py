@@ -170,6 +170,27 @@ def test_a_non_finite_weight_gives_a_non_finite_error(target, bad):
 
 
 @needs_compiler
+@pytest.mark.parametrize("target", ["native", "avx2", "sse2"])
+def test_the_passes_tanh_is_float_accurate_and_keeps_nan(target):
+    """The kernel's own rational tanh (snnpb_tanh runs it on an array) against float64 tanh:
+    within 6 units in the last place of float32 everywhere, odd, and NaN stays NaN."""
+    if target != "native" and not X86:
+        pytest.skip("x86 instruction sets")
+    lib = fused.library_for(ModelConfig(), fused.NATIVE if target == "native" else OTHER_TARGETS[target])
+    x = np.concatenate([np.linspace(0, 12, 400_000), np.geomspace(1e-30, 1, 20_000), [np.inf]]).astype(np.float32)
+    x = np.concatenate([x, -x, np.array([np.nan, -0.0], np.float32)])
+    x = np.concatenate([x, np.zeros(-len(x) % 16, np.float32)])  # whole vectors
+    y = np.empty_like(x)
+    lib.snnpb_tanh(len(x), x.ctypes.data, y.ctypes.data)
+    exact = np.tanh(x.astype(np.float64))
+    finite = ~np.isnan(x)
+    ulps = np.abs(y[finite] - exact[finite]) / np.spacing(np.abs(exact[finite]).astype(np.float32)).astype(np.float64)
+    assert ulps.max() <= 6, f"{ulps.max():.1f} ulp at x = {x[finite][ulps.argmax()]}"
+    assert np.isnan(y[np.isnan(x)]).all()
+    np.testing.assert_array_equal(np.signbit(y[finite]), np.signbit(x[finite]))  # odd, -0 included
+
+
+@needs_compiler
 def test_what_the_fused_engine_refuses():
     cfg, vi, mo, concept, nc = problem(s=300)
     with pytest.raises(ValueError, match="multiple of 16"):
