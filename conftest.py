@@ -7,10 +7,16 @@
   repository root on PYTHONPATH lets them `import snnpb` as the tests do.
 - The sanitize file named in pytest.ini is relative to the repository root; resolve it there so
   that `pytest --nbval` also works when started from a subfolder.
+- Every test starts from the same global random state (Python's, numpy's and torch's), whatever
+  ran before it: a test that draws unseeded numbers sees the same numbers alone, in the whole
+  suite, or in any selection of it.
 """
 
 import os
+import random
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent
 
@@ -37,3 +43,15 @@ def pytest_configure(config):
     sanitize = getattr(config.option, "nbval_sanitize_with", None)
     if sanitize and not Path(sanitize).is_absolute() and not Path(sanitize).exists():
         config.option.nbval_sanitize_with = str(ROOT / sanitize)
+
+
+@pytest.fixture(autouse=True)
+def _same_random_state_for_every_test():
+    random.seed(0)
+    try:
+        import numpy as np
+        import torch
+    except ImportError:
+        return
+    np.random.seed(0)
+    torch.manual_seed(0)

@@ -205,8 +205,8 @@ class BlockedGradients(BlockLayout):
     holds the GIL for a few microseconds, so short calls queue. The matrix products alone, each
     timed by itself with numpy's BLAS or torch's, whichever is faster, take about 2x the
     roofline's time (benchmarks/profile_engine.py prints this bound): no engine made of library
-    calls comes closer. `snnpb.fused.FusedGradients` does (one compiled loop, 1.75x the roofline
-    on one thread), with another summation order, that is, other bits than the shipped networks have.
+    calls comes closer. `snnpb.fused.FusedGradients` does (one compiled loop, 1.5-1.9x the
+    roofline), with another summation order and tanh, that is, other bits than the shipped networks have.
     """
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,

@@ -6,11 +6,12 @@ stays "blocked", the engine every shipped network was trained with. Why it exist
 layers (27 -> 20 -> 12 -> 2) the library calls of the blocked engine spend about twice the time
 of a large SGEMM of the same FLOPs in their matrix products alone (benchmarks/profile_engine.py);
 the fused loop keeps each chunk of 64 samples in the first-level cache and applies tanh, tanh'
-and the mask while the products are in registers. On a 2-core AVX-512 Xeon one Block 4 iteration
-takes 1.75x that SGEMM's time on one thread and 1.8-2.3x on two (the blocked engine: 3.1x and
-3.8-5.1x; benchmarks/bench_train.py prints both). What is left: tanh (14 vector operations each),
-the in-register transposes and unused vector lanes add about 45% to the products' own
-operations, and two threads slow each other by 15-30% on that machine.
+and the mask while the products are in registers. On the 2-core AVX-512 Xeon it was written on,
+one Block 4 iteration takes 1.5-1.9x that SGEMM's time, on one thread as on two, where the
+blocked engine takes 3-5x (benchmarks/bench_train.py prints both; that machine's timings scatter
+by 10-30% from one minute to the next). What is left: tanh (13 vector operations each), the
+in-register transposes and unused vector lanes add about 40% to the products' own operations,
+and the data of 100,000 samples (13 MB a pass) do not stay in the cache (5-10% here).
 
 Threads: the calling thread and workers that the library starts itself (POSIX threads, alive as
 long as the process, asleep between passes and started afresh in a forked child). Python's

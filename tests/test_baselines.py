@@ -203,7 +203,7 @@ def _teacher(vi, c):
 @pytest.mark.parametrize("model", ["nnpb", "rnnpb"])
 def test_recognition_recovers_a_trained_concept(model):
     """Train a tiny net on three concepts; recognition from fresh examples finds, for each concept,
-    a vector that explains them as well as the trained u does and far better than a random vector
+    a vector that explains them as well as the trained u does and far better than random vectors
     (PB vectors are not unique: different u can give the same behaviour, so the test compares
     errors, not coordinates)."""
     rng = np.random.default_rng(5)
@@ -218,7 +218,8 @@ def test_recognition_recovers_a_trained_concept(model):
     fake = _FakeDataset(vi_new, _teacher(vi_new, c_new), c_new, np.full(12, 8))
     rec = bl.recognise_baseline(net, fake, RecognitionConfig(iterations=1000, alpha=0.5))
     assert [i.index for i in rec.interactions] == [0, 1, 2]
-    random_u = torch.randn(3, 6, dtype=torch.float64) * trained_u.std()
+    # 32 random vectors of the trained ones' spread (seeded: one of them alone may fit a concept by luck)
+    random_u = torch.randn(32, 3, 6, dtype=torch.float64, generator=torch.Generator().manual_seed(0)) * trained_u.std()
     data = bl.Prepared.build(vi_new, fake.speeds, c_new, fake.sequence_length, torch.float64)
 
     def per_concept_error(u):
@@ -227,7 +228,8 @@ def test_recognition_recovers_a_trained_concept(model):
         return torch.zeros(3, dtype=torch.float64).index_add(0, data.row_concept, r) / 32
 
     assert torch.allclose(per_concept_error(rec.concept_vectors), rec.error, atol=1e-10)
-    assert (rec.error < 0.5 * per_concept_error(random_u)).all()
+    typical_random = torch.stack([per_concept_error(u) for u in random_u]).median(0).values  # (3,)
+    assert (rec.error < 0.5 * typical_random).all()
     assert (rec.error < 1.5 * per_concept_error(trained_u) + 2e-3).all()
     assert rec.curve[-1] < 0.2 * rec.curve[0]
     assert rec.exact_optimum is None and rec.exact_optimum_error is None  # not quadratic in u: no exact optimum
