@@ -9,7 +9,10 @@ Measures, in the same run and interleaved (so a busy machine hurts all alike):
             between the rounds: on the engine's threads (wall clock) and on one thread (CPU time)
   baseline  plain vectorised PyTorch autograd: forward with sC gathered per sample,
             loss.backward(), the same momentum update by hand
-and prints milliseconds per iteration (median over many single iterations) and the ratios.
+and prints milliseconds per iteration (median over many single iterations) and the ratios: to
+the roofline at the fastest SGEMM of the whole run (a limit; a slow minute on a shared machine
+makes the ratio worse), and, paired, each round's median over the roofline timed right after it
+(the median of those ratios: a slow minute slows both sides of a pair).
 Two clocks: wall time, and CPU time (all threads of this process); on a machine shared with
 other work the CPU-time ratio (engine CPU time / one-thread SGEMM CPU time of the same FLOPs) is
 the steadier figure, since time the scheduler gives to other processes counts in neither.
@@ -200,12 +203,21 @@ def main(argv=None):
         for fast in engines.values():
             time_steps(fast, 20)  # warm-up
     time_steps(base, 3)
+    flops = next(iter(engines.values())).engine.flops_per_iteration
+    paired = {k: [] for k in engines}  # per round: (wall, CPU) ratios to the roofline timed right after
     for _ in range(args.rounds):
         for name, fast in engines.items():
             with single_threaded_libraries():
-                wall_ms[name] += time_steps(fast, args.fast_steps, cpu_ms[name])
+                cpu_round = []
+                wall_round = time_steps(fast, args.fast_steps, cpu_round)
+            wall_ms[name] += wall_round
+            cpu_ms[name] += cpu_round
+            paired[name].append((statistics.median(wall_round), statistics.median(cpu_round)))
         w, c = sgemm.rates(threads)
         rate_wall, rate_cpu = rate_wall + w, rate_cpu + c
+        for name in engines:  # this round's medians over this round's roofline
+            f, fc = paired[name][-1]
+            paired[name][-1] = (f / (flops / max(w) * 1e3), fc / (flops / max(c) * 1e3))
         base_ms += time_steps(base, args.baseline_steps, base_cpu)
     for fast in engines.values():
         fast.engine.close()
@@ -218,7 +230,6 @@ def main(argv=None):
                   "the numbers are pessimistic")
     med = statistics.median
     first = next(iter(engines.values())).engine
-    flops = first.flops_per_iteration
     roof, roof_cpu = flops / max(rate_wall) * 1e3, flops / max(rate_cpu) * 1e3  # ms, at the fastest SGEMM: a limit
     b, bc = med(base_ms), med(base_cpu)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
@@ -237,9 +248,11 @@ def main(argv=None):
               f"-> 30,000 iterations in {f * 30:.0f} s")
         print(f"  / roofline: {f / roof:5.2f} x wall, {fc / roof_cpu:5.2f} x CPU time;  speed-up over autograd: "
               f"{b / f:5.2f} x wall, {bc / fc:5.2f} x CPU time")
+        pw, pc = med([r[0] for r in paired[name]]), med([r[1] for r in paired[name]])
+        print(f"  / the roofline of the same round (median of {len(paired[name])} rounds): {pw:5.2f} x wall, {pc:5.2f} x CPU time")
         results[name] = {"ms_per_iteration": f, "cpu_ms_per_iteration": fc, "roofline_ratio": f / roof,
-                         "roofline_ratio_cpu": fc / roof_cpu, "speedup": b / f, "speedup_cpu": bc / fc,
-                         "threads": fast.engine.threads}
+                         "roofline_ratio_cpu": fc / roof_cpu, "roofline_ratio_paired": pw, "roofline_ratio_cpu_paired": pc,
+                         "speedup": b / f, "speedup_cpu": bc / fc, "threads": fast.engine.threads}
         if name == "blocked":
             results[name]["blocks_per_pass"] = fast.engine.blocks_per_pass
     if args.json:
