@@ -71,9 +71,9 @@ INL v splat(float a) { return (v){} + a; }
 
 /* tanh to float precision: x P(x^2) / Q(x^2), a [9/8] rational fitted to tanh on [0, 7.905] for
    the least largest relative error (benchmarks/fit_tanh.py makes the coefficients), clamped where
-   the fit ends. Compiled here it is at most 4.8 units in the last place of float32 from tanh (0.9
-   on average), as close as the [13/6] rational of the Eigen library that it replaced, with one
-   vector operation fewer. NaN in, NaN out, so a diverged network shows as a non-finite E
+   the fit ends. Compiled here it is at most 4.8 units in the last place of float32 from tanh (5.3
+   without fused multiply-adds), as close as the [13/6] rational of the Eigen library that it
+   replaced, with one vector operation fewer. NaN in, NaN out, so a diverged network shows as a non-finite E
    (tests/test_fused.py checks both through snnpb_tanh) */
 INL v vtanh(v x) {
   const float clamp = 7.90531110763549805f;
