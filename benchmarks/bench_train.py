@@ -206,18 +206,15 @@ def main(argv=None):
     flops = next(iter(engines.values())).engine.flops_per_iteration
     paired = {k: [] for k in engines}  # per round: (wall, CPU) ratios to the roofline timed right after
     for _ in range(args.rounds):
+        start = {name: len(wall_ms[name]) for name in engines}
         for name, fast in engines.items():
             with single_threaded_libraries():
-                cpu_round = []
-                wall_round = time_steps(fast, args.fast_steps, cpu_round)
-            wall_ms[name] += wall_round
-            cpu_ms[name] += cpu_round
-            paired[name].append((statistics.median(wall_round), statistics.median(cpu_round)))
+                wall_ms[name] += time_steps(fast, args.fast_steps, cpu_ms[name])
         w, c = sgemm.rates(threads)
         rate_wall, rate_cpu = rate_wall + w, rate_cpu + c
-        for name in engines:  # this round's medians over this round's roofline
-            f, fc = paired[name][-1]
-            paired[name][-1] = (f / (flops / max(w) * 1e3), fc / (flops / max(c) * 1e3))
+        for name, k in start.items():  # this round's medians over this round's roofline
+            paired[name].append((statistics.median(wall_ms[name][k:]) / (flops / max(w) * 1e3),
+                                 statistics.median(cpu_ms[name][k:]) / (flops / max(c) * 1e3)))
         base_ms += time_steps(base, args.baseline_steps, base_cpu)
     for fast in engines.values():
         fast.engine.close()

@@ -179,7 +179,7 @@ def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2)
             if not ckpt.exists() or finished(path, settings, _check_arithmetic, checkpoint=ckpt, again="testing again"):
                 continue
             t0 = time.perf_counter()
-            payload = arithmetic_test(folder / f"{name}.pt", scenes=scenes, carriers=carriers, jobs=jobs, step_scale=step_scale)
+            payload = arithmetic_test(ckpt, scenes=scenes, carriers=carriers, jobs=jobs, step_scale=step_scale)
             payload["network"] = name
             payload["command"] = f"snnpb.arithmetic.run_arithmetic(blocks=({b!r},), seeds=({k},), carriers={carriers!r}, step_scale={step_scale!r})"
             write_json(path, payload)

@@ -80,12 +80,10 @@ class BlockLayout:
         concept (P,)          concept index of each block
 
     so the second-order layer (Eq. 8) of a block is one small product sC_i @ [1; VR] and
-    dE/dsC_i is a sum over blocks. The blocks are shared out among `threads` workers in
-    contiguous runs; every block writes its own partial gradient and squared-residual sum, and
-    these are added in block order, so the threads change no bit of the results.
+    dE/dsC_i is a sum over blocks. Every block writes its own partial gradient and
+    squared-residual sum, and these are added in block order, so however an engine shares the
+    blocks out among its `threads`, no bit of the results changes.
     """
-
-    python_threads = True  # `_run_workers` runs on a pool of Python threads (started in __init__)
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
                  dtype=np.float32, threads: int = 0, block_size: int = 0):
@@ -130,8 +128,6 @@ class BlockLayout:
         self.sc_t_blocks = np.zeros((p, config.n_vr, config.n_mo), dtype)  # its VR part, transposed
         n_threads = int(threads) or min(2, os.cpu_count() or 1)
         self.threads = max(1, min(n_threads, p))
-        self._cuts = np.linspace(0, p, self.threads + 1).round().astype(int)  # blocks of each thread
-        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 and self.python_threads else None
 
     @property
     def flops_per_iteration(self) -> int:
@@ -143,9 +139,7 @@ class BlockLayout:
         return 2 * self.padded_samples * (forward + backward)
 
     def close(self):
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        """Let go of what the engine holds besides its arrays (the blocked engine's thread pool)."""
 
     def __enter__(self):
         return self
@@ -212,6 +206,9 @@ class BlockedGradients(BlockLayout):
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
                  dtype=np.float32, threads: int = 0, block_size: int = 0, blocks_per_pass: int = 0):
         super().__init__(vi, mo_target, concept_index, n_concepts, config, dtype, threads, block_size)
+        p = self.n_blocks
+        self._cuts = np.linspace(0, p, self.threads + 1).round().astype(int)  # each thread's contiguous run of blocks
+        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         self._workers = []
         if int(blocks_per_pass) < 0:
             raise ValueError(f"blocks_per_pass must be >= 0 (0: calibrated), got {blocks_per_pass}")
@@ -228,6 +225,11 @@ class BlockedGradients(BlockLayout):
     @property
     def blocks_per_thread(self) -> int:
         return int(max(np.diff(self._cuts)))
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
     # -- one iteration ----------------------------------------------------------------------------
 

@@ -184,8 +184,6 @@ class FusedGradients(BlockLayout):
     block size must be a multiple of 16 (the kit's choice, `engine.choose_block_size`, always
     is). target_flags: see `build_library`."""
 
-    python_threads = False  # the library runs its own threads (BlockLayout starts no pool)
-
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
                  dtype=np.float32, threads: int = 0, block_size: int = 0, target_flags: tuple[str, ...] = NATIVE):
         if np.dtype(dtype) != np.float32:
