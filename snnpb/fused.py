@@ -30,10 +30,12 @@ What the results depend on:
 Building: the first use on a machine compiles `fused_pass.c` for the network's layer sizes with
 the system C compiler ($CC, else cc, gcc or clang) and `-O3 -march=native`,
 and caches the library in `engine.cache_folder()`/fused, keyed by the source, the sizes, the
-compiler and the CPU. Without a compiler the engine raises `FusedUnavailable` saying so; it never
-falls back silently to another engine, since that would change the results. Tested with GCC 12 and
-Clang 22 on x86-64 (AVX-512, AVX2 and SSE2 builds); Clang also compiles it without a warning for
-64-bit ARM (Linux and macOS) and x86-64 macOS, which were not run.
+compiler and the CPU; libraries built more than KEEP_DAYS (90) days ago are deleted when another is
+compiled. Without a compiler the engine raises `FusedUnavailable` saying so; it never
+falls back silently to another engine, since that would change the results. Tested with GCC 11
+(Colab's), GCC 12 and Clang 22 on x86-64 (AVX-512, AVX2 and SSE2 builds; GCC 11 and 12 gave the
+same bits); Clang also compiles it without a warning for 64-bit ARM (Linux and macOS) and x86-64
+macOS, which were not run.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ import shlex
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +61,7 @@ BLOCK_MULTIPLE = 16  # the block size must be a multiple of the vector width L o
 FLAGS = ("-O3", "-ffp-contract=fast", "-shared", "-fPIC", "-pthread")  # always
 NATIVE = ("-march=native",)  # the machine's vector instructions; dropped if the compiler refuses it
 COMPILERS = ("cc", "gcc", "clang")  # tried in this order when $CC is not set
+KEEP_DAYS = 90  # compiled libraries older than this are deleted when another is compiled (one still in use is compiled again: seconds)
 
 
 class FusedUnavailable(OSError):
@@ -113,6 +117,22 @@ def _compile(cc: list[str], flags: tuple[str, ...], defines: list[str], target: 
         raise FusedUnavailable(f"the C compiler {shlex.join(cc)!r} does not run: {e}") from None
 
 
+def prune_libraries(folder: Path, keep_days: float = KEEP_DAYS) -> list[Path]:
+    """Delete the compiled libraries in `folder` built more than keep_days ago (each change of
+    the source, the compiler or the CPU adds one, of some 30 KB), and the leftovers of compilations
+    that were stopped, more than a day old. Returns what was deleted. A library that a running
+    process has loaded stays usable there (it is mapped); the next process compiles it again."""
+    now, gone = time.time(), []
+    for path, days in [(p, keep_days) for p in folder.glob("snnpb-fused-*.so")] + [(p, 1) for p in folder.glob(".snnpb-fused-*.tmp")]:
+        try:
+            if now - path.stat().st_mtime > days * 86400:
+                path.unlink()
+                gone.append(path)
+        except OSError:  # taken by another process meanwhile, or not ours to delete
+            pass
+    return gone
+
+
 def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...] = NATIVE) -> Path:
     """The compiled fused pass for these sizes: from the cache, else compiled now (written
     atomically, so two processes building at once both end with a whole library).
@@ -126,6 +146,7 @@ def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...
     target = folder / f"snnpb-fused-{'-'.join(map(str, sizes))}-{key}.so"
     if target.exists():
         return target
+    prune_libraries(folder)
     defines = [f"-D{name}={value}" for name, value in zip(("NX", "NH", "NVR", "NMO"), sizes)]
     tmp = folder / f".{target.name}.{os.getpid()}.tmp"
     out = _compile(cc, FLAGS + tuple(target_flags), defines, tmp)

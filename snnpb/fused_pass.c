@@ -24,7 +24,7 @@
    thread slowed by other work takes fewer) changes no bit. The threads are the library's own
    (POSIX threads, at the end of this file).
 
-   Portable C with the vector extensions of GCC and Clang (tested with GCC 12 and Clang 22).
+   Portable C with the vector extensions of GCC and Clang (tested with GCC 11 and 12 and Clang 22).
    The vector width L and the register tiles follow the machine it is compiled for (-march=native):
    16 floats and 32 registers with AVX-512, 8 and 16 with AVX/AVX2, 4 and 32 on 64-bit ARM (NEON),
    4 and 16 otherwise (SSE2); L changes the order of the lane sums, as any other CPU does. */

@@ -182,7 +182,7 @@ def _take_budget(folder: Path, spec: dict, files: dict, written: list) -> str:
 def load_budget_tables(folder=None, setups=("hue-linear", "rgb-linear", "hue-gaussian"), blocks=("1", "2", "3", "4"),
                        seeds=(0, 1, 2), budgets=BUDGETS) -> dict:
     """{(block, setup, N): {seed: (6, 6) success}} of every finished result."""
-    from .reproduction import PRETRAINED, _cells_to_table, network_name
+    from .reproduction import PRETRAINED, cells_to_table, network_name
     from .validate import check_cells, read_json
 
     folder = Path(folder) if folder is not None else PRETRAINED / "recognition-budget"
@@ -196,7 +196,7 @@ def load_budget_tables(folder=None, setups=("hue-linear", "rgb-linear", "hue-gau
                     if path.exists():
                         payload = read_json(path)
                         check_cells(payload, path)
-                        tables[seed] = _cells_to_table(payload)
+                        tables[seed] = cells_to_table(payload)
                 if tables:
                     out[(b, setup, n)] = tables
     return out

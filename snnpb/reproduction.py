@@ -138,7 +138,10 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
     return "evaluate", notes, stale
 
 
-def _refuse_stale(stale: list[str], folder) -> None:
+def refuse_stale(stale: list[str], folder) -> None:
+    """Raise StaleResults naming (up to three of) `stale`, the finished files in `folder` whose
+    settings differ from those asked for now; nothing when the list is empty. The runners of
+    `reproduce` and of the sensitivity sweeps (`what-it-takes`) call it before they add to a folder."""
     if stale:
         more = f"; and {len(stale) - 3} more" if len(stale) > 3 else ""
         raise StaleResults(f"{len(stale)} finished file(s) in {folder} were made with other settings than asked for now "
@@ -259,7 +262,7 @@ def _take_result(folder, spec: dict, files: dict) -> str:
     if bad:
         raise ValueError(f"the result made for {name} does not hold what was asked: {', '.join(bad)}")
     write_bytes(path, data)
-    return f"{name}: mean success {100 * np.nanmean(_cells_to_table(payload)):.0f}%"
+    return f"{name}: mean success {100 * np.nanmean(cells_to_table(payload)):.0f}%"
 
 
 def _evaluation(folder, spec: dict, eval_jobs: int):
@@ -312,7 +315,7 @@ def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, mo
                             bad = mismatches(payload, {"block": str(b), "setup": setup, "model": m, "train_seed": k, "scenes": scenes,
                                                        "result_format": RESULT_FORMAT}, RESULT_DEFAULTS)
                             bad += made_from_another_checkpoint(payload, ckpt)
-                            _refuse_stale([f"{result}: {', '.join(bad)}"] if bad else [], out)
+                            refuse_stale([f"{result}: {', '.join(bad)}"] if bad else [], out)
                             continue
                     t0 = time.perf_counter()
                     net, u, meta, _ = load_checkpoint(ckpt, setup=setup, model=m)
@@ -378,7 +381,7 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
                         todo.append((spec, action))
     for seed in seeds:
         stale += _chance_status(folder, seed, scenes)[1]
-    _refuse_stale(stale, folder)
+    refuse_stale(stale, folder)
     todo.sort(key=lambda item: -expected_work(item[0], item[1]))  # longest first: the last networks end together
     total = len(blocks) * len(setups) * len(seeds) * len(models)
     here = executor == "local" and jobs == 1
@@ -425,7 +428,7 @@ def write_chance(folder, seed: int, scenes: int = 280, report: bool = True) -> P
 
     path = Path(folder) / f"chance-seed{seed}.json"
     done, stale = _chance_status(folder, seed, scenes, report)
-    _refuse_stale(stale, folder)
+    refuse_stale(stale, folder)
     if not done:
         payload = chance_table(scenes=scenes, seed=seed, jobs=2).to_json_dict()
         payload.update({"policy": "never moves", "seed": seed, "scenes": scenes,
@@ -440,11 +443,11 @@ def load_chance(folder=PRETRAINED, seeds=SEEDS) -> dict:
     for path in sorted(Path(folder).glob("chance-seed*.json")):
         payload = read_result(path, {"seed": int})
         if seeds is None or payload["seed"] in seeds:
-            out[payload["seed"]] = _cells_to_table(payload)
+            out[payload["seed"]] = cells_to_table(payload)
     return out
 
 
-def _cells_to_table(payload: dict, key: str = "success") -> np.ndarray:
+def cells_to_table(payload: dict, key: str = "success") -> np.ndarray:
     """(6, 6) of one per-cell number of a result file; NaN where a cell does not report it."""
     table = np.full((6, 6), np.nan)
     for it in ALL_INTERACTIONS:
@@ -463,7 +466,7 @@ def load_cell_metric(key: str, block, setup: str, folder=None, seeds=SEEDS, mode
     for path in sorted(Path(folder or PRETRAINED).glob(f"{network_name(block, setup, '*', model)}.json")):
         payload = read_result(path)
         if seeds is None or payload["train_seed"] in seeds:
-            table = _cells_to_table(payload, key)
+            table = cells_to_table(payload, key)
             if not np.all(np.isnan(table) | np.isfinite(table)):
                 raise ValueError(f"{path}: {key} holds a non-finite value")
             out[payload["train_seed"]] = table
@@ -502,7 +505,7 @@ def load_results(folder=PRETRAINED, seeds=SEEDS, model: str = "snnpb") -> dict:
         payload = read_result(path)
         if payload.get("model", "snnpb") != model or (seeds is not None and payload["train_seed"] not in seeds):
             continue
-        out.setdefault((payload["block"], payload["setup"]), {})[payload["train_seed"]] = _cells_to_table(payload)
+        out.setdefault((payload["block"], payload["setup"]), {})[payload["train_seed"]] = cells_to_table(payload)
     return out
 
 

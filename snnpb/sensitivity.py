@@ -50,7 +50,7 @@ from .calibration import DEFAULT_CALIBRATION
 from .episodes import EpisodeSettings
 from .interactions import COLOURS, ROW_NAMES, block
 from .checkpoint import made_from_another_checkpoint
-from .reproduction import PRETRAINED, _cells_to_table, _refuse_stale, network_name
+from .reproduction import PRETRAINED, cells_to_table, refuse_stale, network_name
 from .validate import RESULT_FORMAT, check_cells, check_fields, check_output_folder, mismatches, read_json
 from .vision import RetinaConfig
 
@@ -315,7 +315,7 @@ def _take_result(folder, spec: dict, files: dict) -> str:
     label = f"{v.name} block {spec['block']} seed {spec['seed']}"
     if diverged:
         return f"{label}: training diverged ({payload['diverged']})"
-    return f"{label}: mean success {100 * np.nanmean(_cells_to_table(payload)):.0f}%"
+    return f"{label}: mean success {100 * np.nanmean(cells_to_table(payload)):.0f}%"
 
 
 def _take_training(folder, spec: dict, eval_jobs: int, files: dict):
@@ -369,7 +369,7 @@ def run_network(v: Variant, block_name, seed: int, scenes: int = GRID_SCENES, fo
     from .executors import Task
 
     action, _, stale = plan(v, block_name, seed, scenes, folder, recognition_iterations)
-    _refuse_stale(stale, folder)
+    refuse_stale(stale, folder)
     task = network_task(folder, grid_spec(v, block_name, seed, scenes, folder, recognition_iterations), "evaluate" if action == "done" else action,
                         eval_jobs=jobs, progress=progress)
     while isinstance(task, Task):
@@ -393,7 +393,7 @@ def _todo(items, scenes: int, folder, recognition_iterations: int | None = None)
         stale += bad
         if action != "done":
             todo.append((v, b, k, action))
-    _refuse_stale(stale, folder)
+    refuse_stale(stale, folder)
     return todo
 
 
@@ -454,7 +454,7 @@ def load_variant(variant_name: str, block_name, folder=RESULTS) -> dict:
     out = {}
     for path in paths:
         payload = read_variant_result(path) if variant_name != "shipped" else _read_shipped(path)
-        out[int(payload["train_seed"])] = None if "diverged" in payload else _cells_to_table(payload)
+        out[int(payload["train_seed"])] = None if "diverged" in payload else cells_to_table(payload)
     return out
 
 

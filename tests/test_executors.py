@@ -81,7 +81,7 @@ def assert_same_network(a, b) -> None:
 def test_dask_makes_the_tables_of_the_local_executor(scheduler, local, tmp_path, capsys):
     folder = tmp_path / "dask"
     lines = reproduce(folder=folder, executor="dask", scheduler=scheduler, **TINY)
-    assert sorted(lines) == sorted(f"{name}: mean success {100 * np.nanmean(R._cells_to_table(r)):.0f}%" for name, r in results(folder).items())
+    assert sorted(lines) == sorted(f"{name}: mean success {100 * np.nanmean(R.cells_to_table(r)):.0f}%" for name, r in results(folder).items())
     mine, theirs = results(folder), results(local)
     for name in NAMES:
         assert mine[name]["cells"] == theirs[name]["cells"], name

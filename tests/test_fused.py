@@ -1,6 +1,9 @@
 """The fused engine (snnpb/fused.py, fused_pass.c): the exact gradients of Eq. (7)-(12) to float32
 rounding, results that no thread count changes, and clear errors where it cannot be used."""
 
+import os
+import time
+
 import numpy as np
 import pytest
 import torch
@@ -233,6 +236,25 @@ def test_the_library_is_built_once_and_checked(tmp_path, monkeypatch):
     mtime = path.stat().st_mtime_ns
     assert fused.build_library((28, 20, 12, 2)) == path and path.stat().st_mtime_ns == mtime  # from the cache
     assert not list((tmp_path / "fused").glob("*.tmp"))
+
+
+@needs_compiler
+def test_old_libraries_are_pruned_when_another_is_compiled(tmp_path, monkeypatch):
+    monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
+    folder = tmp_path / "fused"
+    folder.mkdir()
+    day = 86400
+    ages = {"snnpb-fused-28-20-12-2-old.so": 91 * day, "snnpb-fused-28-20-12-2-recent.so": 89 * day,
+            ".snnpb-fused-28-20-12-2-x.so.1.tmp": 2 * day, ".snnpb-fused-28-20-12-2-y.so.2.tmp": 3600,
+            "someone-elses.so": 400 * day}
+    for name, age in ages.items():
+        (folder / name).write_bytes(b"")
+        os.utime(folder / name, (time.time() - age,) * 2)
+    path = fused.build_library((28, 20, 12, 2))
+    left = sorted(p.name for p in folder.iterdir())
+    assert left == sorted([path.name, "snnpb-fused-28-20-12-2-recent.so", ".snnpb-fused-28-20-12-2-y.so.2.tmp", "someone-elses.so"])
+    os.utime(path, (time.time() - 100 * day,) * 2)
+    assert fused.build_library((28, 20, 12, 2)) == path and path.exists()  # found in the cache: nothing is compiled, nothing pruned
 
 
 def test_the_command_line_says_at_once_that_it_cannot_build(tmp_path, monkeypatch, capsys):
