@@ -19,6 +19,11 @@ the steadier figure, since time the scheduler gives to other processes counts in
 
     python benchmarks/bench_train.py [--samples 100000] [--engines blocked fused] [--json out.json]
 
+An AVX2-only machine (most AMD EPYCs before Zen 4, older Intel) can be stood in for on an AVX-512
+one: `OPENBLAS_CORETYPE=Haswell python benchmarks/bench_train.py --engines fused --fused-target avx2`
+times the fused engine built for AVX2 against numpy's SGEMM restricted to its AVX2 kernels (the
+variable must be set before numpy starts; the roofline line names the core it was set to).
+
 The data are synthetic but shaped like the real thing: VI as the 27-value hue retina (9 sectors x
 (fraction covered, cos H, sin H), empty sectors all zero, one or two objects in view), targets in
 [-1, 1], 21 concepts (Block 4) of ~4,760 samples each, stored sorted by concept as a dataset is.
@@ -82,9 +87,16 @@ def make_data(samples: int, seed: int = 0, setup: str = "hue-linear"):
 class Fast:
     """What snnpb.learning.train does per iteration (engine 'blocked' or 'fused', paper optimiser)."""
 
-    def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig, engine: str = "blocked"):
+    def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig, engine: str = "blocked",
+                 fused_flags: tuple[str, ...] | None = None):
         tc = dataclasses.replace(tc, engine=engine)
-        self.engine = gradient_engine(vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32, tc)
+        data = (vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32)
+        if engine == "fused" and fused_flags is not None:  # built for another instruction set than this machine's
+            from snnpb.fused import FusedGradients
+
+            self.engine = FusedGradients(*data, tc.threads, tc.block_size, target_flags=fused_flags)
+        else:
+            self.engine = gradient_engine(*data, tc)
         w = init_weights(cfg, 0)
         self.params = [w[k].numpy().copy() for k in WEIGHT_NAMES] + [np.zeros((n_concepts, cfg.n_pb), np.float32)]
         self.opt = PaperMomentum(self.params, [tc.alpha_w] * 3 + [tc.alpha_u], [tc.eta_w] * 3 + [tc.eta_u])
@@ -165,6 +177,9 @@ class Sgemm:
         return wall, cpu
 
 
+FUSED_TARGETS = {"native": None, "avx2": ("-march=haswell",), "sse2": ("-march=x86-64",)}  # compiler flags of --fused-target
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--samples", type=int, default=100_000)
@@ -176,6 +191,8 @@ def main(argv=None):
     ap.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
     ap.add_argument("--engines", nargs="+", default=["blocked", "fused"], choices=("blocked", "fused"),
                     help="training engines to time (fused: skipped where it cannot be built)")
+    ap.add_argument("--fused-target", choices=sorted(FUSED_TARGETS), default="native",
+                    help="instruction set the fused engine is compiled for (native: this machine's)")
     ap.add_argument("--json", type=Path, help="write the numbers to this file")
     args = ap.parse_args(argv)
 
@@ -192,7 +209,7 @@ def main(argv=None):
             if why:
                 print(f"fused engine skipped: {why}")
                 continue
-        engines[name] = Fast(vi, target, concept, n_concepts, cfg, tc, name)
+        engines[name] = Fast(vi, target, concept, n_concepts, cfg, tc, name, FUSED_TARGETS[args.fused_target])
     base = Baseline(vi, target, concept, n_concepts, cfg, tc)
     sgemm = Sgemm()
     wall_ms, cpu_ms = {k: [] for k in engines}, {k: [] for k in engines}
@@ -232,14 +249,17 @@ def main(argv=None):
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"samples {args.samples} ({first.padded_samples} padded, blocks of {first.block_size}, {threads} thread(s)), "
           f"{n_concepts} concepts, {args.setup}; {flops / 1e6:.0f} MFLOP per iteration; load average {load:.1f} on {os.cpu_count()} CPUs")
+    core = f"; OpenBLAS core {os.environ['OPENBLAS_CORETYPE']} (OPENBLAS_CORETYPE)" if os.environ.get("OPENBLAS_CORETYPE") else ""
     print(f"SGEMM roofline, same FLOPs:    {roof:7.2f} ms wall ({threads} thread(s), {max(rate_wall) / 1e9:.0f} GFLOP/s), "
-          f"{roof_cpu:6.2f} ms CPU (1 thread, {max(rate_cpu) / 1e9:.0f} GFLOP/s)")
+          f"{roof_cpu:6.2f} ms CPU (1 thread, {max(rate_cpu) / 1e9:.0f} GFLOP/s){core}")
     print(f"baseline (plain autograd):     {b:7.2f} ms/iteration wall, {bc:6.2f} ms CPU  (median of {len(base_ms)}; "
           f"min {min(base_ms):.2f})")
     results = {}
     for name, fast in engines.items():
         f, fc = med(wall_ms[name]), med(cpu_ms[name])
         extra = f", {fast.engine.blocks_per_pass} blocks per call" if name == "blocked" else ""
+        if name == "fused" and args.fused_target != "native":
+            extra = f", built for {args.fused_target} ({' '.join(FUSED_TARGETS[args.fused_target])})"
         print(f"{name} engine (Algorithm 1){extra}:")
         print(f"  {f:7.2f} ms/iteration wall, {fc:6.2f} ms CPU  (median of {len(wall_ms[name])}; min {min(wall_ms[name]):.2f}) "
               f"-> 30,000 iterations in {f * 30:.0f} s")
@@ -256,7 +276,8 @@ def main(argv=None):
         args.json.write_text(json.dumps({
             "engines": results, "baseline_ms_per_iteration": b, "baseline_cpu_ms_per_iteration": bc,
             "roofline_ms": roof, "roofline_cpu_ms": roof_cpu, "flops_per_iteration": flops, "block_size": first.block_size,
-            "samples": args.samples, "setup": args.setup, "load_average": load}, indent=2) + "\n")
+            "samples": args.samples, "setup": args.setup, "load_average": load, "fused_target": args.fused_target,
+            "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE")}, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -45,7 +45,7 @@
 #endif
 #define S 64                                   /* samples per chunk */
 #define TS (NREG == 32 ? 4 : 2)                /* sample vectors of a layer's register tile */
-#define TI 4                                   /* rows of a layer's register tile */
+#define TI (NREG == 32 ? 4 : 6)                /* rows of a layer's register tile (with 16 registers 6: 3% faster than 4 with AVX2) */
 #define NHB (NH + 1)                           /* [1; H] */
 #define NVRB (NVR + 1)                         /* [1; VR] */
 #define KV ((NX + L - 1) / L)                  /* vectors of a transposed [1; VI] sample */
