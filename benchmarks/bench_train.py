@@ -90,13 +90,7 @@ class Fast:
     def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig, engine: str = "blocked",
                  fused_flags: tuple[str, ...] | None = None):
         tc = dataclasses.replace(tc, engine=engine)
-        data = (vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32)
-        if engine == "fused" and fused_flags is not None:  # built for another instruction set than this machine's
-            from snnpb.fused import FusedGradients
-
-            self.engine = FusedGradients(*data, tc.threads, tc.block_size, target_flags=fused_flags)
-        else:
-            self.engine = gradient_engine(*data, tc)
+        self.engine = gradient_engine(vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32, tc, fused_flags)
         w = init_weights(cfg, 0)
         self.params = [w[k].numpy().copy() for k in WEIGHT_NAMES] + [np.zeros((n_concepts, cfg.n_pb), np.float32)]
         self.opt = PaperMomentum(self.params, [tc.alpha_w] * 3 + [tc.alpha_u], [tc.eta_w] * 3 + [tc.eta_u])

@@ -123,13 +123,14 @@ def prune_libraries(folder: Path, keep_days: float = KEEP_DAYS) -> list[Path]:
     that were stopped, more than a day old. Returns what was deleted. A library that a running
     process has loaded stays usable there (it is mapped); the next process compiles it again."""
     now, gone = time.time(), []
-    for path, days in [(p, keep_days) for p in folder.glob("snnpb-fused-*.so")] + [(p, 1) for p in folder.glob(".snnpb-fused-*.tmp")]:
-        try:
-            if now - path.stat().st_mtime > days * 86400:
-                path.unlink()
-                gone.append(path)
-        except OSError:  # taken by another process meanwhile, or not ours to delete
-            pass
+    for pattern, days in (("snnpb-fused-*.so", keep_days), (".snnpb-fused-*.tmp", 1)):
+        for path in folder.glob(pattern):
+            try:
+                if now - path.stat().st_mtime > days * 86400:
+                    path.unlink()
+                    gone.append(path)
+            except OSError:  # taken by another process meanwhile, or not ours to delete
+                pass
     return gone
 
 
@@ -216,6 +217,7 @@ class FusedGradients(BlockLayout):
         self._n_scratch = int(self._lib.snnpb_scratch_floats())
         self._scratch = np.zeros((self.threads, self._n_scratch), np.float32)  # (threads, n_scratch) one row per thread
         self._arrays = [_pointer(a) for a in (self.x, self.t, self.mask, self.sc_blocks, self.sc_t_blocks)]
+        self._scratch_pointer = _pointer(self._scratch)
         self._partials = [_pointer(a) for a in (self.g_h_vi, self.g_vr_h, self.g_sc, self.e_blocks)]
         self.threads_used = 0  # threads the last pass ran on (fewer than `threads` only if the system would not start more)
 
@@ -223,5 +225,5 @@ class FusedGradients(BlockLayout):
         """The fused pass over every block, on `threads` threads."""
         keep = [np.ascontiguousarray(w, dtype=np.float32) for w in args]  # w_h_vi, w_vr_h, w_vr_h_t
         self.threads_used = self._lib.snnpb_pass(self.threads, self.n_blocks, self.block_size, *self._arrays,
-                                                 *[_pointer(w) for w in keep], _pointer(self._scratch), self._n_scratch,
+                                                 *[_pointer(w) for w in keep], self._scratch_pointer, self._n_scratch,
                                                  *self._partials)

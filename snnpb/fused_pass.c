@@ -45,7 +45,7 @@
 #endif
 #define S 64                                   /* samples per chunk */
 #define TS (NREG == 32 ? 4 : 2)                /* sample vectors of a layer's register tile */
-#define TI (NREG == 32 ? 4 : 6)                /* rows of a layer's register tile (with 16 registers 6: 3% faster than 4 with AVX2) */
+#define TI (NREG == 32 ? 4 : 6)                /* rows of a layer's register tile (6 with 16 registers: faster with AVX2) */
 #define NHB (NH + 1)                           /* [1; H] */
 #define NVRB (NVR + 1)                         /* [1; VR] */
 #define KV ((NX + L - 1) / L)                  /* vectors of a transposed [1; VI] sample */
@@ -73,8 +73,8 @@ INL v splat(float a) { return (v){} + a; }
    the least largest relative error (benchmarks/fit_tanh.py makes the coefficients), clamped where
    the fit ends. Compiled here it is at most 4.8 units in the last place of float32 from tanh (5.3
    without fused multiply-adds), as close as the [13/6] rational of the Eigen library that it
-   replaced, with one vector operation fewer. NaN in, NaN out, so a diverged network shows as a non-finite E
-   (tests/test_fused.py checks both through snnpb_tanh) */
+   replaced, with one vector operation fewer. NaN in, NaN out, so a diverged network shows as a
+   non-finite E (tests/test_fused.py checks both through snnpb_tanh) */
 INL v vtanh(v x) {
   const float clamp = 7.90531110763549805f;
 #if L == 16 && defined(__AVX512F__)  /* min/max return their second operand when one is NaN: x, so NaN stays NaN */

@@ -309,16 +309,18 @@ def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts)
     return vi, mo_target, concept_index.long(), n_concepts
 
 
-def gradient_engine(vi, mo_target, concept_index, n_concepts: int, model_config: ModelConfig, dtype, cfg: TrainConfig):
+def gradient_engine(vi, mo_target, concept_index, n_concepts: int, model_config: ModelConfig, dtype, cfg: TrainConfig,
+                    fused_target_flags: tuple[str, ...] | None = None):
     """The engine of cfg.engine ("blocked" or "fused") over these samples (numpy arrays), with
-    cfg's threads, block size and (blocked) blocks per call."""
+    cfg's threads, block size and (blocked) blocks per call. fused_target_flags: the instruction
+    set the fused engine is compiled for (None: this machine's; see `fused.build_library`)."""
     data = (vi, mo_target, concept_index, n_concepts, model_config, dtype, cfg.threads, cfg.block_size)
     if cfg.engine == "blocked":
         return BlockedGradients(*data, cfg.blocks_per_pass)
     if cfg.engine == "fused":
-        from .fused import FusedGradients
+        from .fused import NATIVE, FusedGradients
 
-        return FusedGradients(*data)
+        return FusedGradients(*data, target_flags=NATIVE if fused_target_flags is None else fused_target_flags)
     raise ValueError(f"engine {cfg.engine!r} has no gradient engine object (autograd is computed in place)")
 
 
