@@ -1,4 +1,4 @@
-"""Speed of one full-batch iteration of Algorithm 1 (Block 4, hue + linear, ~100,000 samples).
+"""Speed of one full-batch iteration of Algorithm 1 (Block 4, hue + linear: 91,860 samples).
 
 Measures, in the same run and interleaved (so a busy machine hurts all alike):
   fast      snnpb.engine.BlockedGradients + the paper's momentum rule (what `train` runs)
@@ -17,16 +17,21 @@ Two clocks: wall time, and CPU time (all threads of this process); on a machine 
 other work the CPU-time ratio (engine CPU time / one-thread SGEMM CPU time of the same FLOPs) is
 the steadier figure, since time the scheduler gives to other processes counts in neither.
 
-    python benchmarks/bench_train.py [--samples 100000] [--engines blocked fused] [--json out.json]
+    python benchmarks/bench_train.py [--data block4|synthetic] [--engines blocked fused] [--json out.json]
 
 An AVX2-only machine (most AMD EPYCs before Zen 4, older Intel) can be stood in for on an AVX-512
 one: `OPENBLAS_CORETYPE=Haswell python benchmarks/bench_train.py --engines fused --fused-target avx2`
 times the fused engine built for AVX2 against numpy's SGEMM restricted to its AVX2 kernels (the
 variable must be set before numpy starts; the roofline line names the core it was set to).
 
-The data are synthetic but shaped like the real thing: VI as the 27-value hue retina (9 sectors x
-(fraction covered, cos H, sin H), empty sectors all zero, one or two objects in view), targets in
-[-1, 1], 21 concepts (Block 4) of ~4,760 samples each, stored sorted by concept as a dataset is.
+The data: Block 4's training set as `train` makes it (seed 0, 2,520 teacher sequences, made in
+about 2 s), or with --data synthetic data shaped like it (--samples of them): VI as the 27-value
+hue retina (9 sectors x (fraction covered, cos H, sin H), empty sectors all zero, one or two
+objects in view, in sectors drawn uniformly, with no order in time), targets in [-1, 1], 21
+concepts of ~4,760 samples each. The fused engine skips the products of inputs that are 0 in a
+whole vector of samples; the real retina has more of them (objects stay in view from one step to
+the next, mostly ahead of the robot), so it is faster on the real data than on the synthetic.
+The roofline counts every product, skipped or not.
 """
 
 from __future__ import annotations
@@ -68,6 +73,16 @@ def synthetic_retina(n: int, rng: np.random.Generator) -> np.ndarray:
             vi[rows, s[ok], 1] = np.cos(hue[ok])
             vi[rows, s[ok], 2] = np.sin(hue[ok])
     return vi.reshape(n, 27)
+
+
+def block4_data(setup: str = "hue-linear"):
+    """Block 4's training data, as `python -m snnpb train --block 4 --seed 0` makes it."""
+    from snnpb.data import generate_dataset
+    from snnpb.experiment import training_arrays
+
+    dataset = generate_dataset(block(4), seed=0)
+    vi, target, concept = training_arrays(dataset, setup)
+    return vi, target, concept, len(block(4))
 
 
 def make_data(samples: int, seed: int = 0, setup: str = "hue-linear"):
@@ -176,7 +191,9 @@ FUSED_TARGETS = {"native": None, "avx2": ("-march=haswell",), "sse2": ("-march=x
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--samples", type=int, default=100_000)
+    ap.add_argument("--data", choices=("block4", "synthetic"), default="block4",
+                    help="Block 4's training set (default) or synthetic data shaped like it")
+    ap.add_argument("--samples", type=int, default=100_000, help="samples of the synthetic data")
     ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds of fast and baseline")
     ap.add_argument("--fast-steps", type=int, default=100, help="timed fast iterations per round")
     ap.add_argument("--baseline-steps", type=int, default=10, help="timed baseline iterations per round")
@@ -193,7 +210,7 @@ def main(argv=None):
     torch.set_num_threads(2)  # the baseline uses the machine's two cores through ATen/MKL
     cfg = ModelConfig(args.setup)
     tc = TrainConfig(threads=args.threads, blocks_per_pass=args.blocks_per_pass)
-    vi, target, concept, n_concepts = make_data(args.samples, setup=args.setup)
+    vi, target, concept, n_concepts = block4_data(args.setup) if args.data == "block4" else make_data(args.samples, setup=args.setup)
     engines = {}
     for name in args.engines:
         if name == "fused":
@@ -241,7 +258,7 @@ def main(argv=None):
     roof, roof_cpu = flops / max(rate_wall) * 1e3, flops / max(rate_cpu) * 1e3  # ms, at the fastest SGEMM: a limit
     b, bc = med(base_ms), med(base_cpu)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"samples {args.samples} ({first.padded_samples} padded, blocks of {first.block_size}, {threads} thread(s)), "
+    print(f"{args.data} data: samples {first.n_samples} ({first.padded_samples} padded, blocks of {first.block_size}, {threads} thread(s)), "
           f"{n_concepts} concepts, {args.setup}; {flops / 1e6:.0f} MFLOP per iteration; load average {load:.1f} on {os.cpu_count()} CPUs")
     core = f"; OpenBLAS core {os.environ['OPENBLAS_CORETYPE']} (OPENBLAS_CORETYPE)" if os.environ.get("OPENBLAS_CORETYPE") else ""
     print(f"SGEMM roofline, same FLOPs:    {roof:7.2f} ms wall ({threads} thread(s), {max(rate_wall) / 1e9:.0f} GFLOP/s), "
@@ -270,7 +287,7 @@ def main(argv=None):
         args.json.write_text(json.dumps({
             "engines": results, "baseline_ms_per_iteration": b, "baseline_cpu_ms_per_iteration": bc,
             "roofline_ms": roof, "roofline_cpu_ms": roof_cpu, "flops_per_iteration": flops, "block_size": first.block_size,
-            "samples": args.samples, "setup": args.setup, "load_average": load, "fused_target": args.fused_target,
+            "data": args.data, "samples": first.n_samples, "setup": args.setup, "load_average": load, "fused_target": args.fused_target,
             "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE")}, indent=2) + "\n")
 
 

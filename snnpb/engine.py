@@ -151,6 +151,13 @@ class BlockLayout:
         """The engine's forward and backward pass over every block, writing the partial arrays."""
         raise NotImplementedError
 
+    def _block_sums(self):
+        """The partials of the last pass added over the blocks: dE/dw_H<-VI (N_H, 1+N_VI), dE/dw_VR<-H
+        (N_VR, 1+N_H) and, over each concept's blocks, dE/dsC (n_c, N_MO, 1+N_VR); all without the factor 2 scale."""
+        g_sc = np.zeros((self.n_concepts, self.config.n_mo, 1 + self.config.n_vr), self.dtype)
+        g_sc[self._present] = np.add.reduceat(self.g_sc, self._first_block, axis=0)  # sum each concept's blocks
+        return self.g_h_vi.sum(0), self.g_vr_h.sum(0), g_sc
+
     def squared_residuals(self) -> float:
         """Sum of squared residuals of the last pass over the blocks, added in block order."""
         return float(self.e_blocks.astype(np.float64).sum())
@@ -167,11 +174,10 @@ class BlockLayout:
         with np.errstate(all="ignore"):  # overflow shows up as a non-finite E, checked by the caller
             self._run_workers(args)
             two_s = 2.0 * scale  # d(scale * r^2)/dr = 2 scale r: applied once to the block sums
-            g_h_vi = two_s * self.g_h_vi.sum(0)  # (N_H, 1+N_VI)
-            g_vr_h = two_s * self.g_vr_h.sum(0)  # (N_VR, 1+N_H)
-            g_sc = np.zeros((self.n_concepts, cfg.n_mo, 1 + cfg.n_vr), self.dtype)  # dE/dsC_i
-            g_sc[self._present] = np.add.reduceat(self.g_sc, self._first_block, axis=0)  # sum each concept's blocks
-            g_sc = two_s * g_sc.reshape(self.n_concepts, -1)  # (n_c, N_MO*(1+N_VR))
+            sum_h_vi, sum_vr_h, sum_sc = self._block_sums()
+            g_h_vi = two_s * sum_h_vi  # (N_H, 1+N_VI)
+            g_vr_h = two_s * sum_vr_h  # (N_VR, 1+N_H)
+            g_sc = two_s * sum_sc.reshape(self.n_concepts, -1)  # (n_c, N_MO*(1+N_VR))  dE/dsC_i
             g_sc_pb = g_sc.T @ pbb  # (N_MO*(1+N_VR), 1+N_PB)   through Eq. (9)
             g_u = g_sc @ w_sc_pb[:, 1:]  # (n_c, N_PB)                  dE/du_i
             e = scale * self.squared_residuals()
@@ -199,7 +205,7 @@ class BlockedGradients(BlockLayout):
     holds the GIL for a few microseconds, so short calls queue. The matrix products alone, each
     timed by itself with numpy's BLAS or torch's, whichever is faster, take about 2x the
     roofline's time (benchmarks/profile_engine.py prints this bound): no engine made of library
-    calls comes closer. `snnpb.fused.FusedGradients` does (one compiled loop, 1.5-1.9x the
+    calls comes closer. `snnpb.fused.FusedGradients` does (one compiled loop, 1.4-1.8x the
     roofline), with another summation order and tanh, that is, other bits than the shipped networks have.
     """
 

@@ -9,9 +9,16 @@
      backward  d_VR = sC[:, 1:]^T r * (1 - VR^2),  d_H = w_VR<-H[:, 1:]^T d_VR * (1 - H^2)
      partials  d_H [1; VI]^T,  d_VR [1; H]^T,  r [1; VR]^T,  sum r^2   (without the factor 2 scale)
 
+   Zeros skipped: the retina of an empty sector is 0, so in a vector of L samples many rows of
+   [1; VI] are 0 in every sample. m (one 64-bit word per sample vector, snnpb_row_bits) marks the
+   rows that are not; H sums over those alone, and the gradient of w_H<-VI leaves out the vectors
+   of its lanes past the last of them. What is left out would add exact zeros, so no sum changes
+   (the sign of a zero aside), and the order of what is added stays the one described below.
+   snnpb/fused.py orders the rows and samples so that more is left out (fused.sparse_order).
+
    Layout: the engine's own arrays (BlockedGradients), feature-major per block of C samples
    (C a multiple of L):
-     x (P, NX, C)  t (P, NMO, C)  mask (P, 1, C)  sc (P, NMO, NVR+1)  sct (P, NVR, NMO)
+     m (P * C / L)  x (P, NX, C)  t (P, NMO, C)  mask (P, 1, C)  sc (P, NMO, NVR+1)  sct (P, NVR, NMO)
      partials g_h_vi (P, NH, NX)  g_vr_h (P, NVR, NH+1)  g_sc (P, NMO, NVR+1)  e (P)
    Sizes are compile-time macros: NX = 1 + N_VI, NH, NVR, NMO (snnpb/fused.py compiles one library
    per set of sizes).
@@ -44,6 +51,9 @@
 #define NREG 16
 #endif
 #define S 64                                   /* samples per chunk */
+#if NX > 64
+#error "[1; VI] of more than 64 rows: the rows with a non-zero are kept in 64 bits (rowbits)"
+#endif
 #define TS (NREG == 32 ? 4 : 2)                /* sample vectors of a layer's register tile */
 #define TI (NREG == 32 ? 4 : 6)                /* rows of a layer's register tile (6 with 16 registers: faster with AVX2) */
 #define NHB (NH + 1)                           /* [1; H] */
@@ -56,7 +66,7 @@
 #define IB MIN(NH, MAX(1, ACC / KV))           /* rows of dE/dw_H<-VI per pass */
 #define QB MIN(NHB, MAX(1, ACC / JV))          /* rows of (dE/dw_VR<-H)^T per pass */
 #define WMAX MAX(KV, JV)                       /* the wider of the two transposed rows */
-#define AMAX MAX(IB * KV, QB * JV)             /* the accumulators of a gradient pass */
+#define AMAX MAX(ACC, MAX(IB * KV, QB * JV))  /* the accumulators of a gradient pass (at most ACC, but a row at least) */
 
 typedef float v __attribute__((vector_size(L * 4)));
 typedef int vi __attribute__((vector_size(L * 4)));
@@ -197,55 +207,123 @@ INL void layer(int nv, int epi, int M, int K, const float *w, int ldw, const flo
     layer_ns(1, epi, M, K, w, ldw, x + b * L, ldx, out + b * L, ldo, aux ? aux + b * L : 0, lda, mask ? mask + b * L : 0, e);
 }
 
+/* H = tanh(w_H<-VI [1; VI]) one sample vector at a time, over the rows of [1; VI] that are not 0
+   in all its L samples (bit k of m: row k has a non-zero; the rows skipped would add exact zeros),
+   in ascending order as rows() adds them: the retina of an empty sector is 0, and in a vector of
+   samples with few objects in view most rows are. THR rows of H per register tile. */
+#define THR MIN(NH, NREG - 4)
+typedef unsigned long long rowbits;
+
+INL void h_rows(int n, int nk, const int *ks, const float *w, const float *x, int ldx, float *out) {
+  v acc[THR];
+  UNROLL for (int a = 0; a < n; a++) acc[a] = splat(w[a * NX]);
+  for (int j = 0; j < nk; j++) {
+    int k = ks[j];
+    v xk = load(x + (long)k * ldx);
+    UNROLL for (int a = 0; a < n; a++) acc[a] += xk * w[a * NX + k];
+  }
+  UNROLL for (int a = 0; a < n; a++) store(out + (long)a * S, acc[a]);
+}
+
+/* tanh in place on n vectors p[0], p[stride], ..., 8 at a time (independent chains) */
+INL void tanh_vectors(int n, float *p, long stride) {
+  int a = 0;
+  for (; a + 8 <= n; a += 8) {
+    v y[8];
+    UNROLL for (int j = 0; j < 8; j++) y[j] = vtanh(load(p + (a + j) * stride));
+    UNROLL for (int j = 0; j < 8; j++) store(p + (a + j) * stride, y[j]);
+  }
+  for (; a < n; a++) store(p + a * stride, vtanh(load(p + a * stride)));
+}
+
+NOINL void h_layer(int nv, const rowbits *m, const float *w, const float *x, int ldx, float *out) {
+  for (int g = 0; g < nv; g++) {
+    int ks[NX], nk = 0;
+    for (rowbits b = m[g] & ~1ULL; b; b &= b - 1) ks[nk++] = __builtin_ctzll(b);  /* row 0, the bias unit, starts the sums */
+    int i = 0;
+    for (; i + THR <= NH; i += THR) h_rows(THR, nk, ks, w + i * NX, x + g * L, ldx, out + (long)i * S + g * L);
+    if (NH % THR) h_rows(NH % THR, nk, ks, w + i * NX, x + g * L, ldx, out + (long)i * S + g * L);
+  }
+  for (int i = 0; i < NH; i++) tanh_vectors(nv, out + (long)i * S, L);
+}
+
 /* forward and backward of one chunk (nv sample vectors): hb (NHB, S), vrb (NVRB, S) with their bias rows set,
    r (NMO, S), d_vr (NVR, S), d_h (NH, S); x, t, mask point at the chunk (row stride C) */
-NOINL void forward_backward(int nv, const float *x, int C, const float *t, const float *mask, const float *sc,
+NOINL void forward_backward(int nv, const rowbits *m, const float *x, int C, const float *t, const float *mask, const float *sc,
                             const float *sct, const float *w1, const float *w2, const float *w2t,
                             float *hb, float *vrb, float *r, float *d_vr, float *d_h, v *e) {
-  layer(nv, TANH, NH, NX, w1, NX, x, C, hb + S, S, 0, 0, 0, 0);                /* H */
+  h_layer(nv, m, w1, x, C, hb + S);                                            /* H */
   layer(nv, TANH, NVR, NHB, w2, NHB, hb, S, vrb + S, S, 0, 0, 0, 0);           /* VR */
   layer(nv, RESIDUAL, NMO, NVRB, sc, NVRB, vrb, S, r, S, t, C, mask, e);       /* r */
   layer(nv, TANH_GRAD, NVR, NMO, sct, NMO, r, S, d_vr, S, vrb + S, S, 0, 0);   /* d_VR */
   layer(nv, TANH_GRAD, NH, NVR, w2t, NVR, d_vr, S, d_h, S, hb + S, S, 0, 0);   /* d_H */
 }
 
-/* the chunk's [1; VI] (KV vectors a sample) and d_VR (JV vectors a sample), sample-major */
-NOINL void transposes(int nv, const float *x, int C, const float *d_vr, float *xT, float *dvrT) {
+/* vectors of a transposed [1; VI] sample that the gradient reads for a sample vector with non-zero
+   rows m: up to the last that holds one (the rest are 0 in all L samples, and add exact zeros);
+   1, 2, 3 or all KV, the widths grad_h_vi is compiled for; 0 for padding alone */
+INL int x_vectors(rowbits m) {
+  int w = m ? (64 - __builtin_clzll(m) + L - 1) / L : 0;
+  return w > 3 ? KV : w;
+}
+
+/* the chunk's [1; VI] (its first wx[g] of KV vectors a sample) and d_VR (JV vectors a sample), sample-major */
+NOINL void transposes(int nv, const int *wx, const float *x, int C, const float *d_vr, float *xT, float *dvrT) {
   for (int g = 0; g < nv; g++) {
-    UNROLL for (int rb = 0; rb < KV; rb++) transpose_rows(x + g * L, C, NX, rb, xT + (long)g * L * KV * L, KV * L);
+    UNROLL for (int rb = 0; rb < KV; rb++) if (rb < wx[g]) transpose_rows(x + g * L, C, NX, rb, xT + (long)g * L * KV * L, KV * L);
     UNROLL for (int rb = 0; rb < JV; rb++) transpose_rows(d_vr + g * L, S, NVR, rb, dvrT + (long)g * L * JV * L, JV * L);
   }
 }
 
-/* rows r0 .. r0 + n of acc_rows (W vectors a row; lanes: columns of the result) += the chunk's
-   samples' outer products, one sample after another: scalars (rows, S) times T (sample-major, W
-   vectors a sample) */
-INL void outer_rows(int n, int W, int r0, int samples, const float *scalars, const float *T, v *acc_rows) {
+/* rows r0 .. r0 + n of acc_rows (WS vectors a row; lanes: columns of the result), their first W
+   vectors, += the outer products of samples s0 .. s1 - 1 of the chunk, one sample after another:
+   scalars (rows, S) times T (sample-major, WS vectors a sample, the first W read) */
+INL void outer_rows(int n, int W, int WS, int r0, int s0, int s1, const float *scalars, const float *T, v *acc_rows) {
   v acc[AMAX];
-  UNROLL for (int a = 0; a < n * W; a++) acc[a] = acc_rows[r0 * W + a];
-  for (int s = 0; s < samples; s++) {
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < W; c++) acc[a * W + c] = acc_rows[(r0 + a) * WS + c];
+  for (int s = s0; s < s1; s++) {
     v t[WMAX];
-    UNROLL for (int c = 0; c < W; c++) t[c] = load(T + (long)s * W * L + c * L);
+    UNROLL for (int c = 0; c < W; c++) t[c] = load(T + (long)s * WS * L + c * L);
     UNROLL for (int a = 0; a < n; a++) {
       float d = scalars[(long)(r0 + a) * S + s];
       UNROLL for (int c = 0; c < W; c++) acc[a * W + c] += t[c] * d;
     }
   }
-  UNROLL for (int a = 0; a < n * W; a++) acc_rows[r0 * W + a] = acc[a];
+  UNROLL for (int a = 0; a < n; a++) UNROLL for (int c = 0; c < W; c++) acc_rows[(r0 + a) * WS + c] = acc[a * W + c];
 }
 
 /* all M rows of acc_rows, P rows (P W accumulators in registers) at a time */
-INL void outer(int M, int P, int W, int samples, const float *scalars, const float *T, v *acc_rows) {
+INL void outer(int M, int P, int W, int WS, int s0, int s1, const float *scalars, const float *T, v *acc_rows) {
   int r = 0;
-  for (; r + P <= M; r += P) outer_rows(P, W, r, samples, scalars, T, acc_rows);
-  if (M % P) outer_rows(M % P, W, r, samples, scalars, T, acc_rows);
+  for (; r + P <= M; r += P) outer_rows(P, W, WS, r, s0, s1, scalars, T, acc_rows);
+  if (M % P) outer_rows(M % P, W, WS, r, s0, s1, scalars, T, acc_rows);
 }
 
-/* acc1 (NH, KV vectors; lanes: columns of dE/dw_H<-VI) += d_H [1; VI]^T */
-NOINL void grad_h_vi(int samples, const float *d_h, const float *xT, v *acc1) { outer(NH, IB, KV, samples, d_h, xT, acc1); }
+/* acc1 (NH, KV vectors; lanes: columns of dE/dw_H<-VI) += d_H [1; VI]^T, each run of sample vectors
+   with the same wx (x_vectors) through that many vectors of the transposed [1; VI] alone */
+#define IBW(W) MIN(NH, MAX(1, ACC / (W)))    /* rows of dE/dw_H<-VI per pass, W vectors a row */
+NOINL void grad_h_vi(int nv, const int *wx, const float *d_h, const float *xT, v *acc1) {
+  for (int g0 = 0, g1; g0 < nv; g0 = g1) {
+    for (g1 = g0 + 1; g1 < nv && wx[g1] == wx[g0]; g1++) {}
+    int s0 = g0 * L, s1 = g1 * L;
+    switch (wx[g0]) {
+      case 0: break;  /* padding: d_H is 0 */
+#if KV > 1
+      case 1: outer(NH, IBW(1), 1, KV, s0, s1, d_h, xT, acc1); break;
+#endif
+#if KV > 2
+      case 2: outer(NH, IBW(2), 2, KV, s0, s1, d_h, xT, acc1); break;
+#endif
+#if KV > 3
+      case 3: outer(NH, IBW(3), 3, KV, s0, s1, d_h, xT, acc1); break;
+#endif
+      default: outer(NH, IB, KV, KV, s0, s1, d_h, xT, acc1);
+    }
+  }
+}
 
 /* acc2 (NHB, JV vectors; lanes: rows of dE/dw_VR<-H) += [1; H] d_VR^T */
-NOINL void grad_vr_h(int samples, const float *hb, const float *dvrT, v *acc2) { outer(NHB, QB, JV, samples, hb, dvrT, acc2); }
+NOINL void grad_vr_h(int samples, const float *hb, const float *dvrT, v *acc2) { outer(NHB, QB, JV, JV, 0, samples, hb, dvrT, acc2); }
 
 /* rows o0 .. o0 + n of acc3 (NMO, NVRB; lanes: samples) += r [1; VR]^T */
 INL void g3_rows(int n, int ns, int o0, const float *r, const float *vrb, v *acc3) {
@@ -279,7 +357,7 @@ INL float lane_sum(v a) {
 }
 
 /* one block of C samples; scratch: snnpb_scratch_floats() floats of this caller's own */
-static void block(int C, const float *x, const float *t, const float *mask, const float *sc, const float *sct,
+static void block(int C, const rowbits *m, const float *x, const float *t, const float *mask, const float *sc, const float *sct,
                   const float *w1, const float *w2, const float *w2t, float *scratch,
                   float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
   float *hb = scratch, *vrb = hb + NHB * S, *r = vrb + NVRB * S, *d_vr = r + NMO * S, *d_h = d_vr + NVR * S;
@@ -292,9 +370,12 @@ static void block(int C, const float *x, const float *t, const float *mask, cons
   for (int b = 0; b < S / L; b++) { store(hb + b * L, splat(1.f)); store(vrb + b * L, splat(1.f)); }  /* bias rows */
   for (int s0 = 0; s0 < C; s0 += S) {
     int nv = MIN(S, C - s0) / L;  /* sample vectors of this chunk */
-    forward_backward(nv, x + s0, C, t + s0, mask + s0, sc, sct, w1, w2, w2t, hb, vrb, r, d_vr, d_h, e_lanes);
-    transposes(nv, x + s0, C, d_vr, xT, dvrT);
-    grad_h_vi(nv * L, d_h, xT, acc1);
+    const rowbits *mc = m + s0 / L;
+    int wx[S / L];
+    for (int g = 0; g < nv; g++) wx[g] = x_vectors(mc[g]);
+    forward_backward(nv, mc, x + s0, C, t + s0, mask + s0, sc, sct, w1, w2, w2t, hb, vrb, r, d_vr, d_h, e_lanes);
+    transposes(nv, wx, x + s0, C, d_vr, xT, dvrT);
+    grad_h_vi(nv, wx, d_h, xT, acc1);
     grad_vr_h(nv * L, hb, dvrT, acc2);
     grad_sc(nv, r, vrb, acc3);
   }
@@ -310,11 +391,11 @@ static void block(int C, const float *x, const float *t, const float *mask, cons
    (*next is shared by every thread of one pass and counted up atomically; a block's partials
    depend on the block alone, so who takes it changes no bit); C (samples per block) a multiple
    of L */
-static void pass_blocks(int *next, int n_blocks, int C, const float *x, const float *t, const float *mask, const float *sc,
+static void pass_blocks(int *next, int n_blocks, int C, const rowbits *m, const float *x, const float *t, const float *mask, const float *sc,
                         const float *sct, const float *w1, const float *w2, const float *w2t, float *scratch,
                         float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
   for (int b = __atomic_fetch_add(next, 1, __ATOMIC_RELAXED); b < n_blocks; b = __atomic_fetch_add(next, 1, __ATOMIC_RELAXED))
-    block(C, x + (long)b * NX * C, t + (long)b * NMO * C, mask + (long)b * C, sc + (long)b * NMO * NVRB,
+    block(C, m + (long)b * (C / L), x + (long)b * NX * C, t + (long)b * NMO * C, mask + (long)b * C, sc + (long)b * NMO * NVRB,
           sct + (long)b * NVR * NMO, w1, w2, w2t, scratch,
           g_h_vi + (long)b * NH * NX, g_vr_h + (long)b * NVR * NHB, g_sc + (long)b * NMO * NVRB, e + b);
 }
@@ -333,12 +414,14 @@ static void pass_blocks(int *next, int n_blocks, int C, const float *x, const fl
 #define RELAX() ((void)0)
 #endif
 #define MAXT 64
-#define SPIN_NS 200000L                        /* how long the caller polls for the workers' last blocks before it yields */
+#define SPIN_NS 200000L                        /* how long a thread polls for the others (last blocks, acknowledgements) before it yields */
 
 static struct {
-  int threads, n_blocks, C, next;
+  int threads, n_blocks, C, next, threads_done, n_concepts;
+  const rowbits *m;
+  const int *concept;
   const float *x, *t, *mask, *sc, *sct, *w1, *w2, *w2t;
-  float *scratch, *g_h_vi, *g_vr_h, *g_sc, *e;
+  float *scratch, *g_h_vi, *g_vr_h, *g_sc, *e, *sum_h_vi, *sum_vr_h, *sum_sc;
   long n_scratch;
 } job;                                         /* the pass now running */
 static int generation, acknowledged, started;  /* passes begun; workers done with this one; workers running */
@@ -351,9 +434,38 @@ static long now_ns(void) {
   return ts.tv_sec * 1000000000L + ts.tv_nsec;
 }
 
+static void wait_until(int *counter, int value) {  /* poll, and after SPIN_NS yield the CPU between polls */
+  long t0 = now_ns();
+  for (int i = 1; __atomic_load_n(counter, __ATOMIC_ACQUIRE) < value; i++) {
+    RELAX();
+    if (i % 64 == 0 && now_ns() - t0 > SPIN_NS) sched_yield();
+  }
+}
+
+/* out[i] = the sum of p[b * stride + i] over the blocks b < n_blocks, in block order, i in lo .. hi - 1 */
+static void block_sums(const float *p, int n_blocks, long stride, long lo, long hi, float *out) {
+  for (long i = lo; i < hi; i++) out[i] = 0.f;
+  for (int b = 0; b < n_blocks; b++)
+    for (long i = lo; i < hi; i++) out[i] += p[b * stride + i];
+}
+
+/* thread k of the pass: blocks while any is left; then, once every thread is done with its
+   blocks, its share of the block sums of dE/dw_H<-VI and dE/dw_VR<-H (thread 0 also those of
+   dE/dsC, per concept). Each sum is one thread's, in block order, whatever the share. */
 static void thread_blocks(int k) {
-  pass_blocks(&job.next, job.n_blocks, job.C, job.x, job.t, job.mask, job.sc, job.sct, job.w1, job.w2, job.w2t,
+  pass_blocks(&job.next, job.n_blocks, job.C, job.m, job.x, job.t, job.mask, job.sc, job.sct, job.w1, job.w2, job.w2t,
               job.scratch + (long)k * job.n_scratch, job.g_h_vi, job.g_vr_h, job.g_sc, job.e);
+  __atomic_fetch_add(&job.threads_done, 1, __ATOMIC_RELEASE);
+  wait_until(&job.threads_done, job.threads);
+  const long n1 = (long)NH * NX, n2 = (long)NVR * NHB;
+  long lo = (n1 + n2) * k / job.threads, hi = (n1 + n2) * (k + 1) / job.threads;
+  if (lo < n1) block_sums(job.g_h_vi, job.n_blocks, n1, lo, MIN(hi, n1), job.sum_h_vi);
+  if (hi > n1) block_sums(job.g_vr_h, job.n_blocks, n2, MAX(lo, n1) - n1, hi - n1, job.sum_vr_h);
+  if (k == 0) {
+    for (long i = 0; i < (long)job.n_concepts * NMO * NVRB; i++) job.sum_sc[i] = 0.f;
+    for (int b = 0; b < job.n_blocks; b++)
+      for (int i = 0; i < NMO * NVRB; i++) job.sum_sc[(long)job.concept[b] * NMO * NVRB + i] += job.g_sc[(long)b * NMO * NVRB + i];
+  }
 }
 
 static void *worker(void *arg) {  /* arg: its index k + MAXT x the passes begun before it started */
@@ -394,6 +506,19 @@ static int start_workers(int wanted) {  /* workers running after trying to have 
 
 /* ---- the library's interface (snnpb/fused.py) ---- */
 
+/* m[g], g < n_vectors: the rows of [1; VI] (bit k: row k) with a non-zero in sample vector g of x
+   (P, NX, C), the vectors in the order of the layout (C / L of each block); snnpb_pass reads them */
+void snnpb_row_bits(long n_vectors, int C, const float *x, rowbits *m) {
+  for (long g = 0; g < n_vectors; g++) {
+    long b = g / (C / L), off = (g % (C / L)) * L;
+    rowbits bits = 0;
+    for (int k = 0; k < NX; k++)
+      for (int l = 0; l < L; l++)
+        if (x[(b * NX + k) * C + off + l] != 0.f) { bits |= 1ULL << k; break; }
+    m[g] = bits;
+  }
+}
+
 /* sizes the library was compiled for: NX, NH, NVR, NMO, L */
 void snnpb_sizes(int *out) { out[0] = NX; out[1] = NH; out[2] = NVR; out[3] = NMO; out[4] = L; }
 
@@ -405,17 +530,21 @@ void snnpb_tanh(int n, const float *in, float *out) {
 /* floats of scratch one thread of snnpb_pass needs */
 long snnpb_scratch_floats(void) { return (long)(NHB + NVRB + NMO + NVR + NH) * S + (long)S * (KV + JV) * L; }
 
-/* the partials of all n_blocks blocks, on `threads` threads (this one and threads - 1 workers);
-   scratch: threads x n_scratch floats (n_scratch >= snnpb_scratch_floats()); returns the threads
-   that ran (fewer if the system would not start more). One pass at a time: a second caller waits. */
-int snnpb_pass(int threads, int n_blocks, int C, const float *x, const float *t, const float *mask, const float *sc,
+/* the partials of all n_blocks blocks and their sums (sum_h_vi (NH, NX), sum_vr_h (NVR, NHB), and
+   sum_sc (n_concepts, NMO, NVRB) over the blocks of each concept, concept[b] that of block b), on
+   `threads` threads (this one and threads - 1 workers); scratch: threads x n_scratch floats
+   (n_scratch >= snnpb_scratch_floats()); returns the threads that ran (fewer if the system would
+   not start more). One pass at a time: a second caller waits. */
+int snnpb_pass(int threads, int n_blocks, int C, const rowbits *m, const float *x, const float *t, const float *mask, const float *sc,
                const float *sct, const float *w1, const float *w2, const float *w2t, float *scratch, long n_scratch,
-               float *g_h_vi, float *g_vr_h, float *g_sc, float *e) {
+               float *g_h_vi, float *g_vr_h, float *g_sc, float *e, const int *concept, int n_concepts,
+               float *sum_h_vi, float *sum_vr_h, float *sum_sc) {
   pthread_mutex_lock(&one_pass);
   int workers = threads > 1 ? start_workers(threads - 1) : 0;
   job.threads = MIN(threads, workers + 1);
-  job.n_blocks = n_blocks; job.C = C; job.next = 0;
-  job.x = x; job.t = t; job.mask = mask; job.sc = sc; job.sct = sct; job.w1 = w1; job.w2 = w2; job.w2t = w2t;
+  job.n_blocks = n_blocks; job.C = C; job.next = 0; job.threads_done = 0;
+  job.concept = concept; job.n_concepts = n_concepts; job.sum_h_vi = sum_h_vi; job.sum_vr_h = sum_vr_h; job.sum_sc = sum_sc;
+  job.m = m; job.x = x; job.t = t; job.mask = mask; job.sc = sc; job.sct = sct; job.w1 = w1; job.w2 = w2; job.w2t = w2t;
   job.scratch = scratch; job.n_scratch = n_scratch; job.g_h_vi = g_h_vi; job.g_vr_h = g_vr_h; job.g_sc = g_sc; job.e = e;
   int used = job.threads;
   if (used > 1) {
@@ -426,13 +555,7 @@ int snnpb_pass(int threads, int n_blocks, int C, const float *x, const float *t,
     pthread_mutex_unlock(&lock);
   }
   thread_blocks(0);
-  if (used > 1) {
-    long t0 = now_ns();
-    for (int i = 1; __atomic_load_n(&acknowledged, __ATOMIC_ACQUIRE) < workers; i++) {
-      RELAX();
-      if (i % 64 == 0 && now_ns() - t0 > SPIN_NS) sched_yield();
-    }
-  }
+  if (used > 1) wait_until(&acknowledged, workers);
   pthread_mutex_unlock(&one_pass);
   return used;
 }

@@ -18,12 +18,31 @@ NOT_HERE = fused.available()
 needs_compiler = pytest.mark.skipif(NOT_HERE is not None, reason=f"the fused engine cannot be built here: {NOT_HERE}")
 
 
-def problem(setup="hue-linear", s=1500, n_concepts=5, seed=0):
-    """Random retina-like inputs, targets in the setup's motor code, concepts of uneven size (so
-    that most blocks end in padding), concept 3 without samples."""
+def sector_retina(s, n_vi, rng):
+    """(s, n_vi) inputs like the retina's: 9 sectors of n_vi / 9 values, 0 where a sector is
+    empty; one or two objects, each over 1-3 neighbouring sectors, the same ones for runs of
+    samples (as an object stays in view from step to step)."""
+    per = n_vi // 9
+    vi = np.zeros((s, 9, per), np.float32)
+    for obj in range(2):
+        first = np.repeat(rng.integers(0, 9, s // 20 + 1), 20)[:s]
+        width = np.repeat(rng.integers(1, 4, s // 20 + 1), 20)[:s]
+        present = rng.random(s) < (1.0 if obj == 0 else 0.5)
+        for j in range(3):
+            rows = np.flatnonzero(present & (j < width) & (first + j < 9))
+            vi[rows, first[rows] + j] = rng.uniform(-1, 1, (len(rows), per))
+    return vi.reshape(s, n_vi)
+
+
+def problem(setup="hue-linear", s=1500, n_concepts=5, seed=0, inputs="dense"):
+    """Random inputs (inputs="dense": 60% of the values 0, at random; "retina": `sector_retina`),
+    targets in the setup's motor code, concepts of uneven size (so that most blocks end in
+    padding), concept 3 without samples."""
     cfg = ModelConfig(setup)
     rng = np.random.default_rng(seed)
     vi = (rng.random((s, cfg.n_vi)) * (rng.random((s, cfg.n_vi)) < 0.4)).astype(np.float32)
+    if inputs == "retina":
+        vi = sector_retina(s, cfg.n_vi, rng)
     speeds = torch.from_numpy(rng.uniform(-1, 1, (s, 2)).astype(np.float32))
     mo = encode_motor(speeds, setup).float().numpy()
     concept = np.minimum(rng.geometric(0.35, s) - 1, n_concepts - 1)
@@ -55,11 +74,12 @@ X86 = __import__("platform").machine() in ("x86_64", "AMD64")
 @pytest.mark.parametrize("setup", ["hue-linear", "rgb-linear", "hue-gaussian"])
 @pytest.mark.parametrize("block_size", [0, 48, 160])  # 48: chunks shorter than 64 samples; 0: the kit's choice
 @pytest.mark.parametrize("target", ["native", "avx2", "sse2"])
-def test_fused_gradients_equal_autograd(setup, block_size, target):
+@pytest.mark.parametrize("inputs", ["dense", "retina"])  # retina: many rows of zeros, which the pass skips
+def test_fused_gradients_equal_autograd(setup, block_size, target, inputs):
     if target != "native" and not X86:
         pytest.skip("x86 instruction sets")
     flags = fused.NATIVE if target == "native" else OTHER_TARGETS[target]
-    cfg, vi, mo, concept, nc = problem(setup)
+    cfg, vi, mo, concept, nc = problem(setup, inputs=inputs)
     params = point(cfg, nc)
     w = {k: torch.from_numpy(p).double() for k, p in zip(WEIGHT_NAMES, params)}
     scale = 1.0 / len(vi)
@@ -71,6 +91,42 @@ def test_fused_gradients_equal_autograd(setup, block_size, target):
         ref = ref.numpy()
         np.testing.assert_allclose(g, ref, rtol=0, atol=2e-5 * np.abs(ref).max(), err_msg=name)
     assert np.all(got[4][3] == 0)  # concept 3 has no samples
+
+
+@needs_compiler
+@pytest.mark.parametrize("setup", ["hue-linear", "rgb-linear"])
+@pytest.mark.parametrize("target", ["native", "avx2", "sse2"])
+def test_skipping_the_rows_of_zeros_changes_no_bit(setup, target):
+    """The pass leaves out the rows of [1; VI] that are 0 in a whole vector of samples: marking
+    every row as non-zero (so that nothing is left out) must give the same bits."""
+    if target != "native" and not X86:
+        pytest.skip("x86 instruction sets")
+    flags = fused.NATIVE if target == "native" else OTHER_TARGETS[target]
+    cfg, vi, mo, concept, nc = problem(setup, s=3000, inputs="retina")
+    results = []
+    with FusedGradients(vi, mo, concept, nc, cfg, np.float32, 1, 0, flags) as fg:
+        rows = np.array([bin(int(m)).count("1") for m in fg.row_bits])
+        assert rows.mean() < 0.5 * (1 + cfg.n_vi) and (rows == 0).any()  # much is left out, padding alone included
+        for every in (False, True):
+            if every:
+                fg.row_bits[:] = np.uint64((1 << (1 + cfg.n_vi)) - 1)
+            e, gw, gu = fg.error_and_gradients(*point(cfg, nc), 1.0 / len(vi))
+            results.append([np.array([e]), *gw, gu])
+    for name, a, b in zip(["E", *WEIGHT_NAMES, "u"], *results):
+        assert a.tobytes() == b.tobytes(), name
+
+
+def test_the_fused_order_puts_the_rows_most_often_non_zero_first():
+    rng = np.random.default_rng(0)
+    vi = sector_retina(2000, 27, rng)
+    concept = rng.integers(0, 4, 2000)
+    rows, samples = fused.sparse_order(vi, concept)
+    nonzero = (vi != 0).sum(0)
+    assert sorted(rows) == list(range(27)) and np.all(np.diff(nonzero[rows]) <= 0)
+    assert sorted(samples) == list(range(2000)) and np.all(np.diff(concept[samples]) >= 0)
+    key = ((vi[samples][:, rows] != 0) * (2.0 ** np.arange(27))).sum(1)  # the pattern of non-zero rows, as sorted
+    same = concept[samples][1:] == concept[samples][:-1]
+    assert np.all(np.diff(key)[same] >= 0)
 
 
 @needs_compiler
