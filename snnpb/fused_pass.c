@@ -12,8 +12,9 @@
    Zeros skipped: the retina of an empty sector is 0, so in a vector of L samples many rows of
    [1; VI] are 0 in every sample. m (one 64-bit word per sample vector, snnpb_row_bits) marks the
    rows that are not; H sums over those alone, and the gradient of w_H<-VI leaves out the vectors
-   of its lanes past the last of them. What is left out would add exact zeros, so no sum changes
-   (the sign of a zero aside), and the order of what is added stays the one described below.
+   of its lanes past the last of them; the vectors of padding alone at the end of a block (m = 0)
+   are left out whole. What is left out would add exact zeros, so no sum changes (the sign of a
+   zero aside), and the order of what is added stays the one described below.
    snnpb/fused.py orders the rows and samples so that more is left out (fused.sparse_order).
 
    Layout: the engine's own arrays (BlockedGradients), feature-major per block of C samples
@@ -368,8 +369,10 @@ static void block(int C, const rowbits *m, const float *x, const float *t, const
   for (int i = 0; i < NMO * NVRB; i++) acc3[i] = (v){};
   for (int b = 0; b < TS; b++) e_lanes[b] = (v){};
   for (int b = 0; b < S / L; b++) { store(hb + b * L, splat(1.f)); store(vrb + b * L, splat(1.f)); }  /* bias rows */
-  for (int s0 = 0; s0 < C; s0 += S) {
-    int nv = MIN(S, C - s0) / L;  /* sample vectors of this chunk */
+  int Cw = C;  /* up to the last sample vector with a sample: the padding after it would add exact zeros */
+  while (Cw > 0 && !m[Cw / L - 1]) Cw -= L;
+  for (int s0 = 0; s0 < Cw; s0 += S) {
+    int nv = MIN(S, Cw - s0) / L;  /* sample vectors of this chunk */
     const rowbits *mc = m + s0 / L;
     int wx[S / L];
     for (int g = 0; g < nv; g++) wx[g] = x_vectors(mc[g]);
