@@ -31,7 +31,7 @@ objects in view, in sectors drawn uniformly, with no order in time), targets in 
 concepts of ~4,760 samples each. The fused engine skips the products of inputs that are 0 in a
 whole vector of samples; the real retina has more of them (objects stay in view from one step to
 the next, mostly ahead of the robot), so it is faster on the real data than on the synthetic.
-The roofline counts every product, skipped or not.
+The roofline counts every product, skipped or not, and the padding of the blocks (3% on Block 4).
 """
 
 from __future__ import annotations
