@@ -3,7 +3,10 @@ networks (4 blocks x 3 setups x 3 seeds), each 30,000 iterations of Algorithm 1 
 evaluation (recognition of the 36 interactions + 36 x 280 imitation episodes), plus the chance
 tables.
 
-    python benchmarks/bench_reproduce.py [--iterations 100] [--eval-scenes 280] [--json OUT]
+    python benchmarks/bench_reproduce.py [--iterations 100] [--eval-scenes 280] [--engine blocked|fused] [--json OUT]
+
+(--engine fused projects `reproduce --engine fused`, whose networks differ from the shipped ones
+in their last digits.)
 
 For every (block, setup) it times, the way `reproduce --jobs 2` runs a network (one process
 per network, two at a time, training on 1 thread, evaluation in that one process):
@@ -49,10 +52,10 @@ FULL_ITERATIONS = 30_000
 FULL_SCENES = 280
 
 
-def time_training(vi, target, concept, setup: str, n_concepts: int, iterations: int) -> tuple[float, float]:
+def time_training(vi, target, concept, setup: str, n_concepts: int, iterations: int, engine: str = "blocked") -> tuple[float, float]:
     """(seconds per iteration, fixed seconds per run) of Algorithm 1 on one thread: the loop's
     own clock (training metadata "seconds") over `iterations`, and the rest of the call."""
-    cfg = paper_train_config(setup, iterations=iterations, seed=0, threads=1, progress=False)
+    cfg = paper_train_config(setup, iterations=iterations, seed=0, threads=1, progress=False, engine=engine)
     t = time.perf_counter()
     result = train(vi, target, concept, ModelConfig(setup), cfg, n_concepts=n_concepts)
     wall = time.perf_counter() - t
@@ -88,6 +91,7 @@ def main():
     p.add_argument("--eval-scenes", type=int, default=280, help="scenes per interaction of the timed evaluations")
     p.add_argument("--blocks", nargs="+", default=list(BLOCKS))
     p.add_argument("--setups", nargs="+", default=list(SETUPS))
+    p.add_argument("--engine", default="blocked", choices=("blocked", "fused"), help="the sNNPB's training engine (reproduce --engine)")
     p.add_argument("--json")
     a = p.parse_args()
     torch.set_num_threads(1)
@@ -102,7 +106,7 @@ def main():
             dataset = generate_dataset(block(b), seed=0, jobs=1)
             data_s = time.perf_counter() - t
             vi, target, concept = training_arrays(dataset, s)
-            per_it, fixed = time_training(vi, target, concept, s, len(block(b)), a.iterations)
+            per_it, fixed = time_training(vi, target, concept, s, len(block(b)), a.iterations, a.engine)
             train_s = fixed + FULL_ITERATIONS * per_it
             total = data_s + train_s + rec_s + imit_s
             parts[f"block{b}-{s}"] = {"samples": len(dataset), "data_seconds": round(data_s, 2), "ms_per_iteration": round(1e3 * per_it, 3),
@@ -118,10 +122,10 @@ def main():
     order = [parts[f"block{spec['block']}-{spec['setup']}"]["network_seconds"] for spec in specs]
     serial = sum(order)
     wall = schedule(order, 2) + chance_s
-    result = {"projected_minutes": round(wall / 60, 1), "networks": len(order), "serial_minutes": round(serial / 60, 1),
+    result = {"projected_minutes": round(wall / 60, 1), "engine": a.engine, "networks": len(order), "serial_minutes": round(serial / 60, 1),
               "chance_seconds": round(chance_s, 1), "jobs": 2, "iterations_timed": a.iterations, "eval_scenes_timed": a.eval_scenes,
               "load_average_end": round(os.getloadavg()[0], 2), "benchmark_seconds": round(time.perf_counter() - start, 1), "parts": parts}
-    print(f"{len(order)} networks, {serial / 60:.1f} min of work; reproduce --jobs 2 over 2 workers + chance tables: "
+    print(f"{len(order)} networks ({a.engine} engine), {serial / 60:.1f} min of work; reproduce --jobs 2 over 2 workers + chance tables: "
           f"projected {wall / 60:.1f} min   (target <= 30 min on 2 cores)")
     print(f"load average at end: {os.getloadavg()[0]:.2f}; benchmark took {time.perf_counter() - start:.0f} s")
     if a.json:

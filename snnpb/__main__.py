@@ -226,6 +226,8 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
     rp.add_argument("--jobs", type=_positive, default=None, help="--executor local: networks trained at once (default 1, in this process)")
     rp.add_argument("--model", nargs="+", default=["snnpb"], choices=VALID_MODELS, help="models to run (baselines: block<N>-<model>-<setup>-seed<K>)")
+    rp.add_argument("--engine", default="blocked", choices=("blocked", "fused"),
+                    help="the sNNPB's training engine: fused is faster, needs a C compiler, and gives other last bits than the shipped networks (snnpb.fused)")
     rp.add_argument("--recognition-restarts", action="store_true",
                     help="baselines only: re-evaluate trained networks with recognition restarted from their trained concept vectors (writes <out>/restarts/)")
     _recognition_option(rp)
@@ -326,7 +328,7 @@ def main(argv=None) -> int:
             else:
                 reproduce(args.blocks, args.setups, args.seeds, args.out or PRETRAINED, jobs=args.jobs or 1, iterations=args.iterations,
                           scenes=args.scenes, models=args.model, executor=args.executor, scheduler=args.scheduler,
-                          recognition_iterations=args.recognition_iterations)
+                          recognition_iterations=args.recognition_iterations, engine=args.engine)
         elif args.command == "summary":
             from .reproduction import PRETRAINED, write_summary
 

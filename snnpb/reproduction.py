@@ -50,7 +50,8 @@ def network_name(block_name, setup: str, seed: int, model: str = "snnpb") -> str
     return f"block{block_name}-{setup}-seed{seed}" if model == "snnpb" else f"block{block_name}-{model}-{setup}-seed{seed}"
 
 
-RESULT_DEFAULTS = {"model": "snnpb", "result_format": 1, "recognition_budget": False}  # what a key missing from a result file means
+RESULT_DEFAULTS = {"model": "snnpb", "result_format": 1, "recognition_budget": False, "engine": "blocked"}  # what a key missing from a result file means
+CHECKPOINT_DEFAULTS = {"model": "snnpb", "engine": "blocked"}  # what a key missing from a checkpoint's metadata means
 
 
 class StaleResults(ValueError):
@@ -87,25 +88,31 @@ def recognition_settings(model: str = "snnpb", recognition_iterations: int | Non
 
 
 def expected_result(block_name, setup: str, seed: int, model: str, iterations: int, scenes: int,
-                    recognition_iterations: int | None = None) -> dict:
-    """The settings a network's result file must record to count as done."""
-    return {"network": network_name(block_name, setup, seed, model), "block": str(block_name), "setup": setup, "model": model,
-            "train_seed": seed, "seed": seed, "iterations": iterations, "scenes": scenes,
-            "recognition_config": recognition_settings(model, recognition_iterations),
-            "recognition_budget": recognition_iterations is not None, "result_format": RESULT_FORMAT}
+                    recognition_iterations: int | None = None, engine: str = "blocked") -> dict:
+    """The settings a network's result file must record to count as done (the sNNPB's training
+    engine too: a result records it when it is not the default's)."""
+    expected = {"network": network_name(block_name, setup, seed, model), "block": str(block_name), "setup": setup, "model": model,
+                "train_seed": seed, "seed": seed, "iterations": iterations, "scenes": scenes,
+                "recognition_config": recognition_settings(model, recognition_iterations),
+                "recognition_budget": recognition_iterations is not None, "result_format": RESULT_FORMAT}
+    return expected | ({"engine": engine} if model == "snnpb" else {})
 
 
-def expected_checkpoint(block_name, setup: str, seed: int, model: str, iterations: int) -> dict:
-    """The metadata a network's checkpoint must hold to be evaluated rather than trained."""
+def expected_checkpoint(block_name, setup: str, seed: int, model: str, iterations: int, engine: str = "blocked") -> dict:
+    """The metadata a network's checkpoint must hold to be evaluated rather than trained (the
+    training engine for the sNNPB only: the baselines have their own)."""
     from .learning import PAPER_OPTIMISER
 
-    return {"block": str(block_name), "setup": setup, "model": model, "seed": seed, "iterations": iterations, "optimiser": PAPER_OPTIMISER}
+    expected = {"block": str(block_name), "setup": setup, "model": model, "seed": seed, "iterations": iterations, "optimiser": PAPER_OPTIMISER}
+    return expected | ({"engine": engine} if model == "snnpb" else {})
 
 
-def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int, scenes: int, recognition_iterations: int | None = None):
+def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int, scenes: int, recognition_iterations: int | None = None,
+         engine: str = "blocked"):
     """(action, notes, stale) for one network: action 'done', 'evaluate' or 'train'; notes: files
     found unreadable or invalid (to be made again); stale: files made with other settings.
-    recognition_iterations: None for converged recognition, else the recognition budget asked for."""
+    recognition_iterations: None for converged recognition, else the recognition budget asked for;
+    engine: the sNNPB's training engine asked for."""
     from .checkpoint import load_checkpoint, made_from_another_checkpoint
 
     name = network_name(block_name, setup, seed, model)
@@ -117,7 +124,8 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
         except ValueError as e:
             notes.append(f"{e}: evaluating again")
         else:
-            bad = mismatches(payload, expected_result(block_name, setup, seed, model, iterations, scenes, recognition_iterations), RESULT_DEFAULTS)
+            bad = mismatches(payload, expected_result(block_name, setup, seed, model, iterations, scenes, recognition_iterations, engine),
+                             RESULT_DEFAULTS)
             bad += made_from_another_checkpoint(payload, ckpt)
             if bad:
                 stale.append(f"{result}: {', '.join(bad)}")
@@ -132,7 +140,7 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
     except ValueError as e:
         notes.append(f"{e}: training again")
         return "train", notes, stale
-    bad = mismatches(meta, expected_checkpoint(block_name, setup, seed, model, iterations), {"model": "snnpb"})
+    bad = mismatches(meta, expected_checkpoint(block_name, setup, seed, model, iterations, engine), CHECKPOINT_DEFAULTS)
     if bad:
         stale.append(f"{ckpt}: {', '.join(bad)}")
     return "evaluate", notes, stale
@@ -151,12 +159,12 @@ def refuse_stale(stale: list[str], folder) -> None:
 # --- one network: the tasks and what the client does with their files --------------------------
 
 def network_spec(block_name, setup: str, seed: int, model: str, iterations: int, scenes: int,
-                 recognition_iterations: int | None = None) -> dict:
+                 recognition_iterations: int | None = None, engine: str = "blocked") -> dict:
     """The settings of one network of the reproduction: all its tasks need (plain data)."""
     from . import __version__
 
     return {"block": str(block_name), "setup": setup, "seed": seed, "model": model, "iterations": iterations, "scenes": scenes,
-            "recognition_iterations": recognition_iterations, "kit_version": __version__}
+            "recognition_iterations": recognition_iterations, "engine": engine, "kit_version": __version__}
 
 
 def expected_work(spec: dict, action: str = "train") -> float:
@@ -188,10 +196,11 @@ def train_task(spec: dict, threads: int = 1, progress: bool = False) -> dict[str
     check_kit_version(spec["kit_version"])
     block_name, setup, seed, model, iterations = (spec[k] for k in ("block", "setup", "seed", "model", "iterations"))
     name = _name(spec)
-    flag = "" if model == "snnpb" else f" --model {model}"
+    engine = spec.get("engine", "blocked")
+    flag = (f" --engine {engine}" if engine != "blocked" else "") if model == "snnpb" else f" --model {model}"
     command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --out {name}.pt"
     if model == "snnpb":
-        config = paper_train_config(setup, iterations=iterations, seed=seed, threads=threads, progress=progress)
+        config = paper_train_config(setup, iterations=iterations, seed=seed, threads=threads, progress=progress, engine=engine)
     else:
         from .baselines import baseline_train_config
 
@@ -222,12 +231,16 @@ def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, byt
                     "command": f"python -m snnpb evaluate --checkpoint {name}.pt --scenes {scenes} --seed {seed}{budget} --json {name}.json"})
     if model != "snnpb":
         payload.update({"model": model, "train_seconds": meta.get("seconds"), "iterations_choice": meta.get("iterations_choice")})
+    elif meta.get("engine", "blocked") != "blocked":  # the default's results stay as they were
+        payload["engine"] = meta["engine"]
     return {f"{name}.json": json_bytes(payload)}
 
 
 def _expected(spec: dict, what: str) -> dict:
     args = (spec["block"], spec["setup"], spec["seed"], spec["model"], spec["iterations"])
-    return expected_checkpoint(*args) if what == "checkpoint" else expected_result(*args, spec["scenes"], spec["recognition_iterations"])
+    if what == "checkpoint":
+        return expected_checkpoint(*args, spec.get("engine", "blocked"))
+    return expected_result(*args, spec["scenes"], spec["recognition_iterations"], spec.get("engine", "blocked"))
 
 
 def _take_checkpoint(folder, spec: dict, eval_jobs: int, files: dict):
@@ -238,7 +251,7 @@ def _take_checkpoint(folder, spec: dict, eval_jobs: int, files: dict):
     name = _name(spec)
     data = expect_files(files, [f"{name}.pt"])[f"{name}.pt"]
     _, _, meta, _ = load_checkpoint_bytes(data, name, setup=spec["setup"], model=spec["model"])
-    bad = mismatches(meta, _expected(spec, "checkpoint"), {"model": "snnpb"})
+    bad = mismatches(meta, _expected(spec, "checkpoint"), CHECKPOINT_DEFAULTS)
     if bad:
         raise ValueError(f"the checkpoint trained for {name} does not hold what was asked: {', '.join(bad)}")
     write_bytes(Path(folder) / f"{name}.pt", data)
@@ -342,8 +355,12 @@ def default_iterations(model: str = "snnpb") -> int:
 
 def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int | None = None,
               progress: bool = True, scenes: int = 280, models=("snnpb",), executor: str = "local", scheduler: str | None = None,
-              recognition_iterations: int | None = None) -> list[str]:
+              recognition_iterations: int | None = None, engine: str = "blocked") -> list[str]:
     """Train and evaluate every network not done yet (see `plan`); returns one line per network run.
+
+    engine: the sNNPB's training engine, 'blocked' (the shipped networks') or 'fused' (faster, with
+    a C compiler; its networks differ from the shipped ones in their last digits, book/choices.md,
+    Learning), recorded in each checkpoint: a folder's networks of the other engine are stale.
 
     models: any of 'snnpb', 'nnpb', 'rnnpb' (the baselines of `snnpb.baselines`); iterations:
     None for each model's default (`default_iterations`); recognition_iterations: None for
@@ -362,6 +379,14 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
     if recognition_iterations is not None and (isinstance(recognition_iterations, bool) or not isinstance(recognition_iterations, int)
                                                or recognition_iterations < 1):
         raise ValueError(f"--recognition-iterations {recognition_iterations!r}: expected a positive integer")
+    if engine not in ("blocked", "fused"):
+        raise ValueError(f"--engine {engine!r}: expected 'blocked' or 'fused'")
+    if engine == "fused" and "snnpb" in models:  # say at once if it cannot be built, not network by network
+        from .fused import library_for
+        from .model import ModelConfig
+
+        for s in setups:
+            library_for(ModelConfig(s))
     folder = check_output_folder(folder, "--out")
     folder.mkdir(parents=True, exist_ok=True)
     removed = clean_orphans(folder)
@@ -372,8 +397,8 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
         for s in setups:
             for b in blocks:
                 for k in seeds:
-                    spec = network_spec(b, s, k, m, iterations or default_iterations(m), scenes, recognition_iterations)
-                    action, notes, bad = plan(folder, b, s, k, m, spec["iterations"], scenes, recognition_iterations)
+                    spec = network_spec(b, s, k, m, iterations or default_iterations(m), scenes, recognition_iterations, engine)
+                    action, notes, bad = plan(folder, b, s, k, m, spec["iterations"], scenes, recognition_iterations, engine)
                     for note in notes:
                         print(note, flush=True)
                     stale += bad

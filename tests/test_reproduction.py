@@ -122,3 +122,30 @@ def test_shipped_results_were_made_by_the_current_evaluation():
         again = torch.tensor([shipped["concept_vectors"][it.label] for it in rec.interactions], dtype=rec.concept_vectors.dtype)
         torch.testing.assert_close(rec.concept_vectors, again, rtol=0, atol=2e-6)  # stored to 6 decimals
         assert (rec.lowered_alpha or None) == shipped.get("recognition_lowered_alpha"), name
+
+
+def test_reproduce_with_the_fused_engine_records_it_and_keeps_the_engines_apart(tmp_path):
+    """--engine fused: its checkpoints and results say so, and how to make them again; a folder of
+    one engine's networks is stale for the other (the shipped folder for the fused engine)."""
+    import pytest
+
+    from snnpb import fused
+    from snnpb.checkpoint import load_checkpoint
+    from snnpb.reproduction import PRETRAINED, StaleResults, plan
+
+    if fused.available() is not None:
+        pytest.skip(f"the fused engine cannot be built here: {fused.available()}")
+    run = dict(blocks=["1"], setups=["hue-linear"], seeds=[0], folder=tmp_path, iterations=5, progress=False, scenes=1)
+    reproduce(**run, engine="fused")
+    name = network_name("1", "hue-linear", 0)
+    meta = load_checkpoint(tmp_path / f"{name}.pt")[2]
+    assert meta["engine"] == "fused" and "--engine fused" in meta["command"]
+    assert json.loads((tmp_path / f"{name}.json").read_text())["engine"] == "fused"
+    assert plan(tmp_path, "1", "hue-linear", 0, "snnpb", 5, 1, engine="fused") == ("done", [], [])
+    with pytest.raises(StaleResults, match=r"engine 'fused' \(asked for now: 'blocked'\)"):
+        reproduce(**run)  # the default engine, over the fused engine's networks
+    (tmp_path / f"{name}.json").unlink()
+    _, _, stale = plan(tmp_path, "1", "hue-linear", 0, "snnpb", 5, 1)
+    assert len(stale) == 1 and "engine 'fused' (asked for now: 'blocked')" in stale[0]  # the checkpoint alone, too
+    _, _, stale = plan(PRETRAINED, "1", "hue-linear", 0, "snnpb", 30_000, 280, engine="fused")
+    assert len(stale) == 2 and all("engine 'blocked' (asked for now: 'fused')" in s for s in stale), stale  # result and checkpoint
