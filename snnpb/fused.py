@@ -8,9 +8,9 @@ of a large SGEMM of the same FLOPs in their matrix products alone (benchmarks/pr
 the fused loop keeps each chunk of 64 samples in the first-level cache, applies tanh, tanh' and
 the mask while the products are in registers, and leaves out the products of inputs that are 0
 in a whole vector of samples. The retina of an empty sector is 0: on Block 4's training data the
-first layer sums over 9.7 of the 28 rows of [1; VI] in a vector of 16 samples (AVX-512) on average, and
-for 62% of the vectors the gradient of w_H<-VI needs only the first 16 of its 28 lanes
-(`sparse_order` sorts the rows and the samples for this). Nothing left out changes a sum: each
+first layer sums over 9.7 of the 28 rows of [1; VI] in a vector of 16 samples (AVX-512) on
+average, and for 62% of the vectors the gradient of w_H<-VI needs only the first 16 of its 28
+lanes (`sparse_order` sorts the rows and the samples for this). Nothing left out changes a sum: each
 would add an exact zero. On the 2-core AVX-512 Xeon it was written on, one iteration on Block
 4's data takes 1.4-1.8x the time of a large SGEMM of the dense FLOPs (every product, left out
 or not), where the blocked engine takes 4-5x (benchmarks/bench_train.py prints both; that
@@ -260,8 +260,8 @@ class FusedGradients(BlockLayout):
         self._concept32 = self.concept.astype(np.int32)  # (P,) each block's concept, for the sums per concept
         self._sums = (np.zeros(self.g_h_vi.shape[1:], np.float32), np.zeros(self.g_vr_h.shape[1:], np.float32),
                       np.zeros((self.n_concepts, *self.g_sc.shape[1:]), np.float32))  # what _block_sums returns, made by the pass
-        self._partials = [_pointer(a) for a in (self.g_h_vi, self.g_vr_h, self.g_sc, self.e_blocks)] + [
-            self._concept32.ctypes.data, self.n_concepts] + [_pointer(a) for a in self._sums]
+        self._partials = [_pointer(a) for a in (self.g_h_vi, self.g_vr_h, self.g_sc, self.e_blocks)]
+        self._sum_args = [self._concept32.ctypes.data, self.n_concepts] + [_pointer(a) for a in self._sums]
         self.threads_used = 0  # threads the last pass ran on (fewer than `threads` only if the system would not start more)
 
     def error_and_gradients(self, w_h_vi, w_vr_h, w_sc_pb, u, scale: float):
@@ -282,4 +282,4 @@ class FusedGradients(BlockLayout):
         keep = [np.ascontiguousarray(w, dtype=np.float32) for w in args]  # w_h_vi, w_vr_h, w_vr_h_t
         self.threads_used = self._lib.snnpb_pass(self.threads, self.n_blocks, self.block_size, *self._arrays,
                                                  *[_pointer(w) for w in keep], self._scratch_pointer, self._n_scratch,
-                                                 *self._partials)
+                                                 *self._partials, *self._sum_args)
