@@ -47,6 +47,7 @@ from snnpb.model import ModelConfig  # noqa: E402
 from snnpb.recognition import recognise, recognition_dataset  # noqa: E402
 from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for  # noqa: E402
 from snnpb.reproduction import BLOCKS, PRETRAINED, SEEDS, SETUPS, expected_work, network_spec  # noqa: E402
+from snnpb.setups import ENGINES  # noqa: E402
 
 FULL_ITERATIONS = 30_000
 FULL_SCENES = 280
@@ -91,7 +92,7 @@ def main():
     p.add_argument("--eval-scenes", type=int, default=280, help="scenes per interaction of the timed evaluations")
     p.add_argument("--blocks", nargs="+", default=list(BLOCKS))
     p.add_argument("--setups", nargs="+", default=list(SETUPS))
-    p.add_argument("--engine", default="blocked", choices=("blocked", "fused"), help="the sNNPB's training engine (reproduce --engine)")
+    p.add_argument("--engine", default="blocked", choices=ENGINES, help="the sNNPB's training engine (reproduce --engine)")
     p.add_argument("--json")
     a = p.parse_args()
     torch.set_num_threads(1)

@@ -54,6 +54,7 @@ from snnpb.interactions import block  # noqa: E402
 from snnpb.learning import WEIGHT_NAMES, PaperMomentum, TrainConfig, autograd_error, error_scale, gradient_engine  # noqa: E402
 from snnpb.threads import blas_threads, single_threaded_libraries  # noqa: E402
 from snnpb.model import VALID_SETUPS, ModelConfig, encode_motor, init_weights  # noqa: E402
+from snnpb.setups import ENGINES  # noqa: E402
 
 
 def synthetic_retina(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -200,7 +201,7 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=0, help="worker threads of the fast engine (0: min(2, CPUs))")
     ap.add_argument("--blocks-per-pass", type=int, default=0, help="blocks per numpy call (0: calibrated, cached per machine)")
     ap.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
-    ap.add_argument("--engines", nargs="+", default=["blocked", "fused"], choices=("blocked", "fused"),
+    ap.add_argument("--engines", nargs="+", default=list(ENGINES), choices=ENGINES,
                     help="training engines to time (fused: skipped where it cannot be built)")
     ap.add_argument("--fused-target", choices=sorted(FUSED_TARGETS), default="native",
                     help="instruction set the fused engine is compiled for (native: this machine's)")

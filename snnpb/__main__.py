@@ -22,7 +22,7 @@ from .atomic import write_json
 from .imitation import ImitationConfig, imitation_test, teacher_policy_for
 from .interactions import ALL_INTERACTIONS, VALID_BLOCKS, block
 from .executors import EXECUTORS, TasksFailed, check_executor  # torch-free
-from .setups import MODELS as VALID_MODELS, VALID_SETUPS  # torch-free
+from .setups import ENGINES, MODELS as VALID_MODELS, VALID_SETUPS  # torch-free
 from .validate import SEED_MAX, check_output, check_output_folder, check_seed
 
 
@@ -205,7 +205,7 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--optimiser", default="paper", choices=("paper", "adam"), help="adam is a deviation from the paper")
     tr.add_argument("--model", default="snnpb", choices=VALID_MODELS, help="the sNNPB or a first-order baseline (snnpb.baselines)")
     tr.add_argument("--jobs", type=_positive, default=1, help="processes for data generation")
-    tr.add_argument("--engine", default="blocked", choices=("blocked", "fused"),
+    tr.add_argument("--engine", default="blocked", choices=ENGINES,
                     help="fused: one compiled loop, faster, needs a C compiler; other bits than the shipped networks (snnpb.fused)")
 
     ev = sub.add_parser("evaluate", help="recognition + imitation test of a saved network")
@@ -226,7 +226,7 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
     rp.add_argument("--jobs", type=_positive, default=None, help="--executor local: networks trained at once (default 1, in this process)")
     rp.add_argument("--model", nargs="+", default=["snnpb"], choices=VALID_MODELS, help="models to run (baselines: block<N>-<model>-<setup>-seed<K>)")
-    rp.add_argument("--engine", default="blocked", choices=("blocked", "fused"),
+    rp.add_argument("--engine", default="blocked", choices=ENGINES,
                     help="the sNNPB's training engine: fused is faster, needs a C compiler, and gives other last bits than the shipped networks (snnpb.fused)")
     rp.add_argument("--recognition-restarts", action="store_true",
                     help="baselines only: re-evaluate trained networks with recognition restarted from their trained concept vectors (writes <out>/restarts/)")

@@ -30,8 +30,8 @@
    registers); dE/dsC and E add each lane's samples in order, then the lanes. Blocks are
    independent, so which thread takes which block (they share them out as they go, so that a
    thread slowed by other work takes fewer) changes no bit; the sums over the blocks then add
-   them in block order, from 0, whichever thread adds which element. The threads are the library's own
-   (POSIX threads, at the end of this file).
+   them in block order, from 0, whichever thread adds which element. The threads are the
+   library's own (POSIX threads, at the end of this file).
 
    Portable C with the vector extensions of GCC and Clang (tested with GCC 11 and 12 and Clang 22).
    The vector width L and the register tiles follow the machine it is compiled for (-march=native):

@@ -36,6 +36,7 @@ from tqdm.auto import tqdm
 
 from .engine import BlockedGradients
 from .model import SNNPB, ModelConfig, initial_concept_vectors, init_weights, second_order_weights, sem_net, with_bias
+from .setups import ENGINES
 from .threads import single_threaded_libraries
 
 PAPER_OPTIMISER = "paper momentum rule, Eq. (13)-(16)"
@@ -99,7 +100,7 @@ class TrainConfig:
             raise ValueError(f"error_normalisation must be 'mean' or 'sum', got {self.error_normalisation!r}")
         if self.dtype not in ("float32", "float64"):
             raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
-        if self.engine not in ("blocked", "fused", "autograd"):
+        if self.engine not in ENGINES + ("autograd",):
             raise ValueError(f"engine must be 'blocked', 'fused' or 'autograd', got {self.engine!r}")
         if self.engine == "fused" and self.dtype != "float32":
             raise ValueError(f"the fused engine computes in float32, not {self.dtype}: use engine='blocked'")
@@ -352,7 +353,7 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     w0 = init_weights(model_config, cfg.seed, tdtype)
     params = [w0[k].numpy().copy() for k in WEIGHT_NAMES] + [initial_concept_vectors(n_concepts, model_config, tdtype).numpy()]
     extra = {}
-    if cfg.engine in ("blocked", "fused"):
+    if cfg.engine in ENGINES:
         engine = gradient_engine(vi.detach().numpy(), mo_target.detach().numpy(), concept_index.numpy(), n_concepts, model_config,
                                  params[0].dtype, cfg)
         extra = {"block_size": engine.block_size, "padded_samples": engine.padded_samples}

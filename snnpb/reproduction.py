@@ -37,7 +37,7 @@ import numpy as np
 from .atomic import atomic_open, clean_orphans
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, trained_mask
 from .paper import paper_table
-from .setups import VALID_SETUPS as SETUPS  # every setup, in table order
+from .setups import ENGINES, VALID_SETUPS as SETUPS  # every setup, in table order
 from .validate import RESULT_FORMAT, check_cells, check_fields, check_output_folder, mismatches, read_json
 
 BLOCKS = ("1", "2", "3", "4")
@@ -91,11 +91,10 @@ def expected_result(block_name, setup: str, seed: int, model: str, iterations: i
                     recognition_iterations: int | None = None, engine: str = "blocked") -> dict:
     """The settings a network's result file must record to count as done (the sNNPB's training
     engine too: a result records it when it is not the default's)."""
-    expected = {"network": network_name(block_name, setup, seed, model), "block": str(block_name), "setup": setup, "model": model,
-                "train_seed": seed, "seed": seed, "iterations": iterations, "scenes": scenes,
-                "recognition_config": recognition_settings(model, recognition_iterations),
-                "recognition_budget": recognition_iterations is not None, "result_format": RESULT_FORMAT}
-    return expected | ({"engine": engine} if model == "snnpb" else {})
+    return {"network": network_name(block_name, setup, seed, model), "block": str(block_name), "setup": setup, "model": model,
+            "train_seed": seed, "seed": seed, "iterations": iterations, "scenes": scenes,
+            "recognition_config": recognition_settings(model, recognition_iterations),
+            "recognition_budget": recognition_iterations is not None, "result_format": RESULT_FORMAT} | _engine_setting(model, engine)
 
 
 def expected_checkpoint(block_name, setup: str, seed: int, model: str, iterations: int, engine: str = "blocked") -> dict:
@@ -103,8 +102,13 @@ def expected_checkpoint(block_name, setup: str, seed: int, model: str, iteration
     training engine for the sNNPB only: the baselines have their own)."""
     from .learning import PAPER_OPTIMISER
 
-    expected = {"block": str(block_name), "setup": setup, "model": model, "seed": seed, "iterations": iterations, "optimiser": PAPER_OPTIMISER}
-    return expected | ({"engine": engine} if model == "snnpb" else {})
+    return {"block": str(block_name), "setup": setup, "model": model, "seed": seed, "iterations": iterations,
+            "optimiser": PAPER_OPTIMISER} | _engine_setting(model, engine)
+
+
+def _engine_setting(model: str, engine: str) -> dict:
+    """The training engine a network's files must record: the sNNPB's only (the baselines have engines of their own)."""
+    return {"engine": engine} if model == "snnpb" else {}
 
 
 def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int, scenes: int, recognition_iterations: int | None = None,
@@ -196,7 +200,7 @@ def train_task(spec: dict, threads: int = 1, progress: bool = False) -> dict[str
     check_kit_version(spec["kit_version"])
     block_name, setup, seed, model, iterations = (spec[k] for k in ("block", "setup", "seed", "model", "iterations"))
     name = _name(spec)
-    engine = spec.get("engine", "blocked")
+    engine = spec["engine"]
     flag = (f" --engine {engine}" if engine != "blocked" else "") if model == "snnpb" else f" --model {model}"
     command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --out {name}.pt"
     if model == "snnpb":
@@ -239,8 +243,8 @@ def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, byt
 def _expected(spec: dict, what: str) -> dict:
     args = (spec["block"], spec["setup"], spec["seed"], spec["model"], spec["iterations"])
     if what == "checkpoint":
-        return expected_checkpoint(*args, spec.get("engine", "blocked"))
-    return expected_result(*args, spec["scenes"], spec["recognition_iterations"], spec.get("engine", "blocked"))
+        return expected_checkpoint(*args, spec["engine"])
+    return expected_result(*args, spec["scenes"], spec["recognition_iterations"], spec["engine"])
 
 
 def _take_checkpoint(folder, spec: dict, eval_jobs: int, files: dict):
@@ -379,8 +383,8 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
     if recognition_iterations is not None and (isinstance(recognition_iterations, bool) or not isinstance(recognition_iterations, int)
                                                or recognition_iterations < 1):
         raise ValueError(f"--recognition-iterations {recognition_iterations!r}: expected a positive integer")
-    if engine not in ("blocked", "fused"):
-        raise ValueError(f"--engine {engine!r}: expected 'blocked' or 'fused'")
+    if engine not in ENGINES:
+        raise ValueError(f"--engine {engine!r}: expected one of {', '.join(ENGINES)}")
     if engine == "fused" and "snnpb" in models:  # say at once if it cannot be built, not network by network
         from .fused import library_for
         from .model import ModelConfig

@@ -1,4 +1,5 @@
-"""The names the kit's configurations choose from: the three setups and the three models.
+"""The names the kit's configurations choose from: the three setups, the three models and the
+two training engines.
 
 Torch-free, so the command line (`python -m snnpb ...`) can offer and check them without
 loading torch.
@@ -20,6 +21,7 @@ VALID_SETUPS = tuple(SETUPS)
 
 BASELINE_MODELS = ("nnpb", "rnnpb")  # first order, feed-forward; Elman recurrent (snnpb.baselines)
 MODELS = ("snnpb",) + BASELINE_MODELS  # every model `--model` accepts
+ENGINES = ("blocked", "fused")  # the sNNPB's training engines (`--engine`; learning.TrainConfig also takes the autograd reference)
 
 
 def check_setup(setup: str) -> str:
