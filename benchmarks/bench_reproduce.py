@@ -3,10 +3,13 @@ networks (4 blocks x 3 setups x 3 seeds), each 30,000 iterations of Algorithm 1 
 evaluation (recognition of the 36 interactions + 36 x 280 imitation episodes), plus the chance
 tables.
 
-    python benchmarks/bench_reproduce.py [--iterations 100] [--eval-scenes 280] [--engine blocked|fused] [--json OUT]
+    python benchmarks/bench_reproduce.py [--iterations 100] [--eval-scenes 280] [--engine auto|blocked|fused]
+                                         [--fused-target native|avx2|sse2] [--json OUT]
 
-(--engine fused projects `reproduce --engine fused`, whose networks differ from the shipped ones
-in their last digits.)
+(--engine: as `reproduce` into a new folder, auto by default, that is fused where it can be
+built; --engine blocked projects a run with the shipped networks' engine. An AVX2-only CPU stood
+in for on an AVX-512 one, see standin.py: `OPENBLAS_CORETYPE=Haswell ATEN_CPU_CAPABILITY=avx2
+MKL_ENABLE_INSTRUCTIONS=AVX2 python benchmarks/bench_reproduce.py --fused-target avx2`.)
 
 For every (block, setup) it times, the way `reproduce --jobs 2` runs a network (one process
 per network, two at a time, training on 1 thread, evaluation in that one process):
@@ -41,24 +44,28 @@ import torch  # noqa: E402
 from snnpb.checkpoint import load_checkpoint  # noqa: E402
 from snnpb.data import generate_dataset  # noqa: E402
 from snnpb.experiment import chance_table, training_arrays  # noqa: E402
+from snnpb.fused import TARGETS  # noqa: E402
 from snnpb.interactions import block  # noqa: E402
 from snnpb.learning import paper_train_config, train  # noqa: E402
 from snnpb.model import ModelConfig  # noqa: E402
 from snnpb.recognition import recognise, recognition_dataset  # noqa: E402
 from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for  # noqa: E402
 from snnpb.reproduction import BLOCKS, PRETRAINED, SEEDS, SETUPS, expected_work, network_spec  # noqa: E402
-from snnpb.setups import ENGINES  # noqa: E402
+from snnpb.learning import resolve_engine  # noqa: E402
+from snnpb.setups import AUTO_ENGINE, ENGINE_CHOICES  # noqa: E402
+from standin import describe_limits, instruction_limits  # noqa: E402  (beside this script)
 
 FULL_ITERATIONS = 30_000
 FULL_SCENES = 280
 
 
-def time_training(vi, target, concept, setup: str, n_concepts: int, iterations: int, engine: str = "blocked") -> tuple[float, float]:
+def time_training(vi, target, concept, setup: str, n_concepts: int, iterations: int, engine: str = "blocked",
+                  fused_target: str = "native") -> tuple[float, float]:
     """(seconds per iteration, fixed seconds per run) of Algorithm 1 on one thread: the loop's
     own clock (training metadata "seconds") over `iterations`, and the rest of the call."""
     cfg = paper_train_config(setup, iterations=iterations, seed=0, threads=1, progress=False, engine=engine)
     t = time.perf_counter()
-    result = train(vi, target, concept, ModelConfig(setup), cfg, n_concepts=n_concepts)
+    result = train(vi, target, concept, ModelConfig(setup), cfg, n_concepts=n_concepts, fused_target_flags=TARGETS[fused_target])
     wall = time.perf_counter() - t
     loop = result.metadata["seconds"]
     return loop / iterations, max(wall - loop, 0.0)
@@ -92,12 +99,16 @@ def main():
     p.add_argument("--eval-scenes", type=int, default=280, help="scenes per interaction of the timed evaluations")
     p.add_argument("--blocks", nargs="+", default=list(BLOCKS))
     p.add_argument("--setups", nargs="+", default=list(SETUPS))
-    p.add_argument("--engine", default="blocked", choices=ENGINES, help="the sNNPB's training engine (reproduce --engine)")
+    p.add_argument("--engine", default=AUTO_ENGINE, choices=ENGINE_CHOICES,
+                   help="the sNNPB's training engine (reproduce --engine; auto, the default: fused where it can be built)")
+    p.add_argument("--fused-target", choices=sorted(TARGETS), default="native",
+                   help="instruction set the fused engine is compiled for (native: this machine's)")
     p.add_argument("--json")
     a = p.parse_args()
+    a.engine = resolve_engine(a.engine)  # as reproduce does into a new folder
     torch.set_num_threads(1)
     start = time.perf_counter()
-    print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores)")
+    print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores){describe_limits()}")
     parts = {}
     for s in a.setups:
         rec_s, imit_s = time_evaluation(s, a.eval_scenes)  # the same for every block: 36 interactions are tested
@@ -107,7 +118,7 @@ def main():
             dataset = generate_dataset(block(b), seed=0, jobs=1)
             data_s = time.perf_counter() - t
             vi, target, concept = training_arrays(dataset, s)
-            per_it, fixed = time_training(vi, target, concept, s, len(block(b)), a.iterations, a.engine)
+            per_it, fixed = time_training(vi, target, concept, s, len(block(b)), a.iterations, a.engine, a.fused_target)
             train_s = fixed + FULL_ITERATIONS * per_it
             total = data_s + train_s + rec_s + imit_s
             parts[f"block{b}-{s}"] = {"samples": len(dataset), "data_seconds": round(data_s, 2), "ms_per_iteration": round(1e3 * per_it, 3),
@@ -123,7 +134,8 @@ def main():
     order = [parts[f"block{spec['block']}-{spec['setup']}"]["network_seconds"] for spec in specs]
     serial = sum(order)
     wall = schedule(order, 2) + chance_s
-    result = {"projected_minutes": round(wall / 60, 1), "engine": a.engine, "networks": len(order), "serial_minutes": round(serial / 60, 1),
+    result = {"projected_minutes": round(wall / 60, 1), "engine": a.engine, "fused_target": a.fused_target,
+              "instruction_limits": instruction_limits(), "networks": len(order), "serial_minutes": round(serial / 60, 1),
               "chance_seconds": round(chance_s, 1), "jobs": 2, "iterations_timed": a.iterations, "eval_scenes_timed": a.eval_scenes,
               "load_average_end": round(os.getloadavg()[0], 2), "benchmark_seconds": round(time.perf_counter() - start, 1), "parts": parts}
     print(f"{len(order)} networks ({a.engine} engine), {serial / 60:.1f} min of work; reproduce --jobs 2 over 2 workers + chance tables: "

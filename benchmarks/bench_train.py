@@ -1,10 +1,12 @@
 """Speed of one full-batch iteration of Algorithm 1 (Block 4, hue + linear: 91,860 samples).
 
 Measures, in the same run and interleaved (so a busy machine hurts all alike):
-  fast      snnpb.engine.BlockedGradients + the paper's momentum rule (what `train` runs)
-  fused     snnpb.fused.FusedGradients + the same rule (`train --engine fused`: one compiled loop;
-            skipped, with the reason, where no C compiler can build it)
-  roofline  the same floating-point operations as the fast engine's matrix products, at the
+  blocked   snnpb.engine.BlockedGradients + the paper's momentum rule (`train --engine blocked`,
+            the shipped networks' engine and TrainConfig's default)
+  fused     snnpb.fused.FusedGradients + the same rule (`train --engine fused`, and the command
+            line's default, auto, where it can be built: one compiled loop; skipped, with the
+            reason, where no C compiler can build it)
+  roofline  the same floating-point operations as the engines' matrix products, at the
             rate of the fastest of several large square SGEMMs (numpy's BLAS, 1024^3) timed
             between the rounds: on the engine's threads (wall clock) and on one thread (CPU time)
   baseline  plain vectorised PyTorch autograd: forward with sC gathered per sample,
@@ -20,9 +22,11 @@ the steadier figure, since time the scheduler gives to other processes counts in
     python benchmarks/bench_train.py [--data block4|synthetic] [--engines blocked fused] [--json out.json]
 
 An AVX2-only machine (most AMD EPYCs before Zen 4, older Intel) can be stood in for on an AVX-512
-one: `OPENBLAS_CORETYPE=Haswell python benchmarks/bench_train.py --engines fused --fused-target avx2`
-times the fused engine built for AVX2 against numpy's SGEMM restricted to its AVX2 kernels (the
-variable must be set before numpy starts; the roofline line names the core it was set to).
+one (benchmarks/standin.py: three variables that limit numpy's and PyTorch's kernels to AVX2, set
+before the process starts; the roofline line names those in effect):
+
+    OPENBLAS_CORETYPE=Haswell ATEN_CPU_CAPABILITY=avx2 MKL_ENABLE_INSTRUCTIONS=AVX2 \
+        python benchmarks/bench_train.py --fused-target avx2
 
 The data: Block 4's training set as `train` makes it (seed 0, 2,520 teacher sequences, made in
 about 2 s), or with --data synthetic data shaped like it (--samples of them): VI as the 27-value
@@ -50,11 +54,13 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from snnpb.fused import TARGETS  # noqa: E402
 from snnpb.interactions import block  # noqa: E402
 from snnpb.learning import WEIGHT_NAMES, PaperMomentum, TrainConfig, autograd_error, error_scale, gradient_engine  # noqa: E402
 from snnpb.threads import blas_threads, single_threaded_libraries  # noqa: E402
 from snnpb.model import VALID_SETUPS, ModelConfig, encode_motor, init_weights  # noqa: E402
 from snnpb.setups import ENGINES  # noqa: E402
+from standin import describe_limits, instruction_limits  # noqa: E402  (beside this script)
 
 
 def synthetic_retina(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -187,9 +193,6 @@ class Sgemm:
         return wall, cpu
 
 
-FUSED_TARGETS = {"native": None, "avx2": ("-march=haswell",), "sse2": ("-march=x86-64",)}  # compiler flags of --fused-target
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", choices=("block4", "synthetic"), default="block4",
@@ -203,7 +206,7 @@ def main(argv=None):
     ap.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
     ap.add_argument("--engines", nargs="+", default=list(ENGINES), choices=ENGINES,
                     help="training engines to time (fused: skipped where it cannot be built)")
-    ap.add_argument("--fused-target", choices=sorted(FUSED_TARGETS), default="native",
+    ap.add_argument("--fused-target", choices=sorted(TARGETS), default="native",
                     help="instruction set the fused engine is compiled for (native: this machine's)")
     ap.add_argument("--json", type=Path, help="write the numbers to this file")
     args = ap.parse_args(argv)
@@ -221,7 +224,7 @@ def main(argv=None):
             if why:
                 print(f"fused engine skipped: {why}")
                 continue
-        engines[name] = Fast(vi, target, concept, n_concepts, cfg, tc, name, FUSED_TARGETS[args.fused_target])
+        engines[name] = Fast(vi, target, concept, n_concepts, cfg, tc, name, TARGETS[args.fused_target])
     base = Baseline(vi, target, concept, n_concepts, cfg, tc)
     sgemm = Sgemm()
     wall_ms, cpu_ms = {k: [] for k in engines}, {k: [] for k in engines}
@@ -261,9 +264,8 @@ def main(argv=None):
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"{args.data} data: samples {first.n_samples} ({first.padded_samples} padded, blocks of {first.block_size}, {threads} thread(s)), "
           f"{n_concepts} concepts, {args.setup}; {flops / 1e6:.0f} MFLOP per iteration; load average {load:.1f} on {os.cpu_count()} CPUs")
-    core = f"; OpenBLAS core {os.environ['OPENBLAS_CORETYPE']} (OPENBLAS_CORETYPE)" if os.environ.get("OPENBLAS_CORETYPE") else ""
     print(f"SGEMM roofline, same FLOPs:    {roof:7.2f} ms wall ({threads} thread(s), {max(rate_wall) / 1e9:.0f} GFLOP/s), "
-          f"{roof_cpu:6.2f} ms CPU (1 thread, {max(rate_cpu) / 1e9:.0f} GFLOP/s){core}")
+          f"{roof_cpu:6.2f} ms CPU (1 thread, {max(rate_cpu) / 1e9:.0f} GFLOP/s){describe_limits()}")
     print(f"baseline (plain autograd):     {b:7.2f} ms/iteration wall, {bc:6.2f} ms CPU  (median of {len(base_ms)}; "
           f"min {min(base_ms):.2f})")
     results = {}
@@ -271,7 +273,7 @@ def main(argv=None):
         f, fc = med(wall_ms[name]), med(cpu_ms[name])
         extra = f", {fast.engine.blocks_per_pass} blocks per call" if name == "blocked" else ""
         if name == "fused" and args.fused_target != "native":
-            extra = f", built for {args.fused_target} ({' '.join(FUSED_TARGETS[args.fused_target])})"
+            extra = f", built for {args.fused_target} ({' '.join(TARGETS[args.fused_target])})"
         print(f"{name} engine (Algorithm 1){extra}:")
         print(f"  {f:7.2f} ms/iteration wall, {fc:6.2f} ms CPU  (median of {len(wall_ms[name])}; min {min(wall_ms[name]):.2f}) "
               f"-> 30,000 iterations in {f * 30:.0f} s")
@@ -289,7 +291,7 @@ def main(argv=None):
             "engines": results, "baseline_ms_per_iteration": b, "baseline_cpu_ms_per_iteration": bc,
             "roofline_ms": roof, "roofline_cpu_ms": roof_cpu, "flops_per_iteration": flops, "block_size": first.block_size,
             "data": args.data, "samples": first.n_samples, "setup": args.setup, "load_average": load, "fused_target": args.fused_target,
-            "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE")}, indent=2) + "\n")
+            "instruction_limits": instruction_limits()}, indent=2) + "\n")
 
 
 if __name__ == "__main__":

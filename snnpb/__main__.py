@@ -22,7 +22,7 @@ from .atomic import write_json
 from .imitation import ImitationConfig, imitation_test, teacher_policy_for
 from .interactions import ALL_INTERACTIONS, VALID_BLOCKS, block
 from .executors import EXECUTORS, TasksFailed, check_executor  # torch-free
-from .setups import ENGINES, MODELS as VALID_MODELS, VALID_SETUPS  # torch-free
+from .setups import ENGINE_CHOICES, MODELS as VALID_MODELS, VALID_SETUPS  # torch-free
 from .validate import SEED_MAX, check_output, check_output_folder, check_seed
 
 
@@ -73,21 +73,27 @@ def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: in
 
 
 def train(block_name: str, setup: str, seed: int, out: str, iterations: int | None = None, optimiser: str = "paper", jobs: int = 1,
-          progress: bool = True, model: str = "snnpb", engine: str = "blocked"):
+          progress: bool = True, model: str = "snnpb", engine: str = "auto"):
     """Train one network (the sNNPB, or a baseline: model 'nnpb' / 'rnnpb') on a block with
     Algorithm 1 and save its checkpoint to `out`. iterations: None for the model's default.
-    engine: "blocked" (the shipped networks') or "fused" (compiled, faster; the sNNPB only)."""
+    engine: "blocked" (the shipped networks') or "fused" (compiled, faster; the sNNPB only);
+    "auto": fused where it can be built, else blocked (`learning.resolve_engine`; a baseline's
+    is its own)."""
     from .experiment import train_network
-    from .learning import TrainConfig, paper_train_config
-    from .model import check_setup
+    from .learning import TrainConfig, paper_train_config, resolve_engine
+    from .model import ModelConfig, check_setup
     from .reproduction import default_iterations
 
     block(block_name), check_setup(setup)
     iterations = iterations or default_iterations(model)
     check_seed(seed)
     check_output(out, "--out")
-    flag = "" if model == "snnpb" else f" --model {model}"
-    flag += "" if engine == "blocked" else f" --engine {engine}"
+    if model == "snnpb":
+        engine = resolve_engine(engine, ModelConfig(setup))
+        flag = f" --engine {engine}"  # written out: the default, auto, depends on the machine
+    else:
+        flag = f" --model {model}"
+        engine = "blocked" if engine == "auto" else engine
     command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
     if model == "snnpb":
         config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress, engine=engine)
@@ -205,8 +211,9 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--optimiser", default="paper", choices=("paper", "adam"), help="adam is a deviation from the paper")
     tr.add_argument("--model", default="snnpb", choices=VALID_MODELS, help="the sNNPB or a first-order baseline (snnpb.baselines)")
     tr.add_argument("--jobs", type=_positive, default=1, help="processes for data generation")
-    tr.add_argument("--engine", default="blocked", choices=ENGINES,
-                    help="fused: one compiled loop, faster, needs a C compiler; other bits than the shipped networks (snnpb.fused)")
+    tr.add_argument("--engine", default="auto", choices=ENGINE_CHOICES,
+                    help="fused: one compiled loop, faster, needs a C compiler; blocked: the shipped networks' engine; "
+                         "auto (default): fused where it can be built, else blocked (snnpb.fused)")
 
     ev = sub.add_parser("evaluate", help="recognition + imitation test of a saved network")
     ev.add_argument("--checkpoint", required=True)
@@ -226,8 +233,9 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
     rp.add_argument("--jobs", type=_positive, default=None, help="--executor local: networks trained at once (default 1, in this process)")
     rp.add_argument("--model", nargs="+", default=["snnpb"], choices=VALID_MODELS, help="models to run (baselines: block<N>-<model>-<setup>-seed<K>)")
-    rp.add_argument("--engine", default="blocked", choices=ENGINES,
-                    help="the sNNPB's training engine: fused is faster, needs a C compiler, and gives other last bits than the shipped networks (snnpb.fused)")
+    rp.add_argument("--engine", default="auto", choices=ENGINE_CHOICES,
+                    help="the sNNPB's training engine: fused is faster, needs a C compiler, and gives other last bits than the shipped "
+                         "networks (blocked); auto (default): the engine of the networks already in --out, else fused where it can be built")
     rp.add_argument("--recognition-restarts", action="store_true",
                     help="baselines only: re-evaluate trained networks with recognition restarted from their trained concept vectors (writes <out>/restarts/)")
     _recognition_option(rp)

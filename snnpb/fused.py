@@ -1,8 +1,9 @@
 """The fused engine of Algorithm 1: E and its exact gradients, Eq. (7)-(12), from one compiled C
 loop per block (`fused_pass.c`) instead of a dozen numpy calls (`snnpb.engine.BlockedGradients`).
 
-Chosen with `TrainConfig(engine="fused")` or `python -m snnpb train --engine fused`; the default
-stays "blocked", the engine every shipped network was trained with. Why it exists: on these thin
+Chosen with `TrainConfig(engine="fused")` or `python -m snnpb train --engine fused`, and by the
+command line's default, `--engine auto`, wherever it can be built (`learning.resolve_engine`);
+`TrainConfig`'s default stays "blocked", the engine every shipped network was trained with. Why it exists: on these thin
 layers (27 -> 20 -> 12 -> 2) the library calls of the blocked engine spend about twice the time
 of a large SGEMM of the same FLOPs in their matrix products alone (benchmarks/profile_engine.py);
 the fused loop keeps each chunk of 64 samples in the first-level cache, applies tanh, tanh' and
@@ -38,8 +39,9 @@ Building: the first use on a machine compiles `fused_pass.c` for the network's l
 the system C compiler ($CC, else cc, gcc or clang) and `-O3 -march=native`,
 and caches the library in `engine.cache_folder()`/fused, keyed by the source, the sizes, the
 compiler and the CPU; libraries built more than KEEP_DAYS (90) days ago are deleted when another is
-compiled. Without a compiler the engine raises `FusedUnavailable` saying so; it never
-falls back silently to another engine, since that would change the results. Tested with GCC 11
+compiled. Without a compiler the engine raises `FusedUnavailable` saying so; asked for by name
+it never falls back to another engine, since that would change the results ("auto" does, and
+says so). Tested with GCC 11
 (Colab's), GCC 12 and Clang 22 on x86-64 (AVX-512, AVX2 and SSE2 builds; all three gave the
 same bits); Clang also compiles it without a warning for 64-bit ARM (Linux and macOS) and x86-64
 macOS, which were not run.
@@ -67,6 +69,7 @@ SOURCE = Path(__file__).with_name("fused_pass.c")
 BLOCK_MULTIPLE = 16  # the block size must be a multiple of the vector width L of fused_pass.c (4, 8 or 16)
 FLAGS = ("-O3", "-ffp-contract=fast", "-shared", "-fPIC", "-pthread")  # always
 NATIVE = ("-march=native",)  # the machine's vector instructions; dropped if the compiler refuses it
+TARGETS = {"native": NATIVE, "avx2": ("-march=haswell",), "sse2": ("-march=x86-64",)}  # instruction sets by name (x86-64): the tests and benchmarks also build older ones
 COMPILERS = ("cc", "gcc", "clang")  # tried in this order when $CC is not set
 KEEP_DAYS = 90  # compiled libraries older than this are deleted when another is compiled (one still in use is compiled again: seconds)
 
@@ -145,7 +148,7 @@ def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...
     """The compiled fused pass for these sizes: from the cache, else compiled now (written
     atomically, so two processes building at once both end with a whole library).
     target_flags: the instruction set to compile for (default this machine's; the tests also
-    build older ones, e.g. ("-march=haswell",) for AVX2 or () for the compiler's baseline)."""
+    build older ones, `TARGETS`, or () for the compiler's baseline)."""
     cc = find_compiler()
     source = SOURCE.read_bytes()
     key = hashlib.sha256(b"\0".join([source, repr((sizes, FLAGS, target_flags, cc)).encode(), _compiler_version(cc).encode(),

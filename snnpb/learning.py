@@ -16,9 +16,10 @@ Algorithm 1. E may be divided by a constant (`TrainConfig.error_normalisation`, 
 by the number of samples S): this only rescales alpha and is recorded in the result's metadata.
 
 This module is the algorithm: its settings, the update rule, the loop with its divergence check,
-and the record of a run. The gradients come from the fast blocked engine (`snnpb.engine`) or,
-with `TrainConfig.engine = "autograd"`, from the plain autograd version of Eq. (10)-(12) below,
-the reference the engine is tested against. An optional Adam optimiser is offered for live
+and the record of a run. The gradients come from the fast blocked engine (`snnpb.engine`, the
+default), the fused one (`snnpb.fused`, engine="fused"; "auto" takes it where it can be built,
+`resolve_engine`) or, with `TrainConfig.engine = "autograd"`, from the plain autograd version of
+Eq. (10)-(12) below, the reference the engines are tested against. An optional Adam optimiser is offered for live
 classroom runs; it is a deviation from the paper and says so in its metadata. The first-order
 baselines (`snnpb.baselines`) run the same loop on their own gradients.
 """
@@ -27,8 +28,9 @@ from __future__ import annotations
 
 import contextlib
 import math
+import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 import torch
@@ -36,7 +38,7 @@ from tqdm.auto import tqdm
 
 from .engine import BlockedGradients
 from .model import SNNPB, ModelConfig, initial_concept_vectors, init_weights, second_order_weights, sem_net, with_bias
-from .setups import ENGINES
+from .setups import AUTO_ENGINE, ENGINE_CHOICES, ENGINES
 from .threads import single_threaded_libraries
 
 PAPER_OPTIMISER = "paper momentum rule, Eq. (13)-(16)"
@@ -85,7 +87,7 @@ class TrainConfig:
     adam_eps: float = 1e-8  # Adam denominator guard (torch default)
     seed: int = 0  # seeds W^0 (torch.Generator); U^0 is zero; nothing else is random
     dtype: str = "float32"  # "float32" for speed, "float64" for gradient checks
-    engine: str = "blocked"  # "blocked": hand-written backward (fast, the shipped networks'); "fused": the same in one compiled loop (faster, needs a C compiler, float32; snnpb.fused); "autograd": the plain reference
+    engine: str = "blocked"  # "blocked": hand-written backward (fast, the shipped networks'); "fused": the same in one compiled loop (faster, needs a C compiler, float32; snnpb.fused); "auto": fused where it can be built, else blocked (`resolve_engine`, the command line's default); "autograd": the plain reference
     record_every: int = 10  # learning curve: E every this many iterations (plus the last)
     progress: bool = True  # tqdm progress bar with the current error
     explode_factor: float = DIVERGENCE_FACTOR  # stop when E > explode_factor * E(initial) (or E is NaN/inf)
@@ -100,9 +102,9 @@ class TrainConfig:
             raise ValueError(f"error_normalisation must be 'mean' or 'sum', got {self.error_normalisation!r}")
         if self.dtype not in ("float32", "float64"):
             raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
-        if self.engine not in ENGINES + ("autograd",):
-            raise ValueError(f"engine must be 'blocked', 'fused' or 'autograd', got {self.engine!r}")
-        if self.engine == "fused" and self.dtype != "float32":
+        if self.engine not in ENGINE_CHOICES + ("autograd",):
+            raise ValueError(f"engine must be 'blocked', 'fused', 'auto' or 'autograd', got {self.engine!r}")
+        if self.engine in ("fused", AUTO_ENGINE) and self.dtype != "float32":
             raise ValueError(f"the fused engine computes in float32, not {self.dtype}: use engine='blocked'")
         if self.iterations < 0 or self.record_every < 1:
             raise ValueError("iterations must be >= 0 and record_every >= 1")
@@ -310,6 +312,22 @@ def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts)
     return vi, mo_target, concept_index.long(), n_concepts
 
 
+def resolve_engine(engine: str, config: ModelConfig = ModelConfig()) -> str:
+    """The training engine that `engine` names on this machine: "auto" is "fused" where the fused
+    engine can be built for these layer sizes (a C compiler, `fused.available`), else "blocked",
+    saying why on stderr (the same mathematics, slower, other last bits); any other name is itself."""
+    if engine != AUTO_ENGINE:
+        return engine
+    from .fused import available
+
+    why = available(config)
+    if why is None:
+        return "fused"
+    print(f"note: engine 'auto' trains with the blocked engine (slower, other last bits), since the fused engine cannot be built here: {why}",
+          file=sys.stderr, flush=True)
+    return "blocked"
+
+
 def gradient_engine(vi, mo_target, concept_index, n_concepts: int, model_config: ModelConfig, dtype, cfg: TrainConfig,
                     fused_target_flags: tuple[str, ...] | None = None):
     """The engine of cfg.engine ("blocked" or "fused") over these samples (numpy arrays), with
@@ -327,14 +345,16 @@ def gradient_engine(vi, mo_target, concept_index, n_concepts: int, model_config:
 
 def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(),
           train_config: TrainConfig = TrainConfig(), n_concepts: int | None = None,
-          labels: list[str] | None = None, metadata: dict | None = None) -> TrainResult:
+          labels: list[str] | None = None, metadata: dict | None = None,
+          fused_target_flags: tuple[str, ...] | None = None) -> TrainResult:
     """Algorithm 1: fit W and U = {u_i} to the teacher's motor commands, full batch.
 
     vi: (S, N_VI) encoded retina of every step of every sequence of every trained interaction;
     mo_target: (S, N_MO) motor-encoded teacher speeds (`model.encode_motor`); concept_index: (S,)
     int64, the row of U each sample belongs to. Samples may come in any order (they are grouped by
     concept once, at the start). n_concepts: rows of U (default max(concept_index) + 1); labels:
-    interaction label of each row, kept in the metadata.
+    interaction label of each row, kept in the metadata. fused_target_flags: the instruction set
+    the fused engine is built for (None: this machine's; `fused.TARGETS`, for benchmarks).
 
     The curve records E(W^T, U^T) (times the normalisation) every record_every iterations and
     after the last update. Returns a TrainResult; raises TrainingDiverged when E turns NaN/inf or
@@ -344,7 +364,7 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     runs only, a DEVIATION from the paper; metadata["optimiser"] then says
     "adam (deviation from the paper)".
     """
-    cfg = train_config
+    cfg = replace(train_config, engine=resolve_engine(train_config.engine, model_config))  # "auto" made concrete: recorded as run
     vi, mo_target, concept_index, n_concepts = _check_inputs(vi, mo_target, concept_index, model_config, n_concepts)
     if labels is not None and len(labels) != n_concepts:
         raise ValueError(f"{len(labels)} labels for {n_concepts} concepts")
@@ -355,7 +375,7 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     extra = {}
     if cfg.engine in ENGINES:
         engine = gradient_engine(vi.detach().numpy(), mo_target.detach().numpy(), concept_index.numpy(), n_concepts, model_config,
-                                 params[0].dtype, cfg)
+                                 params[0].dtype, cfg, fused_target_flags)
         extra = {"block_size": engine.block_size, "padded_samples": engine.padded_samples}
 
         def gradients():

@@ -28,6 +28,7 @@ Length: about 570 lines, because the sweep's tasks, the checks that decide what 
 from __future__ import annotations
 
 import json
+import re
 import time
 from functools import partial
 from pathlib import Path
@@ -37,7 +38,7 @@ import numpy as np
 from .atomic import atomic_open, clean_orphans
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, trained_mask
 from .paper import paper_table
-from .setups import ENGINES, VALID_SETUPS as SETUPS  # every setup, in table order
+from .setups import AUTO_ENGINE, ENGINE_CHOICES, VALID_SETUPS as SETUPS  # every setup, in table order
 from .validate import RESULT_FORMAT, check_cells, check_fields, check_output_folder, mismatches, read_json
 
 BLOCKS = ("1", "2", "3", "4")
@@ -201,7 +202,7 @@ def train_task(spec: dict, threads: int = 1, progress: bool = False) -> dict[str
     block_name, setup, seed, model, iterations = (spec[k] for k in ("block", "setup", "seed", "model", "iterations"))
     name = _name(spec)
     engine = spec["engine"]
-    flag = (f" --engine {engine}" if engine != "blocked" else "") if model == "snnpb" else f" --model {model}"
+    flag = f" --engine {engine}" if model == "snnpb" else f" --model {model}"
     command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --out {name}.pt"
     if model == "snnpb":
         config = paper_train_config(setup, iterations=iterations, seed=seed, threads=threads, progress=progress, engine=engine)
@@ -357,14 +358,62 @@ def default_iterations(model: str = "snnpb") -> int:
     return BASELINE_ITERATIONS[check_model(model)]
 
 
+def recorded_engine(folder, name: str) -> str | None:
+    """The training engine that network `name`'s files in `folder` record (its result's, else
+    its checkpoint's); None when it has no readable file there."""
+    from .checkpoint import load_checkpoint
+
+    result, ckpt = Path(folder) / f"{name}.json", Path(folder) / f"{name}.pt"
+    try:
+        if result.exists():
+            return read_result(result).get("engine", RESULT_DEFAULTS["engine"])
+        if ckpt.exists():
+            return load_checkpoint(ckpt)[2].get("engine", CHECKPOINT_DEFAULTS["engine"])
+    except ValueError:  # unreadable: made again, whatever the engine (see `plan`)
+        pass
+    return None
+
+
+def snnpb_network_names(folder) -> list[str]:
+    """The names of the sNNPB networks that have a file (.pt or .json) in `folder` (not the baselines')."""
+    pattern = re.compile(rf"block[1-4]-({'|'.join(SETUPS)})-seed[0-9]+")
+    return sorted({p.stem for p in Path(folder).glob("block*") if p.suffix in (".pt", ".json") and pattern.fullmatch(p.stem)})
+
+
+def reproduction_engine(engine: str, folder, setups=SETUPS) -> str:
+    """The sNNPB's training engine of a reproduction into `folder`: `engine` itself, or for
+    "auto" the engine of the sNNPB networks already there, whichever blocks, setups and seeds (a
+    run resumed or extended goes on as it began; the shipped folder's is "blocked"), else, for a
+    folder without any, "fused" where this machine can build it for these setups, otherwise
+    "blocked" (`learning.resolve_engine`). Says which, and why; raises ValueError for a folder that holds
+    networks of both."""
+    if engine != AUTO_ENGINE:
+        return engine
+    found = {recorded_engine(folder, name) for name in snnpb_network_names(folder)} - {None}
+    if len(found) > 1:
+        raise ValueError(f"--engine auto: {folder} holds networks of both training engines ({' and '.join(sorted(found))}): "
+                         "name the one to go on with (--engine blocked or --engine fused)")
+    if found:
+        chosen, why = found.pop(), f"the engine of the networks already in {folder}"
+    else:
+        from .learning import resolve_engine
+        from .model import ModelConfig
+
+        chosen = "fused" if all(resolve_engine(AUTO_ENGINE, ModelConfig(s)) == "fused" for s in setups) else "blocked"
+        why = "this machine can build it" if chosen == "fused" else "the fused engine cannot be built here"
+    print(f"training engine: {chosen} (--engine auto: {why})", flush=True)
+    return chosen
+
+
 def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int | None = None,
               progress: bool = True, scenes: int = 280, models=("snnpb",), executor: str = "local", scheduler: str | None = None,
-              recognition_iterations: int | None = None, engine: str = "blocked") -> list[str]:
+              recognition_iterations: int | None = None, engine: str = AUTO_ENGINE) -> list[str]:
     """Train and evaluate every network not done yet (see `plan`); returns one line per network run.
 
     engine: the sNNPB's training engine, 'blocked' (the shipped networks') or 'fused' (faster, with
     a C compiler; its networks differ from the shipped ones in their last digits, book/choices.md,
-    Learning), recorded in each checkpoint: a folder's networks of the other engine are stale.
+    Learning), recorded in each checkpoint: a folder's networks of the other engine are stale;
+    'auto' (the command line's default): see `reproduction_engine`.
 
     models: any of 'snnpb', 'nnpb', 'rnnpb' (the baselines of `snnpb.baselines`); iterations:
     None for each model's default (`default_iterations`); recognition_iterations: None for
@@ -383,15 +432,17 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
     if recognition_iterations is not None and (isinstance(recognition_iterations, bool) or not isinstance(recognition_iterations, int)
                                                or recognition_iterations < 1):
         raise ValueError(f"--recognition-iterations {recognition_iterations!r}: expected a positive integer")
-    if engine not in ENGINES:
-        raise ValueError(f"--engine {engine!r}: expected one of {', '.join(ENGINES)}")
+    if engine not in ENGINE_CHOICES:
+        raise ValueError(f"--engine {engine!r}: expected one of {', '.join(ENGINE_CHOICES)}")
+    folder = check_output_folder(folder, "--out")
+    if "snnpb" in models:
+        engine = reproduction_engine(engine, folder, setups)
     if engine == "fused" and "snnpb" in models:  # say at once if it cannot be built, not network by network
         from .fused import library_for
         from .model import ModelConfig
 
         for s in setups:
             library_for(ModelConfig(s))
-    folder = check_output_folder(folder, "--out")
     folder.mkdir(parents=True, exist_ok=True)
     removed = clean_orphans(folder)
     if removed:

@@ -1,5 +1,5 @@
 """The names the kit's configurations choose from: the three setups, the three models and the
-two training engines.
+two training engines (and "auto", the command line's choice between them).
 
 Torch-free, so the command line (`python -m snnpb ...`) can offer and check them without
 loading torch.
@@ -21,7 +21,9 @@ VALID_SETUPS = tuple(SETUPS)
 
 BASELINE_MODELS = ("nnpb", "rnnpb")  # first order, feed-forward; Elman recurrent (snnpb.baselines)
 MODELS = ("snnpb",) + BASELINE_MODELS  # every model `--model` accepts
-ENGINES = ("blocked", "fused")  # the sNNPB's training engines (`--engine`; learning.TrainConfig also takes the autograd reference)
+ENGINES = ("blocked", "fused")  # the sNNPB's training engines (learning.TrainConfig also takes the autograd reference)
+AUTO_ENGINE = "auto"  # `--engine`'s default: fused where this machine can build it, else blocked (learning.resolve_engine)
+ENGINE_CHOICES = (AUTO_ENGINE,) + ENGINES  # what `--engine` accepts
 
 
 def check_setup(setup: str) -> str:

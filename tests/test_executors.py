@@ -24,6 +24,7 @@ import pytest
 import torch
 
 from snnpb import __main__ as cli
+from snnpb import fused
 from snnpb import reproduction as R
 from snnpb import sensitivity as S
 from snnpb.executors import TasksFailed
@@ -32,6 +33,7 @@ from snnpb.reproduction import network_name, plan, reproduce
 distributed = pytest.importorskip("distributed")
 
 TINY = {"blocks": ["1", "2"], "setups": ["hue-linear"], "seeds": [0], "iterations": 3, "scenes": 1, "progress": False}
+ENGINE = "fused" if fused.available() is None else "blocked"  # what reproduce's default, auto, picks for a new folder
 NAMES = [network_name(b, "hue-linear", 0) for b in TINY["blocks"]]
 REAL_TRAIN_TASK = R.train_task  # the kit's, whatever a test puts in its place
 
@@ -93,7 +95,7 @@ def test_dask_makes_the_tables_of_the_local_executor(scheduler, local, tmp_path,
     stamps = {p.name: p.stat().st_mtime_ns for p in folder.iterdir() if p.name != "SUMMARY.md"}
     assert reproduce(folder=folder, executor="dask", scheduler=scheduler, **TINY) == []
     assert {p.name: p.stat().st_mtime_ns for p in folder.iterdir() if p.name != "SUMMARY.md"} == stamps
-    assert all(plan(folder, b, "hue-linear", 0, "snnpb", 3, 1) == ("done", [], []) for b in TINY["blocks"])
+    assert all(plan(folder, b, "hue-linear", 0, "snnpb", 3, 1, engine=ENGINE) == ("done", [], []) for b in TINY["blocks"])
 
 
 def test_dask_grid_network_is_the_local_one(scheduler, tmp_path):
@@ -129,7 +131,7 @@ def test_a_task_whose_worker_dies_runs_again(executor, scheduler, local, tmp_pat
     lines = reproduce(folder=folder, **{**TINY, "blocks": ["1"]}, **where)
     tries = sorted(p.name for p in attempts.iterdir())
     assert len(tries) == 2 and tries[0].split("-pid")[1] != tries[1].split("-pid")[1], f"killed once, run again elsewhere: {tries}"
-    assert len(lines) == 1 and plan(folder, "1", "hue-linear", 0, "snnpb", 3, 1) == ("done", [], [])
+    assert len(lines) == 1 and plan(folder, "1", "hue-linear", 0, "snnpb", 3, 1, engine=ENGINE) == ("done", [], [])
     assert results(local)[NAMES[0]]["cells"] == json.loads((folder / f"{NAMES[0]}.json").read_text())["cells"]
     if executor == "local":
         assert "died" in capsys.readouterr().err, "the local pool says what happened"
@@ -155,7 +157,7 @@ def test_a_failing_network_is_named_the_other_finishes_and_the_command_fails(exe
     assert len(failed) == 2, err  # said when it failed, and in the one-line error at the end
     assert err.strip().splitlines()[-1].startswith("python -m snnpb reproduce: error: 1 of 2 network(s) failed")
     assert f"{NAMES[0]}: mean success" in out
-    assert plan(folder, "1", "hue-linear", 0, "snnpb", 3, 1) == ("done", [], [])
+    assert plan(folder, "1", "hue-linear", 0, "snnpb", 3, 1, engine=ENGINE) == ("done", [], [])
     assert not (folder / f"{NAMES[1]}.pt").exists() and not (folder / f"{NAMES[1]}.json").exists()
     assert "Block 1, hue-linear" in (folder / "SUMMARY.md").read_text(), "the finished network is summarised"
     # the library raises what the command reports
@@ -165,14 +167,14 @@ def test_a_failing_network_is_named_the_other_finishes_and_the_command_fails(exe
 
 
 def test_a_worker_of_another_kit_version_refuses(local):
-    spec = R.network_spec("1", "hue-linear", 0, "snnpb", 3, 1)
+    spec = R.network_spec("1", "hue-linear", 0, "snnpb", 3, 1, engine=ENGINE)
     with pytest.raises(RuntimeError, match="install the same version"):
         R.evaluate_task({**spec, "kit_version": "0.0.0-other"}, (local / f"{NAMES[0]}.pt").read_bytes())
 
 
 def test_the_client_refuses_files_a_task_should_not_make(local, tmp_path):
     """A task's answer is written only under its network's names and only if it validates."""
-    spec = R.network_spec("1", "hue-linear", 0, "snnpb", 3, 1)
+    spec = R.network_spec("1", "hue-linear", 0, "snnpb", 3, 1, engine=ENGINE)
     good = (local / f"{NAMES[0]}.json").read_bytes()
     for files, words in [({"../escape.json": good}, "expected the files"), ({f"{NAMES[0]}.json": b"{"}, "not JSON"),
                          ({f"{NAMES[0]}.json": good.replace(b'"scenes": 1', b'"scenes": 2')}, "scenes 2 (asked for now: 1)")]:

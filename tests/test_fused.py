@@ -63,10 +63,9 @@ def fused_results(cfg, vi, mo, concept, nc, threads=1, block_size=0, target_flag
     return [np.array([e])] + list(gw) + [gu]
 
 
-# the instruction sets the kernel is built for on other machines, where this CPU runs them too:
-# AVX2 (8 floats a vector, 16 registers: most laptops and AMD EPYC before Zen 4) and x86-64's
-# baseline SSE2 (4 floats, 16 registers); the default is this machine's own (-march=native)
-OTHER_TARGETS = {"avx2": ("-march=haswell",), "sse2": ("-march=x86-64",)}
+# fused.TARGETS: besides this machine's own (-march=native), the instruction sets the kernel is
+# built for on other machines, where this CPU runs them too: AVX2 (8 floats a vector, 16
+# registers: most laptops and AMD EPYC before Zen 4) and x86-64's baseline SSE2 (4 floats, 16)
 X86 = __import__("platform").machine() in ("x86_64", "AMD64")
 
 
@@ -78,7 +77,7 @@ X86 = __import__("platform").machine() in ("x86_64", "AMD64")
 def test_fused_gradients_equal_autograd(setup, block_size, target, inputs):
     if target != "native" and not X86:
         pytest.skip("x86 instruction sets")
-    flags = fused.NATIVE if target == "native" else OTHER_TARGETS[target]
+    flags = fused.TARGETS[target]
     cfg, vi, mo, concept, nc = problem(setup, inputs=inputs)
     params = point(cfg, nc)
     w = {k: torch.from_numpy(p).double() for k, p in zip(WEIGHT_NAMES, params)}
@@ -101,7 +100,7 @@ def test_skipping_the_rows_of_zeros_changes_no_bit(setup, target):
     every row as non-zero (so that nothing is left out) must give the same bits."""
     if target != "native" and not X86:
         pytest.skip("x86 instruction sets")
-    flags = fused.NATIVE if target == "native" else OTHER_TARGETS[target]
+    flags = fused.TARGETS[target]
     cfg, vi, mo, concept, nc = problem(setup, s=3000, inputs="retina")
     results = []
     with FusedGradients(vi, mo, concept, nc, cfg, np.float32, 1, 0, flags) as fg:
@@ -219,7 +218,7 @@ def test_a_non_finite_weight_gives_a_non_finite_error(target, bad):
     cfg, vi, mo, concept, nc = problem(s=400)
     params = point(cfg, nc)
     params[0][3, 5] = bad
-    flags = fused.NATIVE if target == "native" else OTHER_TARGETS[target]
+    flags = fused.TARGETS[target]
     with FusedGradients(vi, mo, concept, nc, cfg, np.float32, 1, 0, flags) as fg:
         e, gw, _ = fg.error_and_gradients(*params, 1.0 / len(vi))
     if np.isnan(bad):
@@ -235,7 +234,7 @@ def test_the_passes_tanh_is_float_accurate_and_keeps_nan(target):
     within 6 units in the last place of float32 everywhere, odd, and NaN stays NaN."""
     if target != "native" and not X86:
         pytest.skip("x86 instruction sets")
-    lib = fused.library_for(ModelConfig(), fused.NATIVE if target == "native" else OTHER_TARGETS[target])
+    lib = fused.library_for(ModelConfig(), fused.TARGETS[target])
     x = np.concatenate([np.linspace(0, 12, 400_000), np.geomspace(1e-30, 1, 20_000), [np.inf]]).astype(np.float32)
     x = np.concatenate([x, -x, np.array([np.nan, -0.0], np.float32)])
     x = np.concatenate([x, np.zeros(-len(x) % 16, np.float32)])  # whole vectors
@@ -327,3 +326,38 @@ def test_the_command_line_says_at_once_that_it_cannot_build(tmp_path, monkeypatc
     assert "does not run" in capsys.readouterr().err and not (tmp_path / "n.pt").exists()
     with pytest.raises(SystemExit):
         main(["train", "--block", "1", "--engine", "fast", "--out", str(tmp_path / "n.pt")])
+
+
+def test_auto_trains_with_the_fused_engine_where_it_can_be_built_else_blocked_and_says_why(tmp_path, monkeypatch, capsys):
+    """--engine auto (the command line's default): fused where the compiler works, else the
+    blocked engine with a note naming the reason; the checkpoint records the engine that ran,
+    and its recorded command names it (the default would mean another engine elsewhere)."""
+    from snnpb.__main__ import main
+    from snnpb.checkpoint import load_checkpoint
+    from snnpb.learning import resolve_engine
+
+    assert resolve_engine("blocked") == "blocked" and resolve_engine("fused") == "fused"  # named: itself, whatever the machine
+    here = resolve_engine("auto")
+    assert here == ("fused" if NOT_HERE is None else "blocked")
+    monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    fused.load_library.cache_clear()
+    try:
+        capsys.readouterr()
+        assert resolve_engine("auto") == "blocked"
+        err = capsys.readouterr().err
+        assert "trains with the blocked engine" in err and "does not run" in err, err
+        out = tmp_path / "n.pt"
+        assert main(["train", "--block", "1", "--iterations", "3", "--out", str(out)]) == 0
+        err = capsys.readouterr().err
+        assert "trains with the blocked engine" in err and "does not run" in err, err
+        meta = load_checkpoint(out)[2]
+        assert meta["engine"] == meta["train_config"]["engine"] == "blocked" and " --engine blocked " in meta["command"]
+    finally:
+        monkeypatch.undo()  # the real compiler again, for the rest of this test and the others
+        fused.load_library.cache_clear()
+    if NOT_HERE is None:
+        assert main(["train", "--block", "1", "--iterations", "3", "--out", str(tmp_path / "f.pt")]) == 0
+        meta = load_checkpoint(tmp_path / "f.pt")[2]
+        assert meta["engine"] == meta["train_config"]["engine"] == "fused" and " --engine fused " in meta["command"]
+        assert "blocked engine" not in capsys.readouterr().err

@@ -25,11 +25,13 @@ def test_reproduce_writes_skips_and_resumes(tmp_path):
     reproduce(blocks=["1"], setups=["hue-linear"], seeds=[1], folder=tmp_path, iterations=5, progress=False, scenes=2)
     assert (tmp_path / f"{names[1]}.pt").stat().st_mtime_ns == stamps[f"{names[1]}.pt"]
     # a result whose network was deleted is not done: the network is trained (and evaluated) again
-    from snnpb.reproduction import plan
+    from snnpb.reproduction import plan, recorded_engine
 
     before = (tmp_path / f"{names[0]}.json").read_bytes()
     (tmp_path / f"{names[0]}.pt").unlink()
-    action, notes, stale = plan(tmp_path, "1", "hue-linear", 0, "snnpb", 5, 2)
+    engine = recorded_engine(tmp_path, names[0])  # the default, auto, chose it for the empty folder
+    assert engine in ("fused", "blocked")
+    action, notes, stale = plan(tmp_path, "1", "hue-linear", 0, "snnpb", 5, 2, engine=engine)
     assert action == "train" and not stale and "has no checkpoint" in notes[0]
     reproduce(blocks=["1"], setups=["hue-linear"], seeds=[0], folder=tmp_path, iterations=5, progress=False, scenes=2)
     assert (tmp_path / f"{names[0]}.pt").exists()
@@ -124,9 +126,10 @@ def test_shipped_results_were_made_by_the_current_evaluation():
         assert (rec.lowered_alpha or None) == shipped.get("recognition_lowered_alpha"), name
 
 
-def test_reproduce_with_the_fused_engine_records_it_and_keeps_the_engines_apart(tmp_path):
+def test_reproduce_with_the_fused_engine_records_it_and_keeps_the_engines_apart(tmp_path, capsys):
     """--engine fused: its checkpoints and results say so, and how to make them again; a folder of
-    one engine's networks is stale for the other (the shipped folder for the fused engine)."""
+    one engine's networks is stale for the other (the shipped folder for the fused engine), and
+    the default, auto, goes on with a folder's own engine."""
     import pytest
 
     from snnpb import fused
@@ -143,9 +146,37 @@ def test_reproduce_with_the_fused_engine_records_it_and_keeps_the_engines_apart(
     assert json.loads((tmp_path / f"{name}.json").read_text())["engine"] == "fused"
     assert plan(tmp_path, "1", "hue-linear", 0, "snnpb", 5, 1, engine="fused") == ("done", [], [])
     with pytest.raises(StaleResults, match=r"engine 'fused' \(asked for now: 'blocked'\)"):
-        reproduce(**run)  # the default engine, over the fused engine's networks
+        reproduce(**run, engine="blocked")  # the other engine, over the fused engine's networks
+    assert reproduce(**run) == []  # auto: the folder's engine, so nothing to do
+    assert "training engine: fused (--engine auto: the engine of the networks already in" in capsys.readouterr().out
     (tmp_path / f"{name}.json").unlink()
     _, _, stale = plan(tmp_path, "1", "hue-linear", 0, "snnpb", 5, 1)
     assert len(stale) == 1 and "engine 'fused' (asked for now: 'blocked')" in stale[0]  # the checkpoint alone, too
     _, _, stale = plan(PRETRAINED, "1", "hue-linear", 0, "snnpb", 30_000, 280, engine="fused")
     assert len(stale) == 2 and all("engine 'blocked' (asked for now: 'fused')" in s for s in stale), stale  # result and checkpoint
+
+
+def test_auto_goes_on_with_the_engine_of_the_folder_else_takes_the_fused_one(tmp_path, capsys):
+    """reproduce's default engine, auto: the engine of the sNNPB networks already in the folder
+    (any block, setup or seed: the shipped folder's is blocked), the fused one for a folder
+    without any (where it can be built), and an error for a folder that holds both."""
+    import shutil
+
+    import pytest
+
+    from snnpb import fused
+    from snnpb.reproduction import PRETRAINED, reproduction_engine
+
+    assert reproduction_engine("fused", PRETRAINED) == "fused"  # named: itself
+    assert reproduction_engine("auto", PRETRAINED) == "blocked"
+    assert "already in" in capsys.readouterr().out
+    new = "fused" if fused.available() is None else "blocked"
+    assert reproduction_engine("auto", tmp_path) == new
+    shipped = network_name("2", "rgb-linear", 1)
+    shutil.copy(PRETRAINED / f"{shipped}.json", tmp_path)  # one network of another block and seed is enough
+    shutil.copy(PRETRAINED / "block3-nnpb-hue-linear-seed0.json", tmp_path)  # a baseline's files do not count
+    assert reproduction_engine("auto", tmp_path, ["hue-linear"]) == "blocked"
+    other = json.loads((PRETRAINED / f"{shipped}.json").read_text()) | {"engine": "fused"}
+    (tmp_path / f"{network_name('4', 'hue-linear', 7)}.json").write_text(json.dumps(other))
+    with pytest.raises(ValueError, match="both training engines"):
+        reproduction_engine("auto", tmp_path)

@@ -4,11 +4,13 @@ the iteration counts and learning coefficients the shipped baselines were traine
 from __future__ import annotations
 
 import contextlib
+from dataclasses import replace
 
 import numpy as np
 import torch
 
 from ..learning import TrainConfig, TrainResult, algorithm1, error_scale, training_metadata
+from ..setups import AUTO_ENGINE
 from ..threads import single_threaded_libraries, single_threaded_torch
 from .engines import FirstOrderBlocked, RecurrentEngine
 from .networks import BASELINE_WEIGHT_NAMES, BaselineConfig, FirstOrderPB, Prepared, baseline_error_and_gradients
@@ -52,7 +54,7 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
     that order. Gradients by the fast engines (engine="blocked") or autograd (BPTT for the
     RNNPB), on one thread. Raises TrainingDiverged as `learning.train` does.
     """
-    cfg = train_config
+    cfg = train_config if train_config.engine != AUTO_ENGINE else replace(train_config, engine="blocked")  # their fast engine
     if cfg.optimiser != "paper":
         raise ValueError("the baselines are trained with the paper's rule only (optimiser='paper')")
     if cfg.engine == "fused":
