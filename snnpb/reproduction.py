@@ -22,7 +22,7 @@ another run: `reproduce` stops before any work and names every such file and its
 another folder, or remove the files), rather than overwrite it or mix two settings in one table.
 `write_summary` puts every mean table beside the paper's.
 
-Length: about 570 lines, because the sweep's tasks, the checks that decide what a resumed run may trust and the readers of the shipped tables must agree on one file layout; splitting them would spread that layout over several modules.
+Length: about 670 lines, because the sweep's tasks, the checks that decide what a resumed run may trust and the readers of the shipped tables must agree on one file layout; splitting them would spread that layout over several modules.
 """
 
 from __future__ import annotations
@@ -385,8 +385,8 @@ def reproduction_engine(engine: str, folder, setups=SETUPS) -> str:
     "auto" the engine of the sNNPB networks already there, whichever blocks, setups and seeds (a
     run resumed or extended goes on as it began; the shipped folder's is "blocked"), else, for a
     folder without any, "fused" where this machine can build it for these setups, otherwise
-    "blocked" (`learning.resolve_engine`). Says which, and why; raises ValueError for a folder that holds
-    networks of both."""
+    "blocked" (`learning.resolve_engine`). Says which, and why; raises ValueError for a folder
+    that holds networks of both."""
     if engine != AUTO_ENGINE:
         return engine
     found = {recorded_engine(folder, name) for name in snnpb_network_names(folder)} - {None}
