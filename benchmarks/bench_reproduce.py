@@ -46,12 +46,11 @@ from snnpb.data import generate_dataset  # noqa: E402
 from snnpb.experiment import chance_table, training_arrays  # noqa: E402
 from snnpb.fused import TARGETS  # noqa: E402
 from snnpb.interactions import block  # noqa: E402
-from snnpb.learning import paper_train_config, train  # noqa: E402
+from snnpb.learning import paper_train_config, resolve_engine, train  # noqa: E402
 from snnpb.model import ModelConfig  # noqa: E402
 from snnpb.recognition import recognise, recognition_dataset  # noqa: E402
 from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for  # noqa: E402
 from snnpb.reproduction import BLOCKS, PRETRAINED, SEEDS, SETUPS, expected_work, network_spec  # noqa: E402
-from snnpb.learning import resolve_engine  # noqa: E402
 from snnpb.setups import AUTO_ENGINE, ENGINE_CHOICES  # noqa: E402
 from standin import describe_limits, instruction_limits  # noqa: E402  (beside this script)
 
@@ -105,7 +104,7 @@ def main():
                    help="instruction set the fused engine is compiled for (native: this machine's)")
     p.add_argument("--json")
     a = p.parse_args()
-    a.engine = resolve_engine(a.engine)  # as reproduce does into a new folder
+    a.engine = resolve_engine(a.engine, *(ModelConfig(s) for s in a.setups))  # as reproduce does into a new folder
     torch.set_num_threads(1)
     start = time.perf_counter()
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores){describe_limits()}")

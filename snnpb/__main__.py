@@ -93,7 +93,6 @@ def train(block_name: str, setup: str, seed: int, out: str, iterations: int | No
         flag = f" --engine {engine}"  # written out: the default, auto, depends on the machine
     else:
         flag = f" --model {model}"
-        engine = "blocked" if engine == "auto" else engine
     command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
     if model == "snnpb":
         config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress, engine=engine)
@@ -102,7 +101,7 @@ def train(block_name: str, setup: str, seed: int, out: str, iterations: int | No
 
         if optimiser != "paper":
             raise ValueError(f"the {model} baseline is trained with the paper's rule only (--optimiser paper)")
-        if engine != "blocked":
+        if engine == "fused":  # auto: the baselines' own engine
             raise ValueError(f"the {model} baseline is trained with the blocked engine only (--engine blocked)")
         config = baseline_train_config(model, setup, iterations=iterations, seed=seed, threads=1, progress=progress)
     result = train_network(block_name, setup, seed, train_config=config, out=out, jobs=jobs, command=command, model=model)

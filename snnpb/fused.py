@@ -3,22 +3,23 @@ loop per block (`fused_pass.c`) instead of a dozen numpy calls (`snnpb.engine.Bl
 
 Chosen with `TrainConfig(engine="fused")` or `python -m snnpb train --engine fused`, and by the
 command line's default, `--engine auto`, wherever it can be built (`learning.resolve_engine`);
-`TrainConfig`'s default stays "blocked", the engine every shipped network was trained with. Why it exists: on these thin
-layers (27 -> 20 -> 12 -> 2) the library calls of the blocked engine spend about twice the time
-of a large SGEMM of the same FLOPs in their matrix products alone (benchmarks/profile_engine.py);
-the fused loop keeps each chunk of 64 samples in the first-level cache, applies tanh, tanh' and
-the mask while the products are in registers, and leaves out the products of inputs that are 0
-in a whole vector of samples. The retina of an empty sector is 0: on Block 4's training data the
-first layer sums over 9.7 of the 28 rows of [1; VI] in a vector of 16 samples (AVX-512) on
-average, and for 62% of the vectors the gradient of w_H<-VI needs only the first 16 of its 28
-lanes (`sparse_order` sorts the rows and the samples for this). Nothing left out changes a sum: each
-would add an exact zero. On the 2-core AVX-512 Xeon it was written on, one iteration on Block
-4's data takes 1.4-1.8x the time of a large SGEMM of the dense FLOPs (every product, left out
-or not), where the blocked engine takes 4-5x (benchmarks/bench_train.py prints both; that
-machine's timings scatter by 10-30% from one minute to the next). What is left: tanh (13 vector
-operations each, now the largest part), the in-register transposes and unused vector lanes,
-the waiting of two threads for each other, and the data (12 MB a pass), which do not stay in
-the cache.
+`TrainConfig`'s default stays "blocked", the engine every shipped network was trained with.
+
+Why it exists: on these thin layers (27 -> 20 -> 12 -> 2) the library calls of the blocked engine
+spend about twice the time of a large SGEMM of the same FLOPs in their matrix products alone
+(benchmarks/profile_engine.py); the fused loop keeps each chunk of 64 samples in the first-level
+cache, applies tanh, tanh' and the mask while the products are in registers, and leaves out the
+products of inputs that are 0 in a whole vector of samples. The retina of an empty sector is 0: on
+Block 4's training data the first layer sums over 9.7 of the 28 rows of [1; VI] in a vector of 16
+samples (AVX-512) on average, and for 62% of the vectors the gradient of w_H<-VI needs only the
+first 16 of its 28 lanes (`sparse_order` sorts the rows and the samples for this). Nothing left out
+changes a sum: each would add an exact zero. On the 2-core AVX-512 Xeon it was written on, one
+iteration on Block 4's data takes 1.4-1.8x the time of a large SGEMM of the dense FLOPs (every
+product, left out or not), where the blocked engine takes 4-5x (benchmarks/bench_train.py prints
+both; that machine's timings scatter by 10-30% from one minute to the next). What is left: tanh (13
+vector operations each, now the largest part), the in-register transposes and unused vector lanes,
+the waiting of two threads for each other, and the data (12 MB a pass), which do not stay in the
+cache.
 
 Threads: the calling thread and workers that the library starts itself (POSIX threads, alive as
 long as the process, asleep between passes and started afresh in a forked child). Python's
@@ -41,10 +42,9 @@ and caches the library in `engine.cache_folder()`/fused, keyed by the source, th
 compiler and the CPU; libraries built more than KEEP_DAYS (90) days ago are deleted when another is
 compiled. Without a compiler the engine raises `FusedUnavailable` saying so; asked for by name
 it never falls back to another engine, since that would change the results ("auto" does, and
-says so). Tested with GCC 11
-(Colab's), GCC 12 and Clang 22 on x86-64 (AVX-512, AVX2 and SSE2 builds; all three gave the
-same bits); Clang also compiles it without a warning for 64-bit ARM (Linux and macOS) and x86-64
-macOS, which were not run.
+says so). Tested with GCC 11 (Colab's), GCC 12 and Clang 22 on x86-64 (AVX-512, AVX2 and SSE2
+builds; all three compilers gave the same bits); Clang also compiles it without a warning for
+64-bit ARM (Linux and macOS) and x86-64 macOS, which were not run.
 """
 
 from __future__ import annotations

@@ -19,9 +19,9 @@ This module is the algorithm: its settings, the update rule, the loop with its d
 and the record of a run. The gradients come from the fast blocked engine (`snnpb.engine`, the
 default), the fused one (`snnpb.fused`, engine="fused"; "auto" takes it where it can be built,
 `resolve_engine`) or, with `TrainConfig.engine = "autograd"`, from the plain autograd version of
-Eq. (10)-(12) below, the reference the engines are tested against. An optional Adam optimiser is offered for live
-classroom runs; it is a deviation from the paper and says so in its metadata. The first-order
-baselines (`snnpb.baselines`) run the same loop on their own gradients.
+Eq. (10)-(12) below, the reference the engines are tested against. An optional Adam optimiser
+is offered for live classroom runs; it is a deviation from the paper and says so in its
+metadata. The first-order baselines (`snnpb.baselines`) run the same loop on their own gradients.
 """
 
 from __future__ import annotations
@@ -312,15 +312,16 @@ def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts)
     return vi, mo_target, concept_index.long(), n_concepts
 
 
-def resolve_engine(engine: str, config: ModelConfig = ModelConfig()) -> str:
+def resolve_engine(engine: str, *configs: ModelConfig) -> str:
     """The training engine that `engine` names on this machine: "auto" is "fused" where the fused
-    engine can be built for these layer sizes (a C compiler, `fused.available`), else "blocked",
-    saying why on stderr (the same mathematics, slower, other last bits); any other name is itself."""
+    engine can be built for the layer sizes of every one of `configs` (default: the default
+    network's; a C compiler, `fused.available`), else "blocked", saying why on stderr (the same
+    mathematics, slower, other last bits); any other name is itself."""
     if engine != AUTO_ENGINE:
         return engine
     from .fused import available
 
-    why = available(config)
+    why = next(filter(None, (available(c) for c in configs or (ModelConfig(),))), None)
     if why is None:
         return "fused"
     print(f"note: engine 'auto' trains with the blocked engine (slower, other last bits), since the fused engine cannot be built here: {why}",

@@ -91,7 +91,7 @@ def recognition_settings(model: str = "snnpb", recognition_iterations: int | Non
 def expected_result(block_name, setup: str, seed: int, model: str, iterations: int, scenes: int,
                     recognition_iterations: int | None = None, engine: str = "blocked") -> dict:
     """The settings a network's result file must record to count as done (the sNNPB's training
-    engine too: a result records it when it is not the default's)."""
+    engine too: a result records it when it is not the blocked engine, RESULT_DEFAULTS)."""
     return {"network": network_name(block_name, setup, seed, model), "block": str(block_name), "setup": setup, "model": model,
             "train_seed": seed, "seed": seed, "iterations": iterations, "scenes": scenes,
             "recognition_config": recognition_settings(model, recognition_iterations),
@@ -236,7 +236,7 @@ def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, byt
                     "command": f"python -m snnpb evaluate --checkpoint {name}.pt --scenes {scenes} --seed {seed}{budget} --json {name}.json"})
     if model != "snnpb":
         payload.update({"model": model, "train_seconds": meta.get("seconds"), "iterations_choice": meta.get("iterations_choice")})
-    elif meta.get("engine", "blocked") != "blocked":  # the default's results stay as they were
+    elif meta.get("engine", CHECKPOINT_DEFAULTS["engine"]) != RESULT_DEFAULTS["engine"]:  # the blocked engine's results stay as they were
         payload["engine"] = meta["engine"]
     return {f"{name}.json": json_bytes(payload)}
 
@@ -376,7 +376,7 @@ def recorded_engine(folder, name: str) -> str | None:
 
 def snnpb_network_names(folder) -> list[str]:
     """The names of the sNNPB networks that have a file (.pt or .json) in `folder` (not the baselines')."""
-    pattern = re.compile(rf"block[1-4]-({'|'.join(SETUPS)})-seed[0-9]+")
+    pattern = re.compile(rf"block({'|'.join(BLOCKS)})-({'|'.join(SETUPS)})-seed[0-9]+")
     return sorted({p.stem for p in Path(folder).glob("block*") if p.suffix in (".pt", ".json") and pattern.fullmatch(p.stem)})
 
 
@@ -399,8 +399,8 @@ def reproduction_engine(engine: str, folder, setups=SETUPS) -> str:
         from .learning import resolve_engine
         from .model import ModelConfig
 
-        chosen = "fused" if all(resolve_engine(AUTO_ENGINE, ModelConfig(s)) == "fused" for s in setups) else "blocked"
-        why = "this machine can build it" if chosen == "fused" else "the fused engine cannot be built here"
+        chosen = resolve_engine(AUTO_ENGINE, *(ModelConfig(s) for s in setups))
+        why = "this machine can build it" if chosen == "fused" else "the fused engine cannot be built here, see the note"
     print(f"training engine: {chosen} (--engine auto: {why})", flush=True)
     return chosen
 

@@ -312,52 +312,57 @@ def test_old_libraries_are_pruned_when_another_is_compiled(tmp_path, monkeypatch
     assert fused.build_library((28, 20, 12, 2)) == path and path.exists()  # found in the cache: nothing is compiled, nothing pruned
 
 
-def test_the_command_line_says_at_once_that_it_cannot_build(tmp_path, monkeypatch, capsys):
-    """`train --engine fused` without a working compiler stops before any data are made."""
-    from snnpb.__main__ import main
-
+@pytest.fixture
+def no_compiler(tmp_path, monkeypatch):
+    """$CC names no program, and no library is cached: the fused engine cannot be built."""
     monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     fused.load_library.cache_clear()
-    try:
-        assert main(["train", "--block", "1", "--engine", "fused", "--iterations", "5", "--out", str(tmp_path / "n.pt")]) == 2
-    finally:
-        fused.load_library.cache_clear()  # the other tests build with the real compiler again
+    yield
+    monkeypatch.undo()
+    fused.load_library.cache_clear()  # the other tests build with the real compiler again
+
+
+def test_the_command_line_says_at_once_that_it_cannot_build(tmp_path, no_compiler, capsys):
+    """`train --engine fused` without a working compiler stops before any data are made."""
+    from snnpb.__main__ import main
+
+    assert main(["train", "--block", "1", "--engine", "fused", "--iterations", "5", "--out", str(tmp_path / "n.pt")]) == 2
     assert "does not run" in capsys.readouterr().err and not (tmp_path / "n.pt").exists()
     with pytest.raises(SystemExit):
         main(["train", "--block", "1", "--engine", "fast", "--out", str(tmp_path / "n.pt")])
 
 
-def test_auto_trains_with_the_fused_engine_where_it_can_be_built_else_blocked_and_says_why(tmp_path, monkeypatch, capsys):
-    """--engine auto (the command line's default): fused where the compiler works, else the
-    blocked engine with a note naming the reason; the checkpoint records the engine that ran,
-    and its recorded command names it (the default would mean another engine elsewhere)."""
+def test_auto_trains_with_the_blocked_engine_where_the_fused_one_cannot_be_built_and_says_why(tmp_path, no_compiler, capsys):
+    """--engine auto (the command line's default) without a working compiler: the blocked engine,
+    with a note naming the reason; the checkpoint records the engine that ran, and its recorded
+    command names it (the default would mean another engine elsewhere)."""
     from snnpb.__main__ import main
     from snnpb.checkpoint import load_checkpoint
     from snnpb.learning import resolve_engine
 
     assert resolve_engine("blocked") == "blocked" and resolve_engine("fused") == "fused"  # named: itself, whatever the machine
-    here = resolve_engine("auto")
-    assert here == ("fused" if NOT_HERE is None else "blocked")
-    monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
-    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    fused.load_library.cache_clear()
-    try:
-        capsys.readouterr()
-        assert resolve_engine("auto") == "blocked"
-        err = capsys.readouterr().err
-        assert "trains with the blocked engine" in err and "does not run" in err, err
-        out = tmp_path / "n.pt"
-        assert main(["train", "--block", "1", "--iterations", "3", "--out", str(out)]) == 0
-        err = capsys.readouterr().err
-        assert "trains with the blocked engine" in err and "does not run" in err, err
-        meta = load_checkpoint(out)[2]
-        assert meta["engine"] == meta["train_config"]["engine"] == "blocked" and " --engine blocked " in meta["command"]
-    finally:
-        monkeypatch.undo()  # the real compiler again, for the rest of this test and the others
-        fused.load_library.cache_clear()
-    if NOT_HERE is None:
-        assert main(["train", "--block", "1", "--iterations", "3", "--out", str(tmp_path / "f.pt")]) == 0
-        meta = load_checkpoint(tmp_path / "f.pt")[2]
-        assert meta["engine"] == meta["train_config"]["engine"] == "fused" and " --engine fused " in meta["command"]
-        assert "blocked engine" not in capsys.readouterr().err
+    capsys.readouterr()
+    assert resolve_engine("auto", ModelConfig("hue-linear"), ModelConfig("rgb-linear")) == "blocked"
+    err = capsys.readouterr().err
+    assert "trains with the blocked engine" in err and "does not run" in err, err
+    assert err.count("note:") == 1, "one note, however many layer sizes"
+    out = tmp_path / "n.pt"
+    assert main(["train", "--block", "1", "--iterations", "3", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "trains with the blocked engine" in err and "does not run" in err, err
+    meta = load_checkpoint(out)[2]
+    assert meta["engine"] == meta["train_config"]["engine"] == "blocked" and " --engine blocked " in meta["command"]
+
+
+@needs_compiler
+def test_auto_trains_with_the_fused_engine_where_it_can_be_built(tmp_path, capsys):
+    from snnpb.__main__ import main
+    from snnpb.checkpoint import load_checkpoint
+    from snnpb.learning import resolve_engine
+
+    assert resolve_engine("auto") == "fused"
+    assert main(["train", "--block", "1", "--iterations", "3", "--out", str(tmp_path / "f.pt")]) == 0
+    meta = load_checkpoint(tmp_path / "f.pt")[2]
+    assert meta["engine"] == meta["train_config"]["engine"] == "fused" and " --engine fused " in meta["command"]
+    assert "blocked engine" not in capsys.readouterr().err
