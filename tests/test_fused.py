@@ -299,7 +299,8 @@ def test_old_libraries_are_pruned_when_another_is_compiled(tmp_path, monkeypatch
     folder = tmp_path / "fused"
     folder.mkdir()
     day = 86400
-    ages = {"snnpb-fused-28-20-12-2-old.so": 91 * day, "snnpb-fused-28-20-12-2-recent.so": 89 * day,
+    ages = {"snnpb-fused-28-20-12-2-old.so": 91 * day, "snnpb-fused-28-20-12-2-old.json": 91 * day,
+            "snnpb-fused-28-20-12-2-recent.so": 89 * day,
             ".snnpb-fused-28-20-12-2-x.so.1.tmp": 2 * day, ".snnpb-fused-28-20-12-2-y.so.2.tmp": 3600,
             "someone-elses.so": 400 * day}
     for name, age in ages.items():
@@ -307,7 +308,8 @@ def test_old_libraries_are_pruned_when_another_is_compiled(tmp_path, monkeypatch
         os.utime(folder / name, (time.time() - age,) * 2)
     path = fused.build_library((28, 20, 12, 2))
     left = sorted(p.name for p in folder.iterdir())
-    assert left == sorted([path.name, "snnpb-fused-28-20-12-2-recent.so", ".snnpb-fused-28-20-12-2-y.so.2.tmp", "someone-elses.so"])
+    assert left == sorted([path.name, fused.record_file(path).name, "snnpb-fused-28-20-12-2-recent.so",
+                           ".snnpb-fused-28-20-12-2-y.so.2.tmp", "someone-elses.so"])
     os.utime(path, (time.time() - 100 * day,) * 2)
     assert fused.build_library((28, 20, 12, 2)) == path and path.exists()  # found in the cache: nothing is compiled, nothing pruned
 
