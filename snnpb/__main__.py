@@ -23,7 +23,7 @@ from .imitation import ImitationConfig, imitation_test, teacher_policy_for
 from .interactions import ALL_INTERACTIONS, VALID_BLOCKS, block
 from .executors import EXECUTORS, TasksFailed, check_executor  # torch-free
 from .setups import ENGINE_CHOICES, MODELS as VALID_MODELS, VALID_SETUPS  # torch-free
-from .validate import SEED_MAX, check_output, check_output_folder, check_seed
+from .validate import SEED_MAX, check_output, check_output_folder, check_seed, command_line
 
 
 
@@ -34,7 +34,7 @@ def data(block_name: str, out: str, seed: int = 0, jobs: int = 1, progress: bool
     check_output(out, "--out")  # fail before generating, not after
     dataset = generate_dataset(interactions, seed=seed, jobs=jobs, progress="teacher episodes" if progress else None)
     dataset.metadata["block"] = str(block_name)
-    dataset.metadata["command"] = f"python -m snnpb data --block {block_name} --seed {seed} --out {out}"
+    dataset.metadata["command"] = command_line("data", "--block", block_name, "--seed", seed, "--out", out)
     dataset.save(out)
     print(
         f"block {block_name}: {len(interactions)} interactions, {len(dataset.sequence_length)} sequences, "
@@ -62,7 +62,8 @@ def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: in
         "scenes": scenes,
         "sequences_per_interaction": config.sequences_per_interaction,
         "seed": seed,
-        "command": f"python -m snnpb teacher-check --scenes {scenes} --seed {seed}" + (f" --json {json_path}" if json_path else ""),
+        "command": command_line("teacher-check", "--scenes", scenes, "--seed", seed,
+                                *(["--json", json_path] if json_path else [])),
     }
     print(f"mean episode length: moveto {result['mean_length']['moveto']:.1f} steps (paper ~70), orientto {result['mean_length']['orientto']:.1f} (paper ~20)")
     print(table.format("teacher success (%) in the imitation test"))
@@ -90,10 +91,11 @@ def train(block_name: str, setup: str, seed: int, out: str, iterations: int | No
     check_output(out, "--out")
     if model == "snnpb":
         engine = resolve_engine(engine, ModelConfig(setup))
-        flag = f" --engine {engine}"  # written out: the default, auto, depends on the machine
+        flag = ["--engine", engine]  # written out: the default, auto, depends on the machine
     else:
-        flag = f" --model {model}"
-    command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --optimiser {optimiser} --out {out}"
+        flag = ["--model", model]
+    command = command_line("train", *flag, "--block", block_name, "--setup", setup, "--seed", seed,
+                           "--iterations", iterations, "--optimiser", optimiser, "--out", out)
     if model == "snnpb":
         config = paper_train_config(setup, iterations=iterations, optimiser=optimiser, seed=seed, progress=progress, engine=engine)
     else:
@@ -125,9 +127,9 @@ def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, s
     evaluation = evaluate_checkpoint(checkpoint, scenes=scenes, seed=seed, jobs=jobs, progress=progress, model=model,
                                      recognition_iterations=recognition_iterations)
     payload = evaluation.to_json_dict()
-    budget = "" if recognition_iterations is None else f" --recognition-iterations {recognition_iterations}"
-    payload["command"] = (f"python -m snnpb evaluate --checkpoint {checkpoint} --scenes {scenes} --seed {payload['seed']}{budget}"
-                          + (f" --json {json_path}" if json_path else ""))
+    budget = [] if recognition_iterations is None else ["--recognition-iterations", recognition_iterations]
+    payload["command"] = command_line("evaluate", "--checkpoint", checkpoint, "--scenes", scenes, "--seed", payload["seed"],
+                                      *budget, *(["--json", json_path] if json_path else []))
     meta = evaluation.metadata
     how = "converged recognition" if recognition_iterations is None else f"recognition stopped after {recognition_iterations} iterations"
     print(evaluation.table.format(f"block {meta['block']} {meta['setup']} (trained seed {meta['train_seed']}), test seed {meta['seed']}, {how}: "
@@ -139,7 +141,8 @@ def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, s
 
 
 def recognition_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=None, out: str | None = None,
-                       scenes: int = 280, jobs: int = 1, executor: str = "local", scheduler: str | None = None) -> list:
+                       scenes: int = 280, jobs: int = 1, executor: str = "local", scheduler: str | None = None,
+                       break_lock: bool = False) -> list:
     """Re-evaluate the shipped networks with recognition stopped after each of `budgets`
     iterations (`snnpb.recognition_budget.run_budget`; default out: snnpb/pretrained/recognition-budget)."""
     from .recognition_budget import BUDGETS, run_budget
@@ -153,7 +156,7 @@ def recognition_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seed
     if missing:
         raise ValueError(f"no shipped network {missing[0].name}{f' (and {len(missing) - 1} more)' if len(missing) > 1 else ''} in {PRETRAINED}")
     written = run_budget(tuple(blocks), tuple(setups), tuple(seeds), tuple(budgets or BUDGETS), folder=folder, scenes=scenes, jobs=jobs,
-                         executor=executor, scheduler=scheduler, progress=True)
+                         executor=executor, scheduler=scheduler, progress=True, break_lock=break_lock)
     print(f"{len(written)} result(s) written -> {folder}")
     return written
 
@@ -239,6 +242,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="baselines only: re-evaluate trained networks with recognition restarted from their trained concept vectors (writes <out>/restarts/)")
     _recognition_option(rp)
     _executor_options(rp)
+    _break_lock_option(rp)
 
     sm = sub.add_parser("summary", help="rewrite SUMMARY.md of a results folder")
     sm.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
@@ -255,6 +259,7 @@ def _parser() -> argparse.ArgumentParser:
                    "the shipped grid is in snnpb/pretrained/what-it-takes)")
     _recognition_option(w, " (the variants that set their own, recognition-30 and -100, are left out)")
     _executor_options(w)
+    _break_lock_option(w)
 
     rb = sub.add_parser("recognition-budget", help="re-evaluate the shipped networks with recognition stopped after N iterations (book/15); resumable")
     rb.add_argument("--blocks", nargs="+", default=["1", "2", "3", "4"], choices=["1", "2", "3", "4"])
@@ -266,6 +271,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="--executor local: evaluations run at once (default 1, in this process, its imitation test on two processes)")
     rb.add_argument("--out", default=None, help="folder (default: snnpb/pretrained/recognition-budget)")
     _executor_options(rb)
+    _break_lock_option(rb)
 
     f = sub.add_parser("scene-figure", help="draw the README's picture of a scene and its retina")
     f.add_argument("--out", required=True, help="output image path (.png)")
@@ -283,6 +289,12 @@ def _executor_options(parser) -> None:
     parser.add_argument("--executor", default="local", choices=EXECUTORS,
                         help="where the networks run: local (worker processes here, --jobs) or dask (a Dask cluster, --scheduler; README, Clusters)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="--executor dask: the scheduler's address, e.g. tcp://host:8786")
+
+
+def _break_lock_option(parser) -> None:
+    parser.add_argument("--break-lock", action="store_true",
+                        help="take over the folder's lock (.snnpb-lock) left by a run on another host or container "
+                             "that has ended; a lock of this machine whose run is gone is taken over without it")
 
 
 def _positive(text: str) -> int:
@@ -331,11 +343,13 @@ def main(argv=None) -> int:
                     raise ValueError("--recognition-restarts runs here, with the baselines' own recognition: "
                                      "leave out --recognition-iterations and --executor dask")
                 check_output_folder(args.out or PRETRAINED, "--out")
-                evaluate_restarts(args.blocks, args.setups, args.seeds, args.model, args.out or PRETRAINED, scenes=args.scenes)
+                evaluate_restarts(args.blocks, args.setups, args.seeds, args.model, args.out or PRETRAINED,
+                                  scenes=args.scenes, break_lock=args.break_lock)
             else:
                 reproduce(args.blocks, args.setups, args.seeds, args.out or PRETRAINED, jobs=args.jobs or 1, iterations=args.iterations,
                           scenes=args.scenes, models=args.model, executor=args.executor, scheduler=args.scheduler,
-                          recognition_iterations=args.recognition_iterations, engine=args.engine)
+                          recognition_iterations=args.recognition_iterations, engine=args.engine,
+                          break_lock=args.break_lock)
         elif args.command == "summary":
             from .reproduction import PRETRAINED, write_summary
 
@@ -351,14 +365,15 @@ def main(argv=None) -> int:
             chosen = variants_for(args.variants, args.recognition_iterations)
             out = args.out or DEFAULT_OUT
             check_output_folder(out, "--out")
-            where = {"jobs": args.jobs or 1, "executor": args.executor, "scheduler": args.scheduler, "recognition_iterations": args.recognition_iterations}
+            where = {"jobs": args.jobs or 1, "executor": args.executor, "scheduler": args.scheduler,
+                     "recognition_iterations": args.recognition_iterations, "break_lock": args.break_lock}
             run_grid(chosen, args.blocks, args.seeds, scenes=args.scenes, folder=out, **where)
             if args.hard:
                 run_hard(folder=out, **where)
         elif args.command == "recognition-budget":
             check_executor(args.executor, args.scheduler, args.jobs)
             recognition_budget(args.blocks, args.setups, args.seeds, args.budgets, args.out, scenes=args.scenes, jobs=args.jobs or 1,
-                               executor=args.executor, scheduler=args.scheduler)
+                               executor=args.executor, scheduler=args.scheduler, break_lock=args.break_lock)
         elif args.command == "scene-figure":
             scene_figure(args.out, seed=args.seed)
     except TasksFailed as e:  # some networks failed, the others finished: each was reported as it failed

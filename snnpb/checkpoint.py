@@ -23,6 +23,7 @@ says what is wrong.
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import shlex
 import sys
@@ -147,13 +148,37 @@ def load_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.f
     FileNotFoundError for a missing file and ValueError for anything else wrong (truncated,
     corrupt, not a checkpoint, missing keys, wrong shapes, another setup or model).
     """
+    return _load(_read(path), Path(path), setup, dtype, model)
+
+
+def read_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.float32, model: str | None = None):
+    """`load_checkpoint`, and the SHA-256 of the very bytes it loaded (the file is read once, so a
+    result never records the hash of a file replaced meanwhile): (model, concept_vectors,
+    metadata, curve, sha256)."""
+    data = _read(path)
+    return (*_load(data, Path(path), setup, dtype, model), checkpoint_sha256(data))
+
+
+def load_checkpoint_bytes(data: bytes, name: str = "network", **kwargs):
+    """`load_checkpoint` of a checkpoint's bytes (what a sweep's task receives or returns), with
+    the same checks; the messages call it `<name>.pt`; kwargs are those of load_checkpoint."""
+    return _load(data, Path(f"{name}.pt"), **kwargs)
+
+
+def _read(path) -> bytes:
     path = Path(path)
-    if setup is not None:
-        check_setup(setup)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {path}")
+    return path.read_bytes()
+
+
+def _load(data: bytes, path: Path, setup: str | None = None, dtype: torch.dtype = torch.float32,
+          model: str | None = None):
+    """The checks and the network of `load_checkpoint`, from the file's bytes; `path` names it in the messages."""
+    if setup is not None:
+        check_setup(setup)
     try:
-        contents = torch.load(path, map_location="cpu", weights_only=True)
+        contents = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except Exception as e:  # truncated zip, garbage, pickled code: all refused the same way
         raise ValueError(f"{path} is not a readable snnpb checkpoint (truncated or corrupt?): "
                          f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}") from None
@@ -178,17 +203,6 @@ def load_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.f
     if model is not None and kind != model:
         raise ValueError(f"{path} holds a {kind!r} network, not the {model!r} one asked for")
     return _network_from(path, contents, meta, kind, dtype)
-
-
-def load_checkpoint_bytes(data: bytes, name: str = "network", **kwargs):
-    """`load_checkpoint` of a checkpoint's bytes (what a sweep's task receives or returns), with
-    the same checks; `name` is what the messages call the file, kwargs those of load_checkpoint."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="snnpb-checkpoint-") as tmp:
-        path = Path(tmp) / f"{name}.pt"
-        path.write_bytes(data)
-        return load_checkpoint(path, **kwargs)
 
 
 def _network_from(path, contents: dict, meta: dict, kind: str, dtype):

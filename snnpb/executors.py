@@ -29,7 +29,9 @@ The executors:
   worker dies is rescheduled by Dask itself, up to `distributed.scheduler.allowed-failures`
   times (default 3). An evaluation outranks a new training (priority), so a trained network is
   evaluated next. An interrupted client leaves nothing behind: Dask forgets the tasks of a
-  client that has gone, and the next run resumes from the files.
+  client that has gone, and the next run resumes from the files. A scheduler with no worker left
+  holds the tasks until one joins: after NO_WORKERS_SECONDS (60) the run says so, naming the
+  scheduler, rather than wait in silence.
 
 Progress is one tqdm bar over the networks, with done / running / failed in its postfix. A
 network whose task fails is reported at once, with its name and the error; the others go on,
@@ -57,6 +59,7 @@ EXECUTORS = ("local", "dask")
 RETRIES = 1  # dask: extra runs of a task that raised
 LOST_WORKER_RETRIES = 3  # local pool: extra runs of a task whose worker process died (Dask's allowed-failures is 3 too)
 POLL_SECONDS = 5.0  # dask: how often the bar's "running" count is refreshed between results
+NO_WORKERS_SECONDS = 60.0  # dask: after how long without a worker the run says that it waits for one
 CONNECT_TIMEOUT = "20s"  # dask: how long to try reaching the scheduler
 INSTALL_HINT = "pip install 'snnpb[cluster]' (or distributed==2026.11.0)"
 
@@ -303,15 +306,37 @@ def _ending(pool):
     pool.shutdown(wait=True)
 
 
-def _running_on_workers(client, pending: dict) -> int:
-    """How many of our networks the workers are computing now: the tasks the scheduler has given
-    each worker, at most one per thread (it may hand a busy worker the next one in advance)."""
+def _running_on_workers(client, pending: dict) -> tuple[int, int | None]:
+    """(how many of our networks the workers are computing now, how many workers there are; None
+    where the scheduler did not say): the tasks the scheduler has given each worker, at most one per
+    thread (it may hand a busy worker the next one in advance)."""
     keys = {future.key for future in pending}
     try:
         processing, threads = client.processing(), client.nthreads()
-    except Exception:  # the count is for the bar only
-        return 0
-    return sum(min(len(keys.intersection(ks)), threads.get(worker, 1)) for worker, ks in processing.items())
+    except Exception:  # the count is for the bar and the note only
+        return 0, None
+    running = sum(min(len(keys.intersection(ks)), threads.get(worker, 1)) for worker, ks in processing.items())
+    return running, len(threads)
+
+
+class _NoWorkers:
+    """Says, once per spell, that the scheduler has had no worker for NO_WORKERS_SECONDS."""
+
+    def __init__(self, scheduler: str):
+        self.scheduler, self.since, self.said = scheduler, None, False
+
+    def check(self, workers: int | None, waiting: int, bar: _Progress) -> None:
+        if workers is None:
+            return
+        if workers:
+            self.since, self.said = None, False
+            return
+        now = time.monotonic()
+        self.since = now if self.since is None else self.since
+        if not self.said and now - self.since >= NO_WORKERS_SECONDS:
+            bar.say(f"dask scheduler {self.scheduler}: no workers for {now - self.since:.0f} s; "
+                    f"{waiting} task(s) wait for one (start workers with: dask worker {self.scheduler})", err=True)
+            self.said = True
 
 
 def _run_dask(tasks, bar: _Progress, scheduler: str) -> None:
@@ -332,6 +357,7 @@ def _run_dask(tasks, bar: _Progress, scheduler: str) -> None:
 
         for task in tasks:
             submit(task, 0)
+        no_workers = _NoWorkers(scheduler)
         while pending:
             try:
                 done, _ = wait(list(pending), timeout=POLL_SECONDS, return_when="FIRST_COMPLETED")
@@ -349,5 +375,6 @@ def _run_dask(tasks, bar: _Progress, scheduler: str) -> None:
                 nxt = bar.outcome(task, result)
                 if nxt is not None:
                     submit(nxt, 1)  # evaluate a trained network before training the next
-            bar.running = _running_on_workers(client, pending)
+            bar.running, workers = _running_on_workers(client, pending)
+            no_workers.check(workers, len(pending), bar)
             bar.show()

@@ -13,12 +13,11 @@ from seed s, in streams separate from the training data.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 import torch
 
-from .checkpoint import checkpoint_sha256, load_checkpoint, save_result
+from .checkpoint import read_checkpoint, save_result
 from .data import Dataset, generate_dataset
 from .episodes import EpisodeSettings
 from .imitation import ImitationConfig, SuccessTable, imitation_test, network_policy_for, still_policy_for
@@ -27,6 +26,7 @@ from .learning import TrainConfig, TrainResult, paper_train_config, train
 from .model import SNNPB, ModelConfig, encode_motor
 from .recognition import Recognition, RecognitionConfig, recognise, recognition_dataset
 from .setups import check_model
+from .validate import check_trained_block
 
 
 def training_arrays(dataset: Dataset, setup: str):
@@ -174,12 +174,14 @@ def evaluate_network(
 def evaluate_checkpoint(path, scenes: int = 280, seed: int | None = None, setup: str | None = None, jobs: int = 1, progress: bool = False,
                         model: str | None = None, recognition_iterations: int | None = None) -> Evaluation:
     """evaluate_network for a saved network (any model); seed defaults to its training seed;
-    recognition_iterations as for evaluate_network (None: converged recognition)."""
-    net, _, meta, _ = load_checkpoint(path, setup=setup, model=model)
+    recognition_iterations as for evaluate_network (None: converged recognition). The file is
+    read once: checked (its block too) before any work, and its SHA-256 is that of the bytes evaluated."""
+    net, u, meta, _, digest = read_checkpoint(path, setup=setup, model=model)
+    check_trained_block(meta, len(u), path)
     seed = int(meta["seed"]) if seed is None else seed
     evaluation = evaluate_network(net, meta["block"], scenes=scenes, seed=seed, jobs=jobs, progress=progress,
                                   recognition_iterations=recognition_iterations)
-    evaluation.metadata.update({"checkpoint": str(path), "checkpoint_sha256": checkpoint_sha256(Path(path).read_bytes()),
+    evaluation.metadata.update({"checkpoint": str(path), "checkpoint_sha256": digest,
                                 "block": meta["block"], "setup": meta["setup"], "train_seed": meta["seed"]})
     return evaluation
 

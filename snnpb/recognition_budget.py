@@ -17,7 +17,8 @@ The success criterion of the imitation test is never changed, and nothing is tun
 
 Results: one JSON per (network, N) in `<folder>/<network>/n<N>.json`, written atomically; a run
 resumes where it stopped, and stops at a finished file made with other settings (scenes, seed, N,
-or another checkpoint under the network's name: each file records its checkpoint's SHA-256).
+or another checkpoint under the network's name: each file records its checkpoint's SHA-256). A run
+holds the folder's lock (`snnpb.folder_lock`) and checks each file again just before writing it.
 """
 
 from __future__ import annotations
@@ -104,21 +105,34 @@ def _is_done(path: Path, settings: dict) -> bool:
 
 def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=BUDGETS,
                folder=None, scenes: int = SCENES, jobs: int = 2, pretrained=None, executor: str = "local",
-               scheduler: str | None = None, progress: bool = False) -> list[Path]:
+               scheduler: str | None = None, progress: bool = False, break_lock: bool = False) -> list[Path]:
     """Re-evaluate each shipped network with every recognition budget; returns the files written.
 
     Every (network, N) is one task of `snnpb.executors`: with executor 'local', `jobs` of them at
     once in worker processes (jobs 1: one at a time here, its imitation test on two processes);
     with 'dask', on the workers of the scheduler at `scheduler`. The results do not depend on
-    where they ran. Raises executors.TasksFailed at the end if some failed (the others are written)."""
-    from . import __version__
-    from .checkpoint import checkpoint_sha256
-    from .executors import Task, check_executor, run_tasks
-    from .reproduction import PRETRAINED, network_name
+    where they ran. Raises executors.TasksFailed at the end if some failed (the others are written).
+    Holds the folder's lock while it runs (`snnpb.folder_lock`; break_lock: --break-lock)."""
+    from .executors import check_executor
+    from .folder_lock import folder_lock
+    from .reproduction import PRETRAINED
 
     check_executor(executor, scheduler)
     folder = Path(folder) if folder is not None else PRETRAINED / "recognition-budget"
     pretrained = Path(pretrained) if pretrained is not None else PRETRAINED
+    with folder_lock(folder, break_lock):
+        return _run_budget(blocks, setups, seeds, budgets, folder, scenes, jobs, pretrained, executor, scheduler,
+                           progress)
+
+
+def _run_budget(blocks, setups, seeds, budgets, folder: Path, scenes: int, jobs: int, pretrained: Path, executor: str,
+                scheduler, progress: bool) -> list[Path]:
+    """run_budget's work, with the folder's lock held."""
+    from . import __version__
+    from .checkpoint import checkpoint_sha256
+    from .executors import Task, run_tasks
+    from .reproduction import network_name
+
     here = executor == "local" and jobs <= 1
     written, tasks = [], []
     for setup in setups:
@@ -144,10 +158,12 @@ def budget_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes
     from .checkpoint import checkpoint_sha256, load_checkpoint_bytes
     from .executors import check_kit_version, json_bytes
     from .experiment import evaluate_network
+    from .validate import check_trained_block
 
     check_kit_version(spec["kit_version"])
     name, n, b, setup, seed, scenes = (spec[k] for k in ("network", "recognition_iterations", "block", "setup", "train_seed", "scenes"))
-    net = load_checkpoint_bytes(checkpoint, name, setup=setup)[0]
+    net, u, meta, _ = load_checkpoint_bytes(checkpoint, name, setup=setup)
+    check_trained_block(meta, len(u), f"{name}.pt")
     evaluation = evaluate_network(net, b, scenes=scenes, seed=spec["eval_seed"], jobs=jobs,
                                   recognition_iterations=None if n == CONVERGED else n)  # N < 10,000: "recognition_budget": true
     payload = {**_settings(name, n, spec["eval_seed"], scenes, checkpoint_sha256(checkpoint)), "block": b, "setup": setup, "train_seed": seed, **evaluation.to_json_dict(),
@@ -162,6 +178,7 @@ def _take_budget(folder: Path, spec: dict, files: dict, written: list) -> str:
     import json
 
     from .executors import expect_files, write_bytes
+    from .folder_lock import check_writer
     from .validate import check_cells, mismatches
 
     name, n = spec["network"], spec["recognition_iterations"]
@@ -169,10 +186,13 @@ def _take_budget(folder: Path, spec: dict, files: dict, written: list) -> str:
     data = expect_files(files, [key])[key]
     payload = json.loads(data)
     check_cells(payload, f"the result made for {key}")
-    bad = mismatches(payload, _settings(name, n, spec["eval_seed"], spec["scenes"], spec["checkpoint_sha256"]))
+    settings = _settings(name, n, spec["eval_seed"], spec["scenes"], spec["checkpoint_sha256"])
+    bad = mismatches(payload, settings)
     if bad:
         raise ValueError(f"the result made for {key} does not hold what was asked: {', '.join(bad)}")
     path = result_path(folder, name, n)
+    check_writer(folder)
+    _is_done(path, settings)  # a file made meanwhile with other settings: ValueError naming it, not overwritten
     path.parent.mkdir(parents=True, exist_ok=True)
     written.append(write_bytes(path, data))
     mean = 100 * np.nanmean([c["success"] for c in payload["cells"].values()])

@@ -20,9 +20,15 @@ with those settings. A file that does not parse or validate holds nothing worth 
 made again, with a message naming it. A valid file made with other settings is finished work of
 another run: `reproduce` stops before any work and names every such file and its mismatch (use
 another folder, or remove the files), rather than overwrite it or mix two settings in one table.
-`write_summary` puts every mean table beside the paper's.
+The run holds the folder's lock (`snnpb.folder_lock`), so a second run into the same folder stops
+before any work, and checks each file's settings again just before writing it.
 
-Length: about 670 lines, because the sweep's tasks, the checks that decide what a resumed run may trust and the readers of the shipped tables must agree on one file layout; splitting them would spread that layout over several modules.
+What the readers trust (`load_results`, `load_chance`, `write_summary`): only the files a sweep
+writes, named as `network_name` names a network (`result_files`), each of which must hold the
+result of the network its name says (`read_network_result`); a copy or a re-evaluation beside
+them under another name is not read. `write_summary` puts every mean table beside the paper's.
+
+Length: about 780 lines, because the sweep's tasks, the checks that decide what a resumed run may trust and the readers of the shipped tables must agree on one file layout; splitting them would spread that layout over several modules.
 """
 
 from __future__ import annotations
@@ -36,10 +42,13 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_open, clean_orphans
+from .folder_lock import check_writer, folder_lock
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, trained_mask
 from .paper import paper_table
-from .setups import AUTO_ENGINE, ENGINE_CHOICES, VALID_SETUPS as SETUPS  # every setup, in table order
-from .validate import RESULT_FORMAT, check_cells, check_fields, check_output_folder, mismatches, read_json
+from .setups import AUTO_ENGINE, BASELINE_MODELS, ENGINE_CHOICES, MODELS
+from .setups import VALID_SETUPS as SETUPS  # every setup, in table order
+from .validate import (RESULT_FORMAT, check_cells, check_fields, check_output_folder, check_trained_block, command_line,
+                       mismatches, read_json)
 
 BLOCKS = ("1", "2", "3", "4")
 SEEDS = (0, 1, 2)
@@ -141,7 +150,8 @@ def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int,
     if not ckpt.exists():
         return "train", notes, stale
     try:
-        _, _, meta, _ = load_checkpoint(ckpt)
+        _, u, meta, _ = load_checkpoint(ckpt)
+        check_trained_block(meta, len(u), ckpt)
     except ValueError as e:
         notes.append(f"{e}: training again")
         return "train", notes, stale
@@ -226,7 +236,8 @@ def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, byt
     check_kit_version(spec["kit_version"])
     block_name, setup, seed, model, scenes, n = (spec[k] for k in ("block", "setup", "seed", "model", "scenes", "recognition_iterations"))
     name = _name(spec)
-    net, _, meta, _ = load_checkpoint_bytes(checkpoint, name, setup=setup, model=model)
+    net, u, meta, _ = load_checkpoint_bytes(checkpoint, name, setup=setup, model=model)
+    check_trained_block(meta, len(u), f"{name}.pt")
     evaluation = evaluate_network(net, block_name, scenes=scenes, seed=seed, jobs=jobs, recognition_iterations=n)
     payload = evaluation.to_json_dict()
     budget = "" if n is None else f" --recognition-iterations {n}"
@@ -255,10 +266,12 @@ def _take_checkpoint(folder, spec: dict, eval_jobs: int, files: dict):
 
     name = _name(spec)
     data = expect_files(files, [f"{name}.pt"])[f"{name}.pt"]
-    _, _, meta, _ = load_checkpoint_bytes(data, name, setup=spec["setup"], model=spec["model"])
+    _, u, meta, _ = load_checkpoint_bytes(data, name, setup=spec["setup"], model=spec["model"])
+    check_trained_block(meta, len(u), f"the checkpoint trained for {name}")
     bad = mismatches(meta, _expected(spec, "checkpoint"), CHECKPOINT_DEFAULTS)
     if bad:
         raise ValueError(f"the checkpoint trained for {name} does not hold what was asked: {', '.join(bad)}")
+    _check_before_write(folder, spec, "checkpoint")
     write_bytes(Path(folder) / f"{name}.pt", data)
     return _evaluation(folder, spec, eval_jobs)
 
@@ -279,8 +292,30 @@ def _take_result(folder, spec: dict, files: dict) -> str:
     bad = mismatches(payload, {**_expected(spec, "result"), **made_from}, RESULT_DEFAULTS)
     if bad:
         raise ValueError(f"the result made for {name} does not hold what was asked: {', '.join(bad)}")
+    _check_before_write(folder, spec, "result")
     write_bytes(path, data)
     return f"{name}: mean success {100 * np.nanmean(cells_to_table(payload)):.0f}%"
+
+
+def _check_before_write(folder, spec: dict, what: str) -> None:
+    """Before a network's file ("checkpoint" or "result") is written: the folder is still this
+    run's (`folder_lock.check_writer`), and the file there now, if any, was not made with other
+    settings since the run planned (finished work of another run is not overwritten; a file that
+    does not load holds nothing worth keeping, as in `plan`)."""
+    from .checkpoint import load_checkpoint
+
+    check_writer(folder)
+    path = Path(folder) / f"{_name(spec)}{'.pt' if what == 'checkpoint' else '.json'}"
+    if not path.exists():
+        return
+    try:
+        found = load_checkpoint(path)[2] if what == "checkpoint" else read_result(path)
+    except (ValueError, FileNotFoundError):
+        return
+    bad = mismatches(found, _expected(spec, what), CHECKPOINT_DEFAULTS if what == "checkpoint" else RESULT_DEFAULTS)
+    if bad:
+        raise StaleResults(f"{path} was made meanwhile with other settings than asked for now ({', '.join(bad)}): "
+                           "not overwritten")
 
 
 def _evaluation(folder, spec: dict, eval_jobs: int):
@@ -305,48 +340,62 @@ def network_task(folder, spec: dict, action: str, threads: int = 1, eval_jobs: i
 RESTARTS = "restarts"  # subfolder of the baselines' evaluations with recognition restarts
 
 
-def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, models=("nnpb", "rnnpb"), folder=PRETRAINED, scenes: int = 280) -> list[str]:
+def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, models=("nnpb", "rnnpb"),
+                      folder=PRETRAINED, scenes: int = 280, break_lock: bool = False) -> list[str]:
     """Re-evaluate trained baselines with recognition restarted from zero and from each of the
     network's trained concept vectors (`baselines.recognise_baseline`, a deviation from the
-    paper's protocol, kept apart): writes <folder>/restarts/<name>.json; resumable, atomic."""
-    from .checkpoint import checkpoint_sha256, load_checkpoint, made_from_another_checkpoint
-    from .experiment import evaluate_network
-    from .atomic import write_json
-
+    paper's protocol, kept apart): writes <folder>/restarts/<name>.json; resumable, atomic; holds
+    the lock of <folder>/restarts while it runs (`snnpb.folder_lock`; break_lock: --break-lock)."""
     out = Path(folder) / RESTARTS
-    out.mkdir(parents=True, exist_ok=True)
     lines = []
-    for m in models:
-        for b in blocks:
-            for setup in setups:
-                for k in seeds:
-                    name = network_name(b, setup, k, m)
-                    ckpt, result = Path(folder) / f"{name}.pt", out / f"{name}.json"
-                    if not ckpt.exists():
-                        continue
-                    if result.exists():
-                        try:
-                            payload = read_result(result)
-                        except ValueError as e:
-                            print(f"{e}: evaluating again", flush=True)
-                        else:
-                            bad = mismatches(payload, {"block": str(b), "setup": setup, "model": m, "train_seed": k, "scenes": scenes,
-                                                       "result_format": RESULT_FORMAT}, RESULT_DEFAULTS)
-                            bad += made_from_another_checkpoint(payload, ckpt)
-                            refuse_stale([f"{result}: {', '.join(bad)}"] if bad else [], out)
-                            continue
-                    t0 = time.perf_counter()
-                    net, u, meta, _ = load_checkpoint(ckpt, setup=setup, model=m)
-                    evaluation = evaluate_network(net, b, scenes=scenes, seed=k, jobs=2, recognition_starts=u)
-                    payload = evaluation.to_json_dict()
-                    payload.update({"network": name, "block": str(b), "setup": setup, "train_seed": k, "model": m, "result_format": RESULT_FORMAT,
-                                    "checkpoint_sha256": checkpoint_sha256(ckpt.read_bytes()),
-                                    "recognition": "restarts: from zero and from each trained concept vector (a deviation from the paper's protocol)",
-                                    "command": f"python -m snnpb reproduce --model {m} --blocks {b} --setups {setup} --seeds {k} --recognition-restarts"})
-                    write_json(result, payload)
-                    lines.append(f"{name} (restarts): done in {time.perf_counter() - t0:.0f} s, mean success {100 * np.nanmean(evaluation.table.success):.0f}%")
-                    print(lines[-1], flush=True)
+    with folder_lock(out, break_lock):
+        for m in models:
+            for b in blocks:
+                for setup in setups:
+                    for k in seeds:
+                        line = _restart_one(folder, out, m, b, setup, k, scenes)
+                        if line is not None:
+                            lines.append(line)
+                            print(line, flush=True)
     return lines
+
+
+def _restart_one(folder, out: Path, m: str, b, setup: str, k: int, scenes: int) -> str | None:
+    """One baseline network of `evaluate_restarts`: its done line, or None (no checkpoint, or done already)."""
+    from .atomic import write_json
+    from .checkpoint import made_from_another_checkpoint, read_checkpoint
+    from .experiment import evaluate_network
+
+    name = network_name(b, setup, k, m)
+    ckpt, result = Path(folder) / f"{name}.pt", out / f"{name}.json"
+    if not ckpt.exists():
+        return None
+    if result.exists():
+        try:
+            payload = read_result(result)
+        except ValueError as e:
+            print(f"{e}: evaluating again", flush=True)
+        else:
+            bad = mismatches(payload, {"block": str(b), "setup": setup, "model": m, "train_seed": k, "scenes": scenes,
+                                       "result_format": RESULT_FORMAT}, RESULT_DEFAULTS)
+            bad += made_from_another_checkpoint(payload, ckpt)
+            refuse_stale([f"{result}: {', '.join(bad)}"] if bad else [], out)
+            return None
+    t0 = time.perf_counter()
+    net, u, meta, _, digest = read_checkpoint(ckpt, setup=setup, model=m)
+    check_trained_block(meta, len(u), ckpt)
+    evaluation = evaluate_network(net, b, scenes=scenes, seed=k, jobs=2, recognition_starts=u)
+    payload = evaluation.to_json_dict()
+    payload.update({"network": name, "block": str(b), "setup": setup, "train_seed": k, "model": m,
+                    "result_format": RESULT_FORMAT, "checkpoint_sha256": digest,
+                    "recognition": "restarts: from zero and from each trained concept vector "
+                                   "(a deviation from the paper's protocol)",
+                    "command": command_line("reproduce", "--model", m, "--blocks", b, "--setups", setup, "--seeds", k,
+                                            "--recognition-restarts")})
+    check_writer(out)
+    write_json(result, payload)
+    mean = 100 * np.nanmean(evaluation.table.success)
+    return f"{name} (restarts): done in {time.perf_counter() - t0:.0f} s, mean success {mean:.0f}%"
 
 
 def default_iterations(model: str = "snnpb") -> int:
@@ -407,7 +456,8 @@ def reproduction_engine(engine: str, folder, setups=SETUPS) -> str:
 
 def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int | None = None,
               progress: bool = True, scenes: int = 280, models=("snnpb",), executor: str = "local", scheduler: str | None = None,
-              recognition_iterations: int | None = None, engine: str = AUTO_ENGINE) -> list[str]:
+              recognition_iterations: int | None = None, engine: str = AUTO_ENGINE,
+              break_lock: bool = False) -> list[str]:
     """Train and evaluate every network not done yet (see `plan`); returns one line per network run.
 
     engine: the sNNPB's training engine, 'blocked' (the shipped networks') or 'fused' (faster, with
@@ -422,8 +472,12 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
     workers of the Dask scheduler at `scheduler`), see `snnpb.executors`. Raises StaleResults,
     before any work, if the folder holds finished files made with other settings, and
     executors.TasksFailed at the end if a network failed (the others finished; the chance
-    tables and SUMMARY.md are written either way)."""
-    from .executors import TasksFailed, check_executor, run_tasks
+    tables and SUMMARY.md are written either way).
+
+    The run holds the folder's lock (`snnpb.folder_lock`): a second run into the same folder stops
+    before any work, naming this one; break_lock (--break-lock) takes over a lock left by a run of
+    another host or container that has ended."""
+    from .executors import check_executor
     from .validate import check_seed
 
     for k in seeds:
@@ -443,27 +497,40 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
 
         for s in setups:
             library_for(ModelConfig(s))
-    folder.mkdir(parents=True, exist_ok=True)
-    removed = clean_orphans(folder)
-    if removed:
-        print(f"removed {len(removed)} temporary file(s) of an interrupted run in {folder}")
+    with folder_lock(folder, break_lock):
+        removed = clean_orphans(folder)
+        if removed:
+            print(f"removed {len(removed)} temporary file(s) of an interrupted run in {folder}")
+        specs = [network_spec(b, setup, k, m, iterations or default_iterations(m), scenes, recognition_iterations,
+                              engine) for m in models for setup in setups for b in blocks for k in seeds]
+        todo = _todo(folder, specs, seeds, scenes)
+        return _run(folder, todo, len(specs), seeds, scenes, jobs, executor, scheduler, progress)
+
+
+def _todo(folder, specs: list[dict], seeds, scenes: int) -> list[tuple[dict, str]]:
+    """(spec, action) of each network of `specs` not done in `folder` (`plan`), longest first;
+    StaleResults before any work if finished files there were made with other settings."""
     todo, stale = [], []
-    for m in models:
-        for s in setups:
-            for b in blocks:
-                for k in seeds:
-                    spec = network_spec(b, s, k, m, iterations or default_iterations(m), scenes, recognition_iterations, engine)
-                    action, notes, bad = plan(folder, b, s, k, m, spec["iterations"], scenes, recognition_iterations, engine)
-                    for note in notes:
-                        print(note, flush=True)
-                    stale += bad
-                    if action != "done":
-                        todo.append((spec, action))
+    for spec in specs:
+        action, notes, bad = plan(folder, spec["block"], spec["setup"], spec["seed"], spec["model"], spec["iterations"],
+                                  scenes, spec["recognition_iterations"], spec["engine"])
+        for note in notes:
+            print(note, flush=True)
+        stale += bad
+        if action != "done":
+            todo.append((spec, action))
     for seed in seeds:
         stale += _chance_status(folder, seed, scenes)[1]
     refuse_stale(stale, folder)
     todo.sort(key=lambda item: -expected_work(item[0], item[1]))  # longest first: the last networks end together
-    total = len(blocks) * len(setups) * len(seeds) * len(models)
+    return todo
+
+
+def _run(folder, todo, total: int, seeds, scenes: int, jobs: int, executor: str, scheduler,
+         progress: bool) -> list[str]:
+    """Run the networks of `todo` (`snnpb.executors`), then write the chance tables and SUMMARY.md."""
+    from .executors import TasksFailed, run_tasks
+
     here = executor == "local" and jobs == 1
     where = "here, one at a time" if here else f"{jobs} at a time" if executor == "local" else f"on the Dask cluster at {scheduler}"
     print(f"{total - len(todo)} of {total} networks already done in {folder}; {len(todo)} to run, {where}", flush=True)
@@ -517,12 +584,20 @@ def write_chance(folder, seed: int, scenes: int = 280, report: bool = True) -> P
     return path
 
 
+_CHANCE_FILE = re.compile(r"chance-seed(?P<seed>0|[1-9][0-9]*)\.json")
+
+
 def load_chance(folder=PRETRAINED, seeds=SEEDS) -> dict:
-    """{seed: (6, 6) success} of the still robot, for the given seeds (None: every file)."""
+    """{seed: (6, 6) success} of the still robot, for the given seeds (None: every file); only the
+    files named chance-seed<K>.json are read, and each must hold seed K's table."""
     out = {}
     for path in sorted(Path(folder).glob("chance-seed*.json")):
-        payload = read_result(path, {"seed": int})
-        if seeds is None or payload["seed"] in seeds:
+        m = _CHANCE_FILE.fullmatch(path.name)
+        if m and (seeds is None or int(m["seed"]) in seeds):
+            payload = read_result(path, {"seed": int})
+            if payload["seed"] != int(m["seed"]):
+                what = f"the still robot's table of seed {payload['seed']}"
+                raise ValueError(_claims_another(path, f"chance-seed{payload['seed']}", what))
             out[payload["seed"]] = cells_to_table(payload)
     return out
 
@@ -543,13 +618,12 @@ def load_cell_metric(key: str, block, setup: str, folder=None, seeds=SEEDS, mode
     'median_abs_bearing_error_deg' (orientto cells) or 'median_final_distance_cm' (moveto cells).
     seeds: the seeds to read (default 0-2, the shipped tables; None: every seed)."""
     out = {}
-    for path in sorted(Path(folder or PRETRAINED).glob(f"{network_name(block, setup, '*', model)}.json")):
-        payload = read_result(path)
-        if seeds is None or payload["train_seed"] in seeds:
-            table = cells_to_table(payload, key)
+    for (b, s, k), path in result_files(folder or PRETRAINED, model, seeds).items():
+        if (b, s) == (str(block), setup):
+            table = cells_to_table(read_network_result(path), key)
             if not np.all(np.isnan(table) | np.isfinite(table)):
                 raise ValueError(f"{path}: {key} holds a non-finite value")
-            out[payload["train_seed"]] = table
+            out[k] = table
     return out
 
 
@@ -581,12 +655,45 @@ def load_results(folder=PRETRAINED, seeds=SEEDS, model: str = "snnpb") -> dict:
     even where more seeds exist (Block 4 hue-linear has ten); None reads every seed. model:
     'snnpb' (files without a "model" entry) or a baseline, 'nnpb' / 'rnnpb'."""
     out: dict = {}
-    for path in sorted(Path(folder).glob("block*-seed*.json")):
-        payload = read_result(path)
-        if payload.get("model", "snnpb") != model or (seeds is not None and payload["train_seed"] not in seeds):
-            continue
-        out.setdefault((payload["block"], payload["setup"]), {})[payload["train_seed"]] = cells_to_table(payload)
+    for (b, s, k), path in result_files(folder, model, seeds).items():
+        out.setdefault((b, s), {})[k] = cells_to_table(read_network_result(path))
     return out
+
+
+_RESULT_FILE = re.compile(rf"block(?P<block>{'|'.join(BLOCKS)})-(?:(?P<model>{'|'.join(BASELINE_MODELS)})-)?"
+                          rf"(?P<setup>{'|'.join(map(re.escape, SETUPS))})-seed(?P<seed>0|[1-9][0-9]*)\.json")
+
+
+def result_files(folder, model: str = "snnpb", seeds=SEEDS) -> dict:
+    """{(block, setup, seed): path} of one model's result files in `folder`: the files a sweep
+    writes, named `network_name(...)`.json, and no others (a copy, a re-evaluation under another
+    name, a note beside them are not a network's result). seeds: those to list (None: every seed)."""
+    out = {}
+    for path in sorted(Path(folder).glob("block*-seed*.json")):
+        m = _RESULT_FILE.fullmatch(path.name)
+        if m and (m["model"] or "snnpb") == model and (seeds is None or int(m["seed"]) in seeds):
+            out[(m["block"], m["setup"], int(m["seed"]))] = path
+    return out
+
+
+def read_network_result(path) -> dict:
+    """A network's result file after validation (`read_result`), which must hold the result of
+    the network its name says; ValueError naming it (and the file of the network it does hold,
+    where there is one) otherwise: a result copied or renamed under another network's name."""
+    path = Path(path)
+    payload = read_result(path)
+    model = payload.get("model", RESULT_DEFAULTS["model"])
+    claims = network_name(payload["block"], payload["setup"], payload["train_seed"], model)
+    if claims != path.stem:
+        raise ValueError(_claims_another(path, claims, f"the result of {claims}"))
+    return payload
+
+
+def _claims_another(path: Path, claims: str, what: str) -> str:
+    """The message for a file `path` that holds `what`, the contents of the file named `claims`."""
+    other = path.with_name(f"{claims}.json")
+    both = f": two files claim it, {path} and {other}" if other.exists() else ""
+    return f"{path} holds {what}, not what its name says{both}; move away the one that is not what its name says"
 
 
 def _table_md(title: str, cells) -> list[str]:
@@ -620,7 +727,8 @@ def write_summary(folder=PRETRAINED) -> Path:
     cell; then, where they exist, every seed of a (block, setup) that has more than three, and
     the first-order baselines (`snnpb.baselines`) on their own."""
     results = load_results(folder)
-    scenes = sorted({read_result(p).get("scenes") for p in Path(folder).glob("block*-seed*.json")} - {None})
+    files = [path for model in MODELS for path in result_files(folder, model, seeds=None).values()]
+    scenes = sorted({read_result(p).get("scenes") for p in files} - {None})
     per_cell = f"{scenes[0]} test scenes" if len(scenes) == 1 else f"the test scenes of each network ({', '.join(map(str, scenes))})"
     lines = ["# Reproduction summary", "",
              "Generated by `python -m snnpb reproduce` (or `python -m snnpb summary`) from the result files in this folder.",

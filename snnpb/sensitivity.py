@@ -26,18 +26,22 @@ directory): `<out>/<variant>/block<N>-seed<K>.json` and the trained network besi
 resume a result counts as done only if it parses, validates and was made with the settings asked
 for now (variant and its overrides, block, seed, test scenes, recognition settings, iterations,
 result format); an unreadable or invalid file is made again, and a valid one made with other
-settings stops the run before any work (StaleResults, naming the file and the mismatch).
+settings stops the run before any work (StaleResults, naming the file and the mismatch). A run
+holds its folder's lock (`snnpb.folder_lock`: a second run into the folder stops before any work)
+and checks each file's settings again just before writing it; the readers read only the files a
+run names (`variant_files`), each of which must hold the network its name says.
 
 The harder Block 4 (book/choices.md, Interactions and blocks; every orientto-blue withheld, `block('4-hard')`) runs here too with
 the shipped settings: it tests interpolation in hue rather than the main reproduction.
 
-Length: about 540 lines, because the grid's variants, its tasks with their resume checks and the readers of its findings share one result layout (as `reproduction` does for the main tables).
+Length: about 600 lines, because the grid's variants, its tasks with their resume checks and the readers of its findings share one result layout (as `reproduction` does for the main tables).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -46,12 +50,14 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import clean_orphans
+from .folder_lock import check_writer, folder_lock
 from .calibration import DEFAULT_CALIBRATION
 from .episodes import EpisodeSettings
 from .interactions import COLOURS, ROW_NAMES, block
 from .checkpoint import made_from_another_checkpoint
-from .reproduction import PRETRAINED, cells_to_table, refuse_stale, network_name
-from .validate import RESULT_FORMAT, check_cells, check_fields, check_output_folder, mismatches, read_json
+from .reproduction import PRETRAINED, cells_to_table, network_name, read_network_result, refuse_stale, result_files
+from .validate import (RESULT_FORMAT, check_cells, check_fields, check_output_folder, check_trained_block, command_line,
+                       mismatches, read_json)
 from .vision import RetinaConfig
 
 SETUP = "hue-linear"  # the grid varies one setup: the paper's main one
@@ -226,10 +232,11 @@ def grid_spec(v: Variant, block_name, seed: int, scenes: int, folder, recognitio
     """The settings of one grid network: all its tasks need (the variant is a frozen dataclass)."""
     from . import __version__
 
-    budget = "" if recognition_iterations is None else f" --recognition-iterations {recognition_iterations}"
-    command = f"python -m snnpb what-it-takes --variants {v.name} --blocks {block_name} --seeds {seed} --scenes {scenes}{budget} --out {folder}"
+    budget = [] if recognition_iterations is None else ["--recognition-iterations", recognition_iterations]
+    command = command_line("what-it-takes", "--variants", v.name, "--blocks", block_name, "--seeds", seed,
+                           "--scenes", scenes, *budget, "--out", folder)
     if v is HARD:
-        command = f"python -m snnpb what-it-takes --hard{budget} --out {folder}"
+        command = command_line("what-it-takes", "--hard", *budget, "--out", folder)
     return {"variant": v, "block": str(block_name), "seed": seed, "scenes": scenes, "recognition_iterations": recognition_iterations,
             "command": command, "kit_version": __version__}
 
@@ -284,7 +291,8 @@ def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, byt
     check_kit_version(spec["kit_version"])
     v, n = spec["variant"], spec["recognition_iterations"]
     t0 = time.perf_counter()
-    net, _, meta, _ = load_checkpoint_bytes(checkpoint, setup=SETUP)
+    net, u, meta, _ = load_checkpoint_bytes(checkpoint, setup=SETUP)
+    check_trained_block(meta, len(u), f"the checkpoint of {_checkpoint_name(spec)}")
     evaluation = evaluate_network(net, spec["block"], scenes=spec["scenes"], seed=spec["seed"], recognition_config=recognition_config(v),
                                   settings=v.settings(), jobs=jobs, recognition_iterations=n)
     seconds = time.perf_counter() - t0 + (meta.get("seconds", 0.0) if v.retrains else 0.0)  # training (where retrained) and evaluation
@@ -311,6 +319,7 @@ def _take_result(folder, spec: dict, files: dict) -> str:
     bad = mismatches(payload, expected_result(v, spec["block"], spec["seed"], spec["scenes"], diverged, spec["recognition_iterations"]), RESULT_DEFAULTS)
     if bad:
         raise ValueError(f"{where} does not hold what was asked: {', '.join(bad)}")
+    _check_before_write(folder, spec, name)
     write_bytes(Path(folder) / name, data)
     label = f"{v.name} block {spec['block']} seed {spec['seed']}"
     if diverged:
@@ -333,8 +342,36 @@ def _take_training(folder, spec: dict, eval_jobs: int, files: dict):
     bad = mismatches(meta, {**want, **recorded})
     if bad:
         raise ValueError(f"the checkpoint trained for {name} does not hold what was asked: {', '.join(bad)}")
+    _check_before_write(folder, spec, name)
     write_bytes(Path(folder) / name, data)
     return _evaluation(folder, spec, eval_jobs)
+
+
+def _check_before_write(folder, spec: dict, name: str) -> None:
+    """Before a grid file (`name`: its result or its checkpoint) is written: the folder is still this
+    run's (`folder_lock.check_writer`), and the file there now, if any, was not made with other
+    settings since the run planned (a file that does not load is made again, as in `plan`)."""
+    from .checkpoint import load_checkpoint
+
+    check_writer(folder)
+    path = Path(folder) / name
+    if not path.exists():
+        return
+    v, b, k = spec["variant"], spec["block"], spec["seed"]
+    try:
+        if path.suffix == ".pt":
+            want, recorded = _expected_checkpoint(v, b, k)
+            meta = load_checkpoint(path, setup=SETUP)[2]
+            bad = mismatches(meta, want) + mismatches(meta, recorded, defaults=recorded)
+        else:
+            payload = read_variant_result(path)
+            expect = expected_result(v, b, k, spec["scenes"], "diverged" in payload, spec["recognition_iterations"])
+            bad = mismatches(payload, expect, RESULT_DEFAULTS)
+    except (ValueError, FileNotFoundError):
+        return
+    if bad:
+        raise ValueError(f"{path} was made meanwhile with other settings than asked for now ({', '.join(bad)}): "
+                         "not overwritten")
 
 
 def _source_checkpoint(v: Variant, block_name, seed: int, folder) -> Path:
@@ -406,28 +443,34 @@ def _run(todo, scenes: int, folder, jobs: int, executor: str, scheduler, recogni
 
 
 def run_grid(variants=VARIANTS, blocks=GRID_BLOCKS, seeds=GRID_SEEDS, scenes: int = GRID_SCENES, folder=DEFAULT_OUT, jobs: int = 1,
-             executor: str = "local", scheduler: str | None = None, recognition_iterations: int | None = None) -> list[Path]:
+             executor: str = "local", scheduler: str | None = None, recognition_iterations: int | None = None,
+             break_lock: bool = False) -> list[Path]:
     """Every (variant, block, seed) of the grid not done in `folder`, cheapest variants first;
     resumable. jobs networks at once here (executor 'local'), or on the Dask cluster at
     `scheduler` ('dask'); recognition_iterations: N to stop every evaluation's recognition after
     N iterations (None: each variant's own, converged unless it says otherwise). Raises
-    executors.TasksFailed at the end if a network failed (the others finished)."""
+    executors.TasksFailed at the end if a network failed (the others finished). Holds the
+    folder's lock while it runs (`snnpb.folder_lock`; break_lock: --break-lock)."""
     from .executors import check_executor
 
     check_executor(executor, scheduler)
-    todo = _todo([(v, b, k) for v in variants for b in blocks for k in seeds], scenes, folder, recognition_iterations)
-    todo.sort(key=lambda t: (t[0].retrains, VARIANTS.index(t[0]) if t[0] in VARIANTS else -1))
-    return _run(todo, scenes, folder, jobs, executor, scheduler, recognition_iterations, "what it takes")
+    with folder_lock(check_output_folder(folder, "--out"), break_lock):
+        items = [(v, b, k) for v in variants for b in blocks for k in seeds]
+        todo = _todo(items, scenes, folder, recognition_iterations)
+        todo.sort(key=lambda t: (t[0].retrains, VARIANTS.index(t[0]) if t[0] in VARIANTS else -1))
+        return _run(todo, scenes, folder, jobs, executor, scheduler, recognition_iterations, "what it takes")
 
 
 def run_hard(seeds=HARD_SEEDS, scenes: int = HARD_SCENES, folder=DEFAULT_OUT, jobs: int = 1, executor: str = "local",
-             scheduler: str | None = None, recognition_iterations: int | None = None) -> list[Path]:
-    """The harder Block 4 (all orientto-blue withheld) with the shipped settings; resumable."""
+             scheduler: str | None = None, recognition_iterations: int | None = None,
+             break_lock: bool = False) -> list[Path]:
+    """The harder Block 4 (all orientto-blue withheld) with the shipped settings; resumable; holds the folder's lock."""
     from .executors import check_executor
 
     check_executor(executor, scheduler)
-    todo = _todo([(HARD, "4-hard", k) for k in seeds], scenes, folder, recognition_iterations)
-    return _run(todo, scenes, folder, jobs, executor, scheduler, recognition_iterations, "block 4-hard")
+    with folder_lock(check_output_folder(folder, "--out"), break_lock):
+        todo = _todo([(HARD, "4-hard", k) for k in seeds], scenes, folder, recognition_iterations)
+        return _run(todo, scenes, folder, jobs, executor, scheduler, recognition_iterations, "block 4-hard")
 
 
 def variants_for(names, recognition_iterations: int | None = None) -> list[Variant]:
@@ -446,22 +489,40 @@ def variants_for(names, recognition_iterations: int | None = None) -> list[Varia
 
 def load_variant(variant_name: str, block_name, folder=RESULTS) -> dict:
     """{seed: (6, 6) success} of one variant and block; the shipped results for 'shipped'.
-    A diverged network maps to None."""
-    if variant_name == "shipped":
-        paths = sorted(PRETRAINED.glob(f"{network_name(block_name, SETUP, '*')}.json"))
-    else:
-        paths = sorted((Path(folder) / variant_name).glob(f"block{block_name}-seed*.json"))
+    A diverged network maps to None. Only the files a run names are read (`variant_files`)."""
     out = {}
-    for path in paths:
-        payload = read_variant_result(path) if variant_name != "shipped" else _read_shipped(path)
-        out[int(payload["train_seed"])] = None if "diverged" in payload else cells_to_table(payload)
+    for seed, path in variant_files(variant_name, block_name, folder).items():
+        if variant_name == "shipped":
+            payload = read_network_result(path)
+        else:
+            payload = _read_named(path, variant_name, block_name, seed)
+        out[seed] = None if "diverged" in payload else cells_to_table(payload)
     return out
 
 
-def _read_shipped(path) -> dict:
-    from .reproduction import read_result
+def variant_files(variant_name: str, block_name, folder=RESULTS) -> dict:
+    """{seed: path} of one variant's results of a block: <folder>/<variant>/block<N>-seed<K>.json,
+    no other file (a copy, a note); for 'shipped', the main results of the hue-linear networks."""
+    if variant_name == "shipped":
+        shipped = result_files(PRETRAINED, seeds=None)
+        return {k: path for (b, s, k), path in shipped.items() if (b, s) == (str(block_name), SETUP)}
+    pattern = re.compile(rf"block{re.escape(str(block_name))}-seed(?P<seed>0|[1-9][0-9]*)\.json")
+    out = {}
+    for path in sorted((Path(folder) / variant_name).glob(f"block{block_name}-seed*.json")):
+        m = pattern.fullmatch(path.name)
+        if m:
+            out[int(m["seed"])] = path
+    return out
 
-    return read_result(path)
+
+def _read_named(path: Path, variant_name: str, block_name, seed: int) -> dict:
+    """A grid result that must hold the network its path names; ValueError naming the file otherwise."""
+    payload = read_variant_result(path)
+    claims = (payload["variant"], payload["block"], payload["train_seed"])
+    if claims != (variant_name, str(block_name), seed):
+        raise ValueError(f"{path} holds the result of variant {claims[0]}, block {claims[1]}, seed {claims[2]}, "
+                         "not what its name says; move it away")
+    return payload
 
 
 def findings(table: np.ndarray, block_name) -> dict:

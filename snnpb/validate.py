@@ -11,7 +11,10 @@ torch at module level (the command line checks its arguments before loading it).
   valid success table (36 labelled cells, values finite in 0..1 or null) and was made with the
   settings asked for now.
 - `check_checkpoint`: the contents of a checkpoint (finite real tensors, concept vectors that
-  match the labels, metadata of the right types), called by `checkpoint.load_checkpoint`.
+  match the labels, metadata of the right types), called by `checkpoint.load_checkpoint`;
+  `check_trained_block`, before a network is evaluated: its block is one of the kit's and its
+  concept vectors are that block's.
+- `command_line`: a command as recorded in a file, its paths quoted (`shlex.join`).
 - `SEED_MAX`, `check_seed`: seeds are integers 0..2**32 - 1.
 """
 
@@ -20,8 +23,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import shlex
 import tempfile
 from pathlib import Path
+
+from .atomic import temp_prefix
 
 RESULT_FORMAT = 1  # version of the result files' layout; a file without "result_format" is version 1
 SEED_MAX = 2**32 - 1
@@ -50,7 +56,7 @@ def _check_folder_writable(folder: Path, what: str) -> None:
     if not probe.is_dir():
         raise ValueError(f"{what}: {probe} is a file, not a folder")
     try:
-        fd, name = tempfile.mkstemp(dir=probe, prefix=f".snnpb-write-check.{os.getpid()}-", suffix=".tmp")  # as atomic's temporary files
+        fd, name = tempfile.mkstemp(dir=probe, prefix=temp_prefix("snnpb-write-check"), suffix=".tmp")  # as atomic's
     except OSError as e:
         raise ValueError(f"{what}: cannot write in {probe} ({e.strerror or e})") from None
     os.close(fd)
@@ -248,6 +254,34 @@ def check_checkpoint(path, contents: dict) -> None:
         raise ValueError(f"{path}: metadata interactions repeat a label")
     if not isinstance(contents["curve"], dict):
         raise ValueError(f"{path}: curve is not a dict")
+
+
+def check_trained_block(meta: dict, rows: int, where) -> str:
+    """The block a checkpoint's network was trained on (its metadata's "block"), after checking
+    that it is a block of the kit and that the checkpoint's `rows` concept vectors (and their
+    labels, where recorded) are that block's trained interactions: called before any evaluation,
+    so that a relabelled file is refused before the work, not after it. ValueError naming `where`."""
+    from .interactions import VALID_BLOCKS, block
+
+    name = meta.get("block")
+    if name not in VALID_BLOCKS:
+        raise ValueError(f"{where}: metadata block {name!r} is not a block of the kit ({', '.join(VALID_BLOCKS)})")
+    labels = [it.label for it in block(name)]
+    if rows != len(labels):
+        raise ValueError(f"{where}: block {name!r} trains {len(labels)} interactions, "
+                         f"but the checkpoint holds {rows} concept vector(s)")
+    recorded = meta.get("interactions") or []
+    if recorded and sorted(recorded) != sorted(labels):
+        raise ValueError(f"{where}: metadata interactions are not the trained interactions of block {name!r}")
+    return name
+
+
+# --- recorded commands ------------------------------------------------------------------------------
+
+def command_line(*words) -> str:
+    """`python -m snnpb <words>` as a file records it: one string a shell reads back into the same
+    words (shlex.join: a path with spaces is quoted)."""
+    return shlex.join(["python", "-m", "snnpb", *(str(w) for w in words)])
 
 
 # --- seeds ------------------------------------------------------------------------------------------
