@@ -7,13 +7,18 @@ Without --setup it times all three setups, one after the other, and prints a lin
 Without a checkpoint it uses a freshly initialised network of each setup: evaluation costs about
 the same for any weights (the network runs every step of every episode either way; the Gaussian
 decoding's coarse search may fall back to the full search a little more often on some outputs).
-Target: <= 10 s on 2 cores for every setup.
+Target: <= 10 s on 2 cores for every setup, and hue-gaussian within 1.15 x hue-linear (the ratio is
+printed when both run). As on an AVX2 machine:
+
+    ATEN_CPU_CAPABILITY=avx2 MKL_ENABLE_INSTRUCTIONS=AVX2 python benchmarks/bench_eval.py --repeat 3
 """
 
 import argparse
 import json
 import os
 import time
+
+from standin import describe_limits
 
 from snnpb.checkpoint import load_checkpoint
 from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for
@@ -60,10 +65,13 @@ def main():
         spread = f"   (of {len(rs)}: {rs[0]['seconds']:.2f}-{rs[-1]['seconds']:.2f} s)" if len(rs) > 1 else ""
         print(f"{r['setup']:14s}{r['recognition_seconds']:11.2f} s{r['imitation_seconds']:9.2f} s{r['seconds']:7.2f} s"
               f"   mean success {100 * r['mean_success']:.1f}% (a sanity figure){spread}", flush=True)
-    print(f"load average at end {os.getloadavg()[0]:.2f}")
+    seconds = {r["setup"]: r["seconds"] for r in results}
+    if "hue-gaussian" in seconds and "hue-linear" in seconds:  # the Gaussian decoding's cost, in the same run
+        print(f"hue-gaussian / hue-linear = {seconds['hue-gaussian'] / seconds['hue-linear']:.3f}   (target <= 1.15)")
+    print(f"load average at end {os.getloadavg()[0]:.2f}{describe_limits()}")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"jobs": a.jobs, "scenes": a.scenes, "setups": results, "seconds": {r["setup"]: r["seconds"] for r in results}}, f, indent=1)
+            json.dump({"jobs": a.jobs, "scenes": a.scenes, "setups": results, "seconds": seconds}, f, indent=1)
 
 
 if __name__ == "__main__":

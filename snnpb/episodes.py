@@ -6,7 +6,11 @@ trained network reads only the retina (`obs.vision("hue")` or `obs.vision("rgb")
 through the same loop: observe, act, step the physics, record.
 
 With `jobs > 1` the episodes are split into contiguous parts run in forked processes. Every
-arena is independent of the others (see `world`), so the result does not depend on `jobs`.
+arena is independent of the others (see `world`), and the kit's policies compute each episode's
+speeds from that episode's rows alone, in arithmetic whose order they fix (`model.fixed_order_affine`),
+so the result does not depend on `jobs`, nor on which episodes share a batch: bit for bit on one
+machine (book/choices.md, Reproducibility; tests/test_any_batch.py). A policy of your own keeps
+this only if its rows do not depend on their batch (a matrix product's may, by its kernel).
 """
 
 from __future__ import annotations

@@ -142,14 +142,19 @@ class NetworkPolicy:
     """A trained sNNPB as a policy: the retina in, decoded wheel speeds out (Eq. 7-9).
 
     The second-order weights sC of each episode's concept vector are computed once (they are
-    fixed while an interaction unfolds, paper "Network Architecture")."""
+    fixed while an interaction unfolds, paper "Network Architecture"). Every sum runs in
+    `model.fixed_order_affine`'s order, so an episode's speeds do not depend on which other episodes
+    share the batch (any `jobs`), nor on the CPU's matrix kernels."""
 
     def __init__(self, net, episode_concepts):
         import torch  # torch is needed by network policies only; the teacher runs without it
 
+        from .model import fixed_order_affine
+
         self.net = net
-        with torch.no_grad():
-            self.sc = net.second_order_weights(episode_concepts)  # (E, N_MO, 1 + N_VR)
+        u = torch.as_tensor(episode_concepts, dtype=net.w_sc_pb.dtype)  # (E, N_PB)
+        cfg = net.config
+        self.sc = fixed_order_affine(u, net.w_sc_pb).reshape(len(u), cfg.n_mo, 1 + cfg.n_vr)  # (E, N_MO, 1 + N_VR) Eq. (9)
         self._episodes, self._sc_part = None, None  # the episodes of the last call and their rows of sc
 
     def _sc_of(self, episodes: np.ndarray):
@@ -165,13 +170,12 @@ class NetworkPolicy:
     def __call__(self, obs) -> np.ndarray:
         import torch
 
-        from .model import decode_motor, motor_output
+        from .model import decode_motor, fixed_order_forward
 
         cfg = self.net.config
-        with torch.no_grad():
-            vi = torch.as_tensor(obs.vision(cfg.visual_code), dtype=self.sc.dtype)  # (N, N_VI)
-            mo = motor_output(self.net.sem_net(vi), self._sc_of(obs.episodes))  # (N, N_MO)
-            return decode_motor(mo, cfg.setup).clamp(-1.0, 1.0).numpy()
+        vi = torch.as_tensor(obs.vision(cfg.visual_code), dtype=self.sc.dtype)  # (N, N_VI)
+        mo = fixed_order_forward(self.net, vi, self._sc_of(obs.episodes))  # (N, N_MO), row by row
+        return decode_motor(mo, cfg.setup).clamp(-1.0, 1.0).numpy()
 
 
 def network_policy_for(net, concept_vectors) -> Callable[[Sequence[Interaction]], Policy]:

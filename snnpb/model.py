@@ -30,11 +30,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from .decoder import DECODE_GRID, GAUSS_CENTRES, GAUSS_SIGMA, decode_gaussian, gaussian_code  # noqa: F401 (re-exported)
 from .setups import SETUPS, VALID_SETUPS, check_setup  # noqa: F401 (VALID_SETUPS: part of this module's interface)
 
-GAUSS_CENTRES = (-0.6, -0.3, 0.0, 0.3, 0.6)  # x at which each wheel's five densities are read (book/choices.md, Network)
-GAUSS_SIGMA = 0.3  # standard deviation of the normal density f (book/choices.md, Network)
-DECODE_GRID = 2001  # grid points on [-1, 1] for Gaussian decoding (spacing 0.001)
 
 
 class SetupSizes:
@@ -132,191 +130,52 @@ def motor_output(vr: torch.Tensor, sc: torch.Tensor) -> torch.Tensor:
     return torch.einsum("nij,nj->ni", sc, vrb)  # (N, N_MO)
 
 
+def fixed_order_affine(x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+    """w [1, x] for rows x (N, n_in) and weights w (n_out, 1 + n_in) -> (N, n_out), without autograd.
+
+    The sum runs in a fixed order, w_0 + w_1 x_1 + ... + w_n x_n, element by element (each product
+    and each sum rounded once), so row i of the result depends on x[i] alone: the same bits
+    whatever N, the thread count, the CPU or its BLAS (a matrix product's blocking, and so its last
+    bits, changes with the number of rows and the CPU). Used where such rows must not depend on
+    their batch: the policies of closed-loop episodes (book/choices.md, Reproducibility)."""
+    x_t = np.ascontiguousarray(torch.as_tensor(x).detach().numpy().T)  # (n_in, N)
+    w = torch.as_tensor(w).detach().numpy()  # (n_out, 1 + n_in)
+    if w.shape[1] != x_t.shape[0] + 1:
+        raise ValueError(f"weights of shape {w.shape} do not fit {x_t.shape[0]} inputs and a bias")
+    y = np.empty((w.shape[0], x_t.shape[1]), dtype=np.result_type(x_t, w))  # (n_out, N)
+    y[:] = w[:, :1]
+    tmp = np.empty_like(y)
+    for j in range(x_t.shape[0]):
+        np.multiply(w[:, j + 1 : j + 2], x_t[j], out=tmp)
+        y += tmp
+    return torch.from_numpy(y.T)
+
+
+def fixed_order_motor_output(vr: torch.Tensor, sc: torch.Tensor) -> torch.Tensor:
+    """Eq. (8) with `fixed_order_affine`'s order of summation: MO_i = sC_i0 + sC_i1 VR_1 + ...
+    vr (N, N_VR), sc (N, N_MO, 1 + N_VR) -> (N, N_MO); row n depends on vr[n] and sc[n] alone."""
+    vr_t = np.ascontiguousarray(torch.as_tensor(vr).detach().numpy().T)  # (N_VR, N)
+    sc_t = np.ascontiguousarray(torch.as_tensor(sc).detach().numpy().transpose(2, 1, 0))  # (1 + N_VR, N_MO, N)
+    mo = sc_t[0].copy()  # (N_MO, N)
+    tmp = np.empty_like(mo)
+    for j in range(vr_t.shape[0]):
+        np.multiply(sc_t[j + 1], vr_t[j], out=tmp)
+        mo += tmp
+    return torch.from_numpy(mo.T)
+
+
+def fixed_order_forward(net, vi: torch.Tensor, sc: torch.Tensor) -> torch.Tensor:
+    """Motor output MO (N, N_MO) of Eq. (7)-(8) for rows vi (N, N_VI) and their second-order weights
+    sc (N, N_MO, 1 + N_VR), every sum in `fixed_order_affine`'s order: row n depends on vi[n] and
+    sc[n] alone. Agrees with `net.forward` to float rounding; tanh is torch's, element by element."""
+    h = torch.tanh(fixed_order_affine(vi, net.w_h_vi))  # (N, N_H)    Eq. (7)
+    vr = torch.tanh(fixed_order_affine(h, net.w_vr_h))  # (N, N_VR)   Eq. (7)
+    return fixed_order_motor_output(vr, sc)  # (N, N_MO)  Eq. (8)
+
+
 # ---------------------------------------------------------------------------------------------
 # Motor codes
 # ---------------------------------------------------------------------------------------------
-
-
-def gaussian_code(v: torch.Tensor) -> torch.Tensor:
-    """G(v) = [f(-0.6; v), ..., f(0.6; v)], f(x; v) = N(x; mu=v, sigma=0.3) (book/choices.md, Network). v (...) -> (..., 5)."""
-    v = torch.as_tensor(v)
-    centres = torch.tensor(GAUSS_CENTRES, dtype=v.dtype if v.is_floating_point() else torch.float32)
-    z = (centres - v[..., None]) / GAUSS_SIGMA  # (..., 5)
-    return torch.exp(-0.5 * z * z) / (GAUSS_SIGMA * math.sqrt(2.0 * math.pi))
-
-
-_GRID_CACHE: dict = {}
-
-
-def _decode_grid(dtype: torch.dtype):
-    if dtype not in _GRID_CACHE:
-        v = torch.linspace(-1.0, 1.0, DECODE_GRID, dtype=torch.float64)
-        g = gaussian_code(v)  # (DECODE_GRID, 5)
-        _GRID_CACHE[dtype] = (v.to(dtype), g.to(dtype), (g * g).sum(-1).to(dtype))
-    return _GRID_CACHE[dtype]
-
-
-DECODE_STRIDE = 20  # the coarse search reads every 20th grid point (101 points)
-DECODE_GROUP = 3  # codes whose windows start within this many coarse steps share one product (fewer, wider products)
-DECODE_MIN_ROWS = 4  # products of fewer rows take BLAS kernels of other last bits (float64: 1-3 rows): padded to this
-DECODE_SPANS = (2, 8, 32)  # open coarse spans searched in windows, by tier; a code with a wider one takes the full search
-
-
-def _decode_bounds() -> tuple[float, float, float, float]:
-    """Constants of the exclusion bound of `decode_gaussian`, over v in [-1, 1]:
-    (max f, max |G(v)|^2, max |f''|, max |d^2/dv^2 |G(v)|^2|).
-
-    f = A exp(-z^2/2), z = (x - v)/sigma, A = 1/(sigma sqrt(2 pi)): f'' = A (z^2 - 1) e^(-z^2/2) / sigma^2,
-    largest at z = 0. The two |G|^2 figures are read on a grid 100x finer than the decoding grid
-    and padded by 1% (their next derivative is below 1e3, so the padding covers what falls between)."""
-    if "bounds" not in _GRID_CACHE:
-        a = 1.0 / (GAUSS_SIGMA * math.sqrt(2.0 * math.pi))
-        v = torch.linspace(-1.0, 1.0, 100 * (DECODE_GRID - 1) + 1, dtype=torch.float64)
-        g2 = (gaussian_code(v) ** 2).sum(-1)
-        h = float(v[1] - v[0])
-        g2pp = (g2[2:] - 2.0 * g2[1:-1] + g2[:-2]) / (h * h)
-        _GRID_CACHE["bounds"] = (a, 1.01 * float(g2.max()), a / GAUSS_SIGMA**2, 1.01 * float(g2pp.abs().max()) + 1.0)
-    return _GRID_CACHE["bounds"]
-
-
-def _decode_full(x: torch.Tensor, grid_g: torch.Tensor, grid_g2: torch.Tensor) -> torch.Tensor:
-    """(n, 5) -> (n, DECODE_GRID) squared distances less |x|^2, every grid point (the reference search)."""
-    return grid_g2 - 2.0 * (x @ grid_g.T)
-
-
-def _first_min(d2: torch.Tensor) -> torch.Tensor:
-    """(n,) column of the smallest entry of each row of d2 (n, w): the first on ties, a row's first
-    NaN where it has one (as torch.argmin); numpy's SIMD argmin, several times quicker here."""
-    return torch.from_numpy(np.ascontiguousarray(d2.detach().numpy()).argmin(1))
-
-
-def _decode_pick(d2: torch.Tensor, start: torch.Tensor, grid_v: torch.Tensor) -> torch.Tensor:
-    """Nearest grid point of each row of d2 (grid points start .. start + width - 1), refined by a
-    parabola through it and its two neighbours."""
-    step = 2.0 / (DECODE_GRID - 1)
-    k = (start + _first_min(d2)).clamp(1, DECODE_GRID - 2)  # (n,) nearest interior grid point
-    j = (k - start)[:, None]
-    lo, mid, hi = d2.gather(1, j - 1)[:, 0], d2.gather(1, j)[:, 0], d2.gather(1, j + 1)[:, 0]
-    curv = lo - 2.0 * mid + hi
-    shift = torch.where(curv > 0, 0.5 * (lo - hi) / curv, torch.zeros_like(curv)).clamp(-1.0, 1.0)
-    return (grid_v[k] + shift * step).clamp(-1.0, 1.0)
-
-
-def _decode_coarse(dtype: torch.dtype):
-    """(coarse grid points' -2 G^T (5, C), their |G|^2 (C,))."""
-    key = ("coarse", dtype)
-    if key not in _GRID_CACHE:
-        _, grid_g, grid_g2 = _decode_grid(dtype)
-        coarse = torch.arange(0, DECODE_GRID, DECODE_STRIDE)
-        _GRID_CACHE[key] = ((-2.0 * grid_g[coarse]).T.contiguous(), grid_g2[coarse].contiguous())
-    return _GRID_CACHE[key]
-
-
-def _padded(rows: torch.Tensor) -> torch.Tensor:
-    """rows, followed by copies of its first up to DECODE_MIN_ROWS: a product of fewer rows takes a
-    BLAS kernel of other last bits than the full search's chunks of many rows."""
-    short = DECODE_MIN_ROWS - rows.numel()
-    return torch.cat([rows, rows[:1].repeat(short)]) if short > 0 else rows
-
-
-def _decode_windows(flat: torch.Tensor, rows: np.ndarray, start: np.ndarray, width: int, dtype) -> torch.Tensor:
-    """Decoded values of the codes flat[rows], each searched on grid points start .. start + width - 1.
-
-    Codes are sorted by window; those whose windows start within DECODE_GROUP coarse steps share one
-    product over the union of their windows (a superset of each: the same minimum). The distances
-    are columns of the full search's product |G|^2 - 2 x.G, so the same numbers."""
-    grid_v, grid_g, grid_g2 = _decode_grid(dtype)
-    order = np.argsort(start.astype(np.int16), kind="stable")  # grouped by window (radix sort)
-    rows, key = rows[order], start[order]
-    wide = width + DECODE_GROUP * DECODE_STRIDE
-    bucket = (key + 1) // (DECODE_GROUP * DECODE_STRIDE)
-    cuts = np.concatenate([[0], np.flatnonzero(np.diff(bucket)) + 1, [rows.size]])
-    first = np.minimum(key[cuts[:-1]], DECODE_GRID - wide)  # (groups,) first grid point of each group's product
-    x = flat[torch.from_numpy(rows)]
-    dots = torch.empty(rows.size, wide, dtype=dtype)
-    gt = grid_g.T  # (5, DECODE_GRID), the operand of the full search
-    for a, b, k0 in zip(cuts[:-1].tolist(), cuts[1:].tolist(), first.tolist()):  # one product per group
-        if b - a < DECODE_MIN_ROWS:
-            dots[a:b] = (x[_padded(torch.arange(a, b))] @ gt[:, k0 : k0 + wide])[: b - a]
-        else:
-            torch.mm(x[a:b], gt[:, k0 : k0 + wide], out=dots[a:b])
-        dots[a:b].mul_(-2.0).add_(grid_g2[k0 : k0 + wide])  # |G|^2 - 2 x.G, as the full search
-    decoded = _decode_pick(dots, torch.from_numpy(np.repeat(first, np.diff(cuts))), grid_v)
-    return decoded[torch.from_numpy(np.argsort(order))]  # back in the order of `rows`
-
-
-def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
-    """The v in [-1, 1] whose G(v) is nearest (Euclidean) to g (..., 5) -> (...).
-
-    A 2001-point grid (spacing 0.001) finds the nearest grid point; a parabola through the squared
-    distances at it and its two neighbours then refines v (exact codes decode to within ~1e-6).
-
-    The result is that of searching all 2001 points, found faster: a coarse search reads every
-    20th point, a bound rules out all of the grid but a window around the coarse minimum, and the
-    window is searched exactly. d(v) = |G(v)|^2 - 2 g.G(v) has |d''| <= D(g) = max|(|G|^2)''| +
-    2 |g|_1 max|f''| on [-1, 1], so between two coarse points a, b (h apart) d >= min(d(a), d(b))
-    - D h^2 / 8. A grid point outside the window is then, with e bounding the rounding error of a
-    computed distance, more than 2e above the best coarse distance: no computed distance there
-    can reach the minimum, nor tie with it. Window distances come from the same matrix product as
-    the full search's (a block of its columns), so they are the same numbers. The window spans the
-    coarse points the bound leaves open (usually the minimum and its neighbours, 83 grid points;
-    wider for flat, far-off codes, in the tiers of DECODE_SPANS). Codes whose open span is wider
-    than the last tier, or that are not finite, take the full search (as do codes that require a
-    gradient).
-    """
-    g = torch.as_tensor(g)
-    dtype = g.dtype if g.is_floating_point() else torch.float32
-    flat = g.reshape(-1, len(GAUSS_CENTRES)).to(dtype)
-    grid_v, grid_g, grid_g2 = _decode_grid(dtype)
-    n, s = flat.shape[0], DECODE_STRIDE
-    out = torch.empty(n, dtype=dtype)
-    if n == 0:
-        return out.reshape(g.shape[:-1])
-    f_max, g2_max, fpp_max, g2pp_max = _decode_bounds()
-    m2gc_t, g2c = _decode_coarse(dtype)
-    c = g2c.numel()
-    x_np = flat.detach().numpy()  # (n, 5) the bookkeeping below is numpy's (quicker on these small rows)
-    dc = torch.addmm(g2c, flat.detach(), m2gc_t).numpy()  # (n, C) distances at the coarse points, within e of the exact ones
-    c0 = dc.argmin(1)  # (n,) best coarse point (the first on ties; a NaN row: its first NaN)
-    best = np.take_along_axis(dc, c0[:, None], 1)[:, 0].astype(np.float64)  # (n,) best coarse distance
-    l1 = np.abs(x_np).sum(1, dtype=np.float64) * (1 + 1e-5)
-    # e >= the rounding error of a computed distance, coarse (any summation order, |G|^2 included:
-    # 6u |G|^2 + 12u |g|_1 max f) or full search's (2u |G|^2 + 14u |g|_1 max f); u the unit roundoff
-    err = 8.0 * (torch.finfo(dtype).eps / 2) * (g2_max + 8.0 * f_max * l1)
-    h = float(grid_v.to(torch.float64)[s] - grid_v.to(torch.float64)[0]) * (1 + 1e-9)
-    slack = (g2pp_max + 2.0 * fpp_max * l1) * h * h / 8.0
-    with np.errstate(invalid="ignore", over="ignore"):  # non-finite rows go to the full search below
-        thr = (best + slack + 4.0 * err) * (1 + 1e-12) + 1e-300  # a coarse point above it rules out both its intervals
-        thr = np.nextafter(thr.astype(dc.dtype), np.inf)
-        near = dc <= thr[:, None]  # (n, C)
-    first_near = near.argmax(1)  # (n,) first coarse point the bound leaves open (c0 is always open)
-    span = (c - 1 - near[:, ::-1].argmax(1)) - first_near  # (n,) coarse steps from the first open point to the last
-    fast = (span <= DECODE_SPANS[-1]) & np.isfinite(best) & np.isfinite(x_np).all(1)
-    tail = n % chunk
-    if 0 < tail < DECODE_MIN_ROWS:  # the full search met these rows in a chunk of their own, of another kernel: do the same
-        fast[n - tail :] = False
-    if flat.requires_grad and torch.is_grad_enabled():  # the full search's speeds carry a gradient (the parabola)
-        fast[:] = False
-    lower = -1
-    for widest in DECODE_SPANS:  # open spans in (lower, widest]: windows of s (widest + 2) + 3 points
-        rows = np.flatnonzero(fast & (span > lower) & (span <= widest))
-        lower = widest
-        if rows.size:
-            # the window: the intervals beside the open coarse points, one more grid point each side (parabola)
-            width = s * (widest + 2) + 3
-            start = np.clip(s * (first_near[rows] - 1) - 1, 0, DECODE_GRID - width)
-            out[torch.from_numpy(rows)] = _decode_windows(flat, rows, start, width, dtype)
-    fast = torch.from_numpy(fast)
-    slow = (~fast).nonzero()[:, 0]
-    alone = slow[slow >= n - tail] if 0 < tail < DECODE_MIN_ROWS else slow[:0]
-    slow = slow[: slow.numel() - alone.numel()]
-    for r in [slow[a : a + chunk] for a in range(0, slow.numel(), chunk)] + [alone]:  # bounded memory
-        if r.numel() == 0:
-            continue
-        m = r.numel()
-        r = r if r is alone else _padded(r)  # the kernel of the full search's chunks of many rows
-        out[r[:m]] = _decode_pick(_decode_full(flat[r], grid_g, grid_g2), torch.zeros(r.numel(), dtype=torch.long), grid_v)[:m]
-    return out.reshape(g.shape[:-1])
 
 
 def encode_motor(speeds: torch.Tensor, setup: str = "hue-linear") -> torch.Tensor:

@@ -5,27 +5,40 @@ import math
 import pytest
 import torch
 
-from snnpb.model import DECODE_GRID, _decode_grid, decode_gaussian, decode_motor, gaussian_code
+import numpy as np
+
+from snnpb import decoder
+from snnpb.decoder import DECODE_GRID, decode_gaussian, gaussian_code
+from snnpb.model import decode_motor
 
 
 def reference_decode(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
-    """The search over all 2001 grid points, as decode_gaussian computed it before the coarse search."""
+    """The search over all 2001 grid points, written out: squared distances less |g|^2,
+    |G|^2 - 2 (((g0 G0 + g1 G1) + g2 G2) + g3 G3) + g4 G4, element by element in this order (the
+    order the kit fixes), the first smallest, and the parabola through it and its neighbours."""
     g = torch.as_tensor(g)
     dtype = g.dtype if g.is_floating_point() else torch.float32
-    flat = g.reshape(-1, 5).to(dtype)
-    grid_v, grid_g, grid_g2 = _decode_grid(dtype)
+    flat = g.reshape(-1, 5).to(dtype).detach().numpy()
+    v = torch.linspace(-1.0, 1.0, DECODE_GRID, dtype=torch.float64)
+    grid = gaussian_code(v)  # (K, 5) float64, rounded to dtype below
+    np_dtype = flat.dtype
+    grid_v, grid_g, grid_g2 = v.numpy().astype(np_dtype), grid.numpy().astype(np_dtype), (grid * grid).sum(-1).numpy().astype(np_dtype)
     step = 2.0 / (DECODE_GRID - 1)
-    out = torch.empty(flat.shape[0], dtype=dtype)
+    out = np.empty(flat.shape[0], dtype=np_dtype)
     for a in range(0, flat.shape[0], chunk):
         x = flat[a : a + chunk]
-        d2 = grid_g2 - 2.0 * (x @ grid_g.T)
-        k = d2.argmin(dim=1).clamp(1, DECODE_GRID - 2)
-        rows = torch.arange(x.shape[0])
+        dot = x[:, 0:1] * grid_g[:, 0]
+        for c in range(1, 5):
+            dot = dot + x[:, c : c + 1] * grid_g[:, c]
+        d2 = grid_g2 + dot * np_dtype.type(-2.0)
+        k = np.clip(d2.argmin(1), 1, DECODE_GRID - 2)
+        rows = np.arange(x.shape[0])
         lo, mid, hi = d2[rows, k - 1], d2[rows, k], d2[rows, k + 1]
         curv = lo - 2.0 * mid + hi
-        shift = torch.where(curv > 0, 0.5 * (lo - hi) / curv, torch.zeros_like(curv)).clamp(-1.0, 1.0)
-        out[a : a + chunk] = (grid_v[k] + shift * step).clamp(-1.0, 1.0)
-    return out.reshape(g.shape[:-1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            shift = np.clip(np.where(curv > 0, 0.5 * (lo - hi) / curv, 0.0), -1.0, 1.0)
+        out[a : a + chunk] = np.clip(grid_v[k] + shift * step, -1.0, 1.0)
+    return torch.from_numpy(out).reshape(g.shape[:-1])
 
 
 def hard_codes(n: int, seed: int, dtype=torch.float32) -> torch.Tensor:
@@ -69,10 +82,22 @@ def test_near_ties_pick_the_same_grid_point():
     fast, ref = decode_gaussian(x), reference_decode(x)
     assert torch.equal(fast, ref)
     assert len(set(fast.tolist())) > 1000  # many different grid points tried
-    grid_v, grid_g, grid_g2 = _decode_grid(torch.float32)
-    d2 = grid_g2 - 2.0 * (x @ grid_g.T)
-    ties = (d2 == d2.min(1, keepdim=True).values).sum(1) > 1
+    _, grid_g_t, grid_g2 = decoder.decode_grid(torch.float32)
+    d2 = decoder.grid_distances(x.numpy(), grid_g_t, grid_g2)
+    ties = (d2 == d2.min(1, keepdims=True)).sum(1) > 1
     assert ties.sum() > 100  # exact ties of the full search's distances: the first grid point wins
+
+
+def test_a_wrong_grid_point_is_seen():
+    # the equality above is not vacuous: moving the pick by one grid point changes the decoded values
+    x = hard_codes(500, seed=10)[:500]
+    ref = reference_decode(x)
+    pick = decoder.pick
+    try:
+        decoder.pick = lambda d2, start, grid_v: pick(d2, start + 1, grid_v)
+        assert (decode_gaussian(x) != ref).float().mean() > 0.9
+    finally:
+        decoder.pick = pick
 
 
 def test_unusual_inputs():
@@ -88,48 +113,58 @@ def test_codes_that_require_a_gradient():
     x = hard_codes(50, seed=8)[250:300].requires_grad_()
     fast, ref = decode_gaussian(x), reference_decode(x)
     assert torch.equal(fast, ref) and fast.requires_grad
+    fast.sum().backward()
+    assert x.grad is not None and torch.isfinite(x.grad).all() and x.grad.abs().sum() > 0
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
-def test_row_counts_and_chunks(dtype):
-    # a product of few rows takes another kernel than one of many (float64: 1-3 rows): a code
-    # decoded alone, or in a short last chunk, must still give what the full search gave it
-    x = hard_codes(100, seed=7, dtype=dtype)[500:]
-    for n, chunk in ((1, 8192), (2, 8192), (3, 8192), (5, 8192), (9, 8), (17, 8), (18, 8), (19, 8), (16, 8), (300, 7)):
-        assert torch.equal(decode_gaussian(x[:n], chunk=chunk), reference_decode(x[:n], chunk=chunk)), (n, chunk)
+def test_any_batch_any_chunk_the_same_bits(dtype):
+    # a code's decoded value depends on that code alone: decoded alone, in a short last chunk, in
+    # any split of the batch or in another order, it is the same number
+    x = hard_codes(300, seed=7, dtype=dtype)
+    whole = decode_gaussian(x)
+    assert torch.equal(whole, reference_decode(x))
+    for n, chunk in ((1, 8192), (2, 8192), (3, 8192), (5, 8192), (9, 8), (17, 8), (300, 7)):
+        assert torch.equal(decode_gaussian(x[:n], chunk=chunk), whole[:n]), (n, chunk)
+    perm = torch.randperm(len(x), generator=torch.Generator().manual_seed(0))
+    assert torch.equal(decode_gaussian(x[perm]), whole[perm])
+    parts = torch.cat([decode_gaussian(p) for p in torch.tensor_split(x, [1, 4, 77, 1000])])
+    assert torch.equal(parts, whole)
 
 
 def test_every_tier_of_windows_is_used_and_exact():
-    # codes far from the curve leave wider spans open: each tier of windows meets some of them
-    import numpy as np
-
-    import snnpb.model as m
-
+    # codes far from the curve leave wider spans open: each tier of every search meets some of them
     x = hard_codes(3000, seed=9)
-    seen, windows = [], m._decode_windows
+    fine, wide = [], []
+    spies = {"_fixed_order_distances": lambda f: lambda x, tab: fine.append(tab.shape[2]) or f(x, tab),
+             "_decode_windows": lambda f: lambda x, start, width: wide.append(width) or f(x, start, width)}
+    saved = {name: getattr(decoder, name) for name in spies}
     try:
-        m._decode_windows = lambda flat, rows, start, width, dtype: seen.append(width) or windows(flat, rows, start, width, dtype)
+        for name, spy in spies.items():
+            setattr(decoder, name, spy(saved[name]))
         assert torch.equal(decode_gaussian(x), reference_decode(x))
     finally:
-        m._decode_windows = windows
-    assert sorted(seen) == [m.DECODE_STRIDE * (k + 2) + 3 for k in m.DECODE_SPANS], seen
-    assert np.all(np.diff(m.DECODE_SPANS) > 0)
+        for name, f in saved.items():
+            setattr(decoder, name, f)
+    assert sorted(set(fine)) == [decoder.MID_STRIDE * (k + 2) + 3 for k in decoder.FINE_SPANS], fine
+    assert sorted(wide) == [decoder.DECODE_STRIDE * (k + 2) + 3 for k in decoder.DECODE_SPANS], wide
+    for spans in (decoder.MID_SPANS, decoder.FINE_SPANS, decoder.DECODE_SPANS):
+        assert np.all(np.diff(spans) > 0)
+    assert decoder.DECODE_SPANS[0] > decoder.MID_SPANS[-1]
 
 
 def test_the_coarse_search_does_the_work():
     # few network-like codes may fall back to the full search, or nothing was gained
-    import snnpb.model as m
-
-    full = m._decode_full
+    full = decoder.full_search
     codes = hard_codes(2000, seed=4)
     try:
         for part, most in ((4, 0.01), (5, 0.1)):  # 0.05 and 0.4 from the curve (trained networks: ~0.4)
             calls = []
-            m._decode_full = lambda x, *a: calls.append(len(x)) or full(x, *a)
+            decoder.full_search = lambda x, *a: calls.append(len(x)) or full(x, *a)
             decode_gaussian(codes[part * 2000 : (part + 1) * 2000])
             assert sum(calls) <= most * 2000, (part, sum(calls))
     finally:
-        m._decode_full = full
+        decoder.full_search = full
 
 
 def test_motor_decoding_of_a_network_output():

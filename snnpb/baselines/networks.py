@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..model import SetupSizes, decode_motor, init_weights, register_weights, with_bias
+from ..model import SetupSizes, decode_motor, fixed_order_affine, init_weights, register_weights, with_bias
 from ..setups import BASELINE_MODELS
 
 BASELINE_WEIGHT_NAMES = ("w_h_in", "w_vr_h", "w_mo_vr")
@@ -209,14 +209,17 @@ class BaselinePolicy:
     def __call__(self, obs) -> np.ndarray:
         cfg = self.net.config
         e = torch.as_tensor(obs.episodes)
-        with torch.no_grad():
-            vi = self.net._as_input(obs.vision(cfg.visual_code))  # (N, N_VI)
-            if obs.step == 0:
-                self.context[e] = 0.0
-            h = self.net.hidden_step(vi, self.u[e], self.context[e])  # (N, N_H)
-            if cfg.recurrent:
-                self.context[e] = h
-            return decode_motor(self.net.readout(h), cfg.setup).clamp(-1.0, 1.0).numpy()
+        vi = self.net._as_input(obs.vision(cfg.visual_code))  # (N, N_VI)
+        if obs.step == 0:
+            self.context[e] = 0.0
+        # every sum in a fixed order, row by row: an episode's speeds do not depend on its batch
+        inputs = [vi, self.u[e]] + ([self.context[e]] if cfg.recurrent else [])
+        h = torch.tanh(fixed_order_affine(torch.cat(inputs, dim=1), self.net.w_h_in))  # (N, N_H)
+        if cfg.recurrent:
+            self.context[e] = h
+        vr = torch.tanh(fixed_order_affine(h, self.net.w_vr_h))  # (N, N_VR)
+        mo = fixed_order_affine(vr, self.net.w_mo_vr)  # (N, N_MO)
+        return decode_motor(mo, cfg.setup).clamp(-1.0, 1.0).numpy()
 
 
 # ---------------------------------------------------------------------------------------------

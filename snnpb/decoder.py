@@ -1,0 +1,349 @@
+"""The Gaussian motor code of the 'hue-gaussian' setup and its decoding (book/choices.md, Network).
+
+Each wheel speed v is coded by five normal densities, G(v) = [f(-0.6; v), ..., f(0.6; v)] with
+f(x; v) = N(x; mu=v, sigma=0.3); a network's motor output g is decoded to the v in [-1, 1] whose
+G(v) is nearest to g, searched on a 2001-point grid and refined by a parabola.
+
+The squared distances are computed by arithmetic whose order the kit fixes (`grid_distances`):
+element-wise products and sums, never a matrix product, so a code's distance to a grid point has
+the same bits whichever other codes or grid points share the call, and on any CPU (book/choices.md,
+Reproducibility).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+import torch
+
+GAUSS_CENTRES = (-0.6, -0.3, 0.0, 0.3, 0.6)  # x at which each wheel's five densities are read (book/choices.md, Network)
+GAUSS_SIGMA = 0.3  # standard deviation of the normal density f (book/choices.md, Network)
+DECODE_GRID = 2001  # grid points on [-1, 1] for Gaussian decoding (spacing 0.001)
+DECODE_STRIDE = 20  # the coarse search reads every 20th grid point (101 points)
+DECODE_GROUP = 3  # codes whose windows start within this many coarse steps share one window (fewer, wider ones)
+DECODE_SPANS = (8, 32)  # wider open coarse spans, searched in windows of grid points by tier; wider still: the full search
+
+
+def gaussian_code(v: torch.Tensor) -> torch.Tensor:
+    """G(v) = [f(-0.6; v), ..., f(0.6; v)], f(x; v) = N(x; mu=v, sigma=0.3). v (...) -> (..., 5)."""
+    v = torch.as_tensor(v)
+    centres = torch.tensor(GAUSS_CENTRES, dtype=v.dtype if v.is_floating_point() else torch.float32)
+    z = (centres - v[..., None]) / GAUSS_SIGMA  # (..., 5)
+    return torch.exp(-0.5 * z * z) / (GAUSS_SIGMA * math.sqrt(2.0 * math.pi))
+
+
+_GRID_CACHE: dict = {}
+
+
+def decode_grid(dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid in numpy arrays of `dtype` (a torch or numpy float type): v (K,), G(v) transposed
+    (5, K), |G(v)|^2 (K,); K = DECODE_GRID."""
+    key = torch.empty(0, dtype=dtype).numpy().dtype if isinstance(dtype, torch.dtype) else np.dtype(dtype)
+    if key not in _GRID_CACHE:
+        v = torch.linspace(-1.0, 1.0, DECODE_GRID, dtype=torch.float64)
+        g = gaussian_code(v)  # (K, 5)
+        _GRID_CACHE[key] = (v.numpy().astype(key), np.ascontiguousarray(g.T.numpy().astype(key)),
+                            (g * g).sum(-1).numpy().astype(key))
+    return _GRID_CACHE[key]
+
+
+def grid_distances(x: np.ndarray, grid_g_t: np.ndarray, grid_g2: np.ndarray) -> np.ndarray:
+    """|G|^2 - 2 x.G for codes x (n, 5) and grid points (5, w), (w,) -> (n, w), in a fixed order.
+
+    x.G = (((x0 G0 + x1 G1) + x2 G2) + x3 G3) + x4 G4, each product and sum rounded once, element by
+    element: entry (i, k) depends on x[i] and grid point k alone (the squared distance less |x|^2)."""
+    acc = x[:, :1] * grid_g_t[0]  # (n, w)
+    tmp = np.empty_like(acc)
+    for c in range(1, grid_g_t.shape[0]):
+        np.multiply(x[:, c : c + 1], grid_g_t[c], out=tmp)
+        acc += tmp
+    acc *= -2.0  # exact
+    acc += grid_g2
+    return acc
+
+
+def _decode_bounds() -> tuple[float, float, float, float]:
+    """Constants of the exclusion bound of `decode_gaussian`, over v in [-1, 1]:
+    (max f, max |G(v)|^2, max |f''|, max |d^2/dv^2 |G(v)|^2|).
+
+    f = A exp(-z^2/2), z = (x - v)/sigma, A = 1/(sigma sqrt(2 pi)): f'' = A (z^2 - 1) e^(-z^2/2) / sigma^2,
+    largest at z = 0. The two |G|^2 figures are read on a grid 100x finer than the decoding grid
+    and padded by 1% (their next derivative is below 1e3, so the padding covers what falls between)."""
+    if "bounds" not in _GRID_CACHE:
+        a = 1.0 / (GAUSS_SIGMA * math.sqrt(2.0 * math.pi))
+        v = torch.linspace(-1.0, 1.0, 100 * (DECODE_GRID - 1) + 1, dtype=torch.float64)
+        g2 = (gaussian_code(v) ** 2).sum(-1)
+        h = float(v[1] - v[0])
+        g2pp = (g2[2:] - 2.0 * g2[1:-1] + g2[:-2]) / (h * h)
+        _GRID_CACHE["bounds"] = (a, 1.01 * float(g2.max()), a / GAUSS_SIGMA**2, 1.01 * float(g2pp.abs().max()) + 1.0)
+    return _GRID_CACHE["bounds"]
+
+
+def _coarse_grid(dtype) -> tuple[np.ndarray, np.ndarray]:
+    """(coarse grid points' -2 G (5, C), their |G|^2 (C,)), every DECODE_STRIDE-th grid point."""
+    key = ("coarse", np.dtype(dtype))
+    if key not in _GRID_CACHE:
+        _, grid_g_t, grid_g2 = decode_grid(dtype)
+        _GRID_CACHE[key] = (np.ascontiguousarray(-2.0 * grid_g_t[:, ::DECODE_STRIDE]), grid_g2[::DECODE_STRIDE].copy())
+    return _GRID_CACHE[key]
+
+
+def pick(d2: np.ndarray, start: np.ndarray, grid_v: np.ndarray) -> np.ndarray:
+    """Nearest grid point of each row of d2 (n, w) (grid points start .. start + w - 1; the first on
+    ties, a row's first NaN where it has one), refined by a parabola through it and its neighbours."""
+    step = 2.0 / (DECODE_GRID - 1)
+    k = np.clip(start + d2.argmin(1), 1, DECODE_GRID - 2)  # (n,) nearest interior grid point
+    j = (k - start)[:, None]
+    lo, mid, hi = (np.take_along_axis(d2, j + o, 1)[:, 0] for o in (-1, 0, 1))
+    with np.errstate(invalid="ignore", divide="ignore"):  # non-finite codes give NaN, as the search
+        curv = lo - 2.0 * mid + hi
+        shift = np.clip(np.where(curv > 0, 0.5 * (lo - hi) / np.where(curv > 0, curv, 1), 0.0), -1.0, 1.0)
+    return np.clip(grid_v[k] + (shift * step).astype(d2.dtype), -1.0, 1.0).astype(d2.dtype)
+
+
+def full_search(x: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """Decoded values of codes x (n, 5): the search over all DECODE_GRID points (the reference)."""
+    grid_v, grid_g_t, grid_g2 = decode_grid(x.dtype)
+    out = np.empty(len(x), dtype=x.dtype)
+    for a in range(0, len(x), chunk):  # bounded memory
+        d2 = grid_distances(x[a : a + chunk], grid_g_t, grid_g2)
+        out[a : a + chunk] = pick(d2, np.zeros(len(d2), dtype=np.int64), grid_v)
+    return out
+
+
+def _decode_windows(x: np.ndarray, start: np.ndarray, width: int) -> np.ndarray:
+    """Decoded values of codes x (n, 5), each searched on grid points start .. start + width - 1.
+
+    Codes are sorted by window; those whose windows start within DECODE_GROUP coarse steps share one
+    window, the union of theirs (a superset of each: the same minimum)."""
+    grid_v, grid_g_t, grid_g2 = decode_grid(x.dtype)
+    order = np.argsort(start.astype(np.int16), kind="stable")  # grouped by window (radix sort)
+    key = start[order]
+    wide = min(width + DECODE_GROUP * DECODE_STRIDE, DECODE_GRID)
+    bucket = (key + 1) // (DECODE_GROUP * DECODE_STRIDE)
+    cuts = np.concatenate([[0], np.flatnonzero(np.diff(bucket)) + 1, [order.size]])
+    first = np.minimum(key[cuts[:-1]], DECODE_GRID - wide)  # (groups,) first grid point of each group's window
+    xs = x[order]
+    d2 = np.empty((order.size, wide), dtype=x.dtype)
+    for a, b, k0 in zip(cuts[:-1].tolist(), cuts[1:].tolist(), first.tolist()):
+        d2[a:b] = grid_distances(xs[a:b], grid_g_t[:, k0 : k0 + wide], grid_g2[k0 : k0 + wide])
+    decoded = pick(d2, np.repeat(first, np.diff(cuts)), grid_v)
+    out = np.empty_like(decoded)
+    out[order] = decoded
+    return out
+
+
+def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
+    """The v in [-1, 1] whose G(v) is nearest (Euclidean) to g (..., 5) -> (...).
+
+    A 2001-point grid (spacing 0.001) finds the nearest grid point; a parabola through the squared
+    distances at it and its two neighbours then refines v (exact codes decode to within ~1e-6).
+    The result is bit for bit that of `full_search`, found faster: a search of every 20th point,
+    then of every 4th point near the best of those, each with a bound that rules out the rest of the
+    grid, leaves a window of 23 points, searched with the same distances as `full_search`
+    (`grid_distances`' arithmetic, entry by entry the same bits).
+
+    The bound: d(v) = |G(v)|^2 - 2 g.G(v) has |d''| <= D(g) = max|(|G|^2)''| + 2 |g|_1 max|f''| on
+    [-1, 1], so between two searched points a, b (h apart) d >= min(d(a), d(b)) - D h^2 / 8. With e
+    bounding the rounding error of a computed distance (those of the two first searches may sum in
+    any order), a grid point outside the window is more than 2e above the best searched distance: no
+    computed distance there can reach the minimum, nor tie with it. Codes that leave a wider span
+    open take wider windows (DECODE_SPANS) or the full search, as do codes that are not finite or
+    that require a gradient.
+    """
+    g = torch.as_tensor(g)
+    dtype = g.dtype if g.is_floating_point() else torch.float32
+    flat = g.reshape(-1, len(GAUSS_CENTRES)).to(dtype)
+    if flat.requires_grad and torch.is_grad_enabled():  # the speeds carry a gradient (the parabola)
+        return _decode_with_gradient(flat).reshape(g.shape[:-1])
+    x = np.ascontiguousarray(flat.detach().numpy())  # (n, 5)
+    out = np.full(x.shape[0], np.nan, dtype=x.dtype)
+    if x.shape[0]:
+        left = _decode_narrow(x, out)
+        left = _decode_wide(x, left, out)
+        if left.size:
+            out[left] = full_search(x[left], chunk)
+    return torch.from_numpy(out).reshape(g.shape[:-1])
+
+
+MID_STRIDE = 4  # the second search reads every 4th grid point over the coarse intervals beside the open span
+MID_SPANS = (1, 2, 5)  # open coarse spans (in coarse steps) the second search takes, by tier; wider: _decode_wide
+FINE_SPANS = (1, 3, 6)  # open spans of the second search (in its steps) searched point by point, by tier
+
+
+def _threshold(best: np.ndarray, l1: np.ndarray, steps: int, dtype) -> np.ndarray:
+    """(n,) the distance above which a point searched every `steps` grid points rules out both its
+    intervals, for codes of |g|_1 = l1 whose best searched distance is `best` (see decode_gaussian)."""
+    f_max, g2_max, fpp_max, g2pp_max = _decode_bounds()
+    # e >= the rounding error of a computed distance, in any summation order, |G|^2 included:
+    # 6u |G|^2 + 12u |g|_1 max f; u the unit roundoff
+    err = 8.0 * (np.finfo(dtype).eps / 2) * (g2_max + 8.0 * f_max * l1)
+    h = steps * 2.0 / (DECODE_GRID - 1) * (1 + 1e-9)
+    slack = (g2pp_max + 2.0 * fpp_max * l1) * h * h / 8.0
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite codes are sent to the full search
+        thr = (best.astype(np.float64) + slack + 4.0 * err) * (1 + 1e-12) + 1e-300
+        return np.nextafter(thr.astype(dtype), np.inf)
+
+
+def _window_table(dtype, stride: int, points: int) -> np.ndarray:
+    """(6, K - stride (points - 1), points): for each first grid point s, rows 0-4 the five
+    components of G and row 5 |G|^2 at s, s + stride, ..., s + stride (points - 1)."""
+    key = ("window", np.dtype(dtype), stride, points)
+    if key not in _GRID_CACHE:
+        _, grid_g_t, grid_g2 = decode_grid(dtype)
+        rows = np.vstack([grid_g_t, grid_g2[None]])  # (6, K)
+        cols = np.arange(DECODE_GRID - stride * (points - 1))[:, None] + stride * np.arange(points)
+        _GRID_CACHE[key] = np.ascontiguousarray(rows[:, cols])
+    return _GRID_CACHE[key]
+
+
+def _any_order_distances(x: np.ndarray, tab: np.ndarray) -> np.ndarray:
+    """|G|^2 - 2 x.G (m, P) for codes x (m, 5) and their windows tab (6, m, P), in any order."""
+    d = tab[5].copy()
+    for c in range(5):
+        d -= (2.0 * x[:, c : c + 1]) * tab[c]
+    return d
+
+
+def _fixed_order_distances(x: np.ndarray, tab: np.ndarray) -> np.ndarray:
+    """`grid_distances` for codes x (m, 5) and their windows tab (6, m, P): the same operations on
+    the same numbers, element by element, so the same bits."""
+    acc = x[:, :1] * tab[0]
+    tmp = np.empty_like(acc)
+    for c in range(1, 5):
+        np.multiply(x[:, c : c + 1], tab[c], out=tmp)
+        acc += tmp
+    acc *= -2.0
+    acc += tab[5]
+    return acc
+
+
+def _open_span(near: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """First index along `axis` where near (bool) is True, and the steps from it to the last."""
+    first = near.argmax(axis)
+    last = near.shape[axis] - 1 - np.flip(near, axis).argmax(axis)
+    return first, last - first
+
+
+def _coarse_table(dtype) -> np.ndarray:
+    """(C, 6): -2 G and |G|^2 at every DECODE_STRIDE-th grid point, one row per point."""
+    key = ("coarse-rows", np.dtype(dtype))
+    if key not in _GRID_CACHE:
+        tab = _window_table(dtype, DECODE_STRIDE, (DECODE_GRID - 1) // DECODE_STRIDE + 1)[:, 0].T  # (C, 6)
+        _GRID_CACHE[key] = np.ascontiguousarray(tab * np.array([-2.0] * 5 + [1.0], dtype=dtype))
+    return _GRID_CACHE[key]
+
+
+_SCRATCH = threading.local()  # per thread: a buffer for the coarse distances, grown as needed
+
+
+def _scratch(dtype, rows: int, cols: int) -> np.ndarray:
+    """A (rows, cols) array of `dtype` for this thread, reused from call to call (a fresh one of
+    several MB each step costs more in page faults than the product that fills it)."""
+    key = (np.dtype(dtype), rows)
+    buf = getattr(_SCRATCH, "buffers", {}).get(key)
+    if buf is None or buf.size < rows * cols:
+        buf = np.empty(rows * max(cols, 1024), dtype=dtype)
+        _SCRATCH.buffers = {**getattr(_SCRATCH, "buffers", {}), key: buf}
+    return buf[: rows * cols].reshape(rows, cols)
+
+
+def _open_span_rows(near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_open_span` along axis 0 of near (C, n) bool, C <= 255, by column-wise maxima (quicker than
+    an arg-reduction across rows)."""
+    c = near.shape[0]
+    down = np.arange(c, 0, -1, dtype=np.uint8)[:, None]  # C .. 1
+    up = np.arange(1, c + 1, dtype=np.uint8)[:, None]  # 1 .. C
+    first = c - (near * down).max(0).astype(np.int64)
+    return first, (near * up).max(0).astype(np.int64) - 1 - first
+
+
+def _decode_narrow(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Decode into `out` every code of x (n, 5) whose searches leave a narrow span open; return the
+    rows of the others (not finite, or a wider span open)."""
+    n, dtype = x.shape[0], x.dtype
+    l1 = np.abs(x).sum(1, dtype=np.float64) * (1 + 1e-5)  # (n,) |g|_1, rounded up
+    # 1. every 20th grid point, all codes at once, any summation order (torch: one thread in episodes)
+    coarse = _coarse_table(dtype)  # (C, 6)
+    xa = np.vstack([x.T, np.ones((1, n), dtype=dtype)])  # (6, n)
+    dc = _scratch(dtype, coarse.shape[0], n)  # (C, n)
+    torch.mm(torch.from_numpy(coarse), torch.from_numpy(xa), out=torch.from_numpy(dc))
+    first, span = _open_span_rows(dc <= _threshold(dc.min(0), l1, DECODE_STRIDE, dtype))
+    finite = np.isfinite(x).all(1) & np.isfinite(l1)
+    # 2. every 4th grid point over the coarse intervals beside the open span, any summation order
+    found, fine_start, fine_span, lower = [], [], [], -1
+    for widest in MID_SPANS:
+        rows = np.flatnonzero(finite & (span > lower) & (span <= widest))
+        lower = widest
+        points = (widest + 2) * DECODE_STRIDE // MID_STRIDE + 1
+        tab = _window_table(dtype, MID_STRIDE, points)
+        start = np.clip(DECODE_STRIDE * (first[rows] - 1), 0, tab.shape[1] - 1)
+        dm = _any_order_distances(x[rows], np.take(tab, start, axis=1))  # (m, points)
+        near = dm <= _threshold(dm.min(1), l1[rows], MID_STRIDE, dtype)[:, None]
+        first_m, span_m = _open_span(near, 1)
+        found.append(rows)
+        fine_start.append(start + MID_STRIDE * (first_m - 1) - 1)
+        fine_span.append(span_m)
+    rows, start, span = (np.concatenate(a) for a in (found, fine_start, fine_span))
+    # 3. the window, point by point, in the arithmetic of grid_distances
+    done, lower = np.zeros(n, dtype=bool), -1
+    for widest in FINE_SPANS:
+        sel = (span > lower) & (span <= widest)
+        lower = widest
+        points = (widest + 2) * MID_STRIDE + 3
+        tab = _window_table(dtype, 1, points)
+        at = np.clip(start[sel], 0, tab.shape[1] - 1)
+        d2 = _fixed_order_distances(x[rows[sel]], np.take(tab, at, axis=1))  # (m, points)
+        out[rows[sel]] = pick(d2, at, decode_grid(dtype)[0])
+        done[rows[sel]] = True
+    return np.flatnonzero(~done)
+
+
+def _decode_wide(x: np.ndarray, rows: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Decode into `out` the codes x[rows] whose coarse search leaves a span of up to
+    DECODE_SPANS[-1] coarse steps open, in windows of grid points; return the rows left."""
+    if rows.size == 0:
+        return rows
+    xr = x[rows]
+    first_near, span, fast = _coarse_search(xr)
+    lower = -1
+    for widest in DECODE_SPANS:  # open spans in (lower, widest]: windows of s (widest + 2) + 3 points
+        sel = np.flatnonzero(fast & (span > lower) & (span <= widest))
+        lower = widest
+        if sel.size:
+            # the window: the intervals beside the open coarse points, one more grid point each side (parabola)
+            width = DECODE_STRIDE * (widest + 2) + 3
+            start = np.clip(DECODE_STRIDE * (first_near[sel] - 1) - 1, 0, DECODE_GRID - width)
+            out[rows[sel]] = _decode_windows(xr[sel], start, width)
+    return rows[~fast]
+
+
+def _coarse_search(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For codes x (n, 5): the first coarse point the bound leaves open (n,), the coarse steps from
+    it to the last open one (n,), and which codes a window search can take (n,) bool."""
+    m2gc, g2c = _coarse_grid(x.dtype)
+    dc = x @ m2gc + g2c  # (n, C) distances at the coarse points, within e of the exact ones
+    l1 = np.abs(x).sum(1, dtype=np.float64) * (1 + 1e-5)
+    near = dc <= _threshold(dc.min(1), l1, DECODE_STRIDE, x.dtype)[:, None]  # (n, C)
+    first_near = near.argmax(1)  # (n,) first open coarse point (the best is always open)
+    span = (near.shape[1] - 1 - near[:, ::-1].argmax(1)) - first_near  # (n,) coarse steps to the last open one
+    fast = (span <= DECODE_SPANS[-1]) & np.isfinite(dc.min(1)) & np.isfinite(x).all(1)
+    return first_near, span, fast
+
+
+def _decode_with_gradient(flat: torch.Tensor) -> torch.Tensor:
+    """`full_search` in torch operations of the same order, so that the parabola's shift carries a
+    gradient to the codes flat (n, 5) -> (n,)."""
+    grid_v, grid_g_t, grid_g2 = (torch.from_numpy(a) for a in decode_grid(flat.dtype))
+    acc = flat[:, :1] * grid_g_t[0]  # (n, K), as grid_distances
+    for c in range(1, grid_g_t.shape[0]):
+        acc = acc + flat[:, c : c + 1] * grid_g_t[c]
+    d2 = acc * -2.0 + grid_g2
+    k = (d2.detach().argmin(1)).clamp(1, DECODE_GRID - 2)  # (n,)
+    lo, mid, hi = (d2.gather(1, (k + o)[:, None])[:, 0] for o in (-1, 0, 1))
+    curv = lo - 2.0 * mid + hi
+    shift = torch.where(curv > 0, 0.5 * (lo - hi) / torch.where(curv > 0, curv, torch.ones_like(curv)),
+                        torch.zeros_like(curv)).clamp(-1.0, 1.0)
+    return (grid_v[k] + shift * (2.0 / (DECODE_GRID - 1))).clamp(-1.0, 1.0)
