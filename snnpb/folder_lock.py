@@ -94,11 +94,17 @@ def _process_start(pid: int) -> int | None:
         return None
 
 
+def _command() -> str:
+    """This process's command line, as typed where it is `python -m snnpb ...`."""
+    if sys.argv and Path(sys.argv[0]).name == "__main__.py" and Path(sys.argv[0]).parent.name == "snnpb":
+        return shlex.join(["python", "-m", "snnpb", *sys.argv[1:]])
+    return shlex.join([Path(sys.executable).name, *sys.argv])
+
+
 def _new_record() -> dict:
     pid = os.getpid()
     return {"host": socket.gethostname(), "pid": pid, "machine": machine_tag(), "process_start": _process_start(pid),
-            "started": time.strftime("%Y-%m-%d %H:%M:%S %z"), "command": shlex.join(sys.argv),
-            "token": uuid.uuid4().hex}
+            "started": time.strftime("%Y-%m-%d %H:%M:%S %z"), "command": _command(), "token": uuid.uuid4().hex}
 
 
 def read_lock(path) -> dict | None:
@@ -161,12 +167,13 @@ def _why_stale(held: dict | None, path: Path, break_lock: bool) -> str | None:
 
 
 def _in_use(folder: Path, path: Path, held: dict | None) -> FolderInUse:
-    here = held is not None and held.get("machine") == machine_tag()
-    advice = (f"it runs on this machine: wait for it, or stop it (kill {held.get('pid')})" if here else
-              "if that run has ended (its machine or container went down), run again with --break-lock; "
-              f"a lock untouched for {STALE_SECONDS / 3600:.0f} hours is taken over without it")
-    return FolderInUse(f"{folder} is in use by another sweep: {describe(held)}; its lock is {path}. "
-                       f"Wait for it to end, or choose another --out; {advice}")
+    if held is not None and held.get("machine") == machine_tag():
+        advice = f"It runs on this machine: wait for it to end, stop it (kill {held.get('pid')}), or use another --out"
+    else:
+        advice = ("Wait for it to end, or choose another --out; if that run has ended (its machine or container went "
+                  f"down), run again with --break-lock (a lock untouched for {STALE_SECONDS / 3600:.0f} hours is "
+                  "taken over without it)")
+    return FolderInUse(f"{folder} is in use by another sweep: {describe(held)}; its lock is {path}. {advice}")
 
 
 def _take_away(path: Path, held: dict | None) -> bool:
