@@ -1,4 +1,4 @@
-"""Honest error bars for the success tables (issue 7).
+"""Honest error bars for the success tables (book/choices.md, Imitation test).
 
 A success cell is a proportion of n test scenes (280 in the paper) for one network, and a
 table's mean is over a few networks (seeds). Two kinds of noise therefore sit in every number:
@@ -6,6 +6,9 @@ table's mean is over a few networks (seeds). Two kinds of noise therefore sit in
 - scene sampling: with the network fixed, a fresh draw of 280 scenes gives another proportion.
   `wilson_interval` is the 95% score interval of Wilson (1927) for k successes in n trials
   (good also at 0/n and n/n, where the normal interval collapses);
+- recognition examples: the same network recognises other concept vectors from other examples,
+  and its table moves by more than the scene noise. `interval_over_test_seeds` takes the tables of
+  several test seeds (examples and scenes drawn anew) and gives the hull of their intervals;
 - seed-to-seed spread: networks trained from other seeds differ, often by far more than the
   scene noise (Block 3's recombination, book/05). `t_interval` is the Student-t interval of the
   mean over seeds; it contains the scene noise of each network too.
@@ -51,6 +54,18 @@ def proportion_interval(fraction, n: int = SCENES, confidence: float = CONFIDENC
     """Wilson interval of a success fraction of n scenes (the fraction is rounded to k / n)."""
     k = np.rint(np.asarray(fraction, dtype=float) * n)
     return wilson_interval(k, n, confidence)
+
+
+def interval_over_test_seeds(fractions, n: int = SCENES, axis: int = 0, confidence: float = CONFIDENCE):
+    """(mean, lo, hi) of one network's cell evaluated at several test seeds, `axis` running over them.
+
+    Each test seed draws fresh recognition examples (so other concept vectors) and fresh scenes; the
+    interval is the hull of the test seeds' Wilson intervals, so it holds the spread over
+    recognition examples as well as each draw's scene noise. With one test seed it is that seed's
+    Wilson interval."""
+    f = np.asarray(fractions, dtype=float)
+    lo, hi = proportion_interval(f, n, confidence)
+    return f.mean(axis), lo.min(axis), hi.max(axis)
 
 
 def t_interval(values, axis: int = 0, confidence: float = CONFIDENCE):

@@ -103,3 +103,19 @@ def test_fixed_order_rows_any_batch_any_threads(threads):
     assert torch.equal(whole, parts)
     # the same sums as the model's matrix product, to float rounding
     assert torch.allclose(whole, torch.cat([torch.ones(300, 1), x], 1) @ w.T, rtol=1e-5, atol=1e-5)
+
+
+def test_teacher_episodes_and_datasets_do_not_depend_on_batch_or_jobs():
+    from snnpb.data import DataConfig, generate_dataset
+    from snnpb.episodes import TeacherPolicy
+
+    scene = scenes()
+    labels = ["moveto-magenta"] * 12 + ["orientto-cyan-30"] * 12 + ["orientto-green+18"] * 12 + ["moveto-blue"] * 12
+    whole, _ = run_episodes(scene, TeacherPolicy.for_interactions(labels), STEPS)
+    parts = run_in_parts(scene, lambda lab: TeacherPolicy.for_interactions(lab), np.array(labels), SPLITS)
+    assert np.array_equal(whole.pose, parts)
+    interactions = ["moveto-yellow", "orientto-blue+0", "orientto-magenta-18"]
+    one = generate_dataset(interactions, config=DataConfig(2, 1), jobs=1)
+    three = generate_dataset(interactions, config=DataConfig(2, 1), jobs=3)
+    for name in ("fraction", "hue", "speeds", "pose", "sequence_length"):
+        assert np.array_equal(getattr(one, name), getattr(three, name)), name

@@ -84,3 +84,40 @@ def test_group_summary_and_comparison():
     d, lo, hi, sig = compare_groups(a, b, mask)
     assert d == pytest.approx(0.9 - 1.0 / 3) and sig and lo > 0
     assert not compare_groups(a, a[::-1], mask)[3]
+
+
+def test_interval_over_test_seeds_holds_the_spread_of_recognition_examples():
+    from snnpb.intervals import interval_over_test_seeds, proportion_interval
+
+    one = interval_over_test_seeds([0.5])
+    assert np.allclose(one[1:], proportion_interval(0.5))  # one test seed: its Wilson interval
+    mean, lo, hi = interval_over_test_seeds([0.30, 0.55])  # two draws of examples and scenes far apart
+    assert mean == pytest.approx(0.425)
+    assert lo <= proportion_interval(0.30)[0] and hi >= proportion_interval(0.55)[1]
+    assert hi - lo > proportion_interval(0.425)[1] - proportion_interval(0.425)[0]  # wider than scene noise alone
+    table = np.array([[[0.1, 0.9]], [[0.2, 0.7]]])  # (test seeds, 1, 2 cells)
+    m, lo, hi = interval_over_test_seeds(table)
+    assert m.shape == lo.shape == (1, 2) and np.all(lo < m) and np.all(m < hi)
+
+
+def test_locality_figures_and_ordering():
+    from snnpb.analysis.locality import block1_figures, block2_figures, ordering_holds, summarise
+
+    t = np.zeros((6, 6))
+    t[1:, 1] = [0.1, 0.5, 0.9, 0.5, 0.1]  # the cyan column of a local Block 1 network
+    t[0] = 0.0
+    f = block1_figures(t)
+    assert f == {"offset 18": 0.5, "offset 30": pytest.approx(0.1), "moveto row": 0.0}
+    t2 = np.zeros((6, 6))
+    t2[0] = [0.4, 0.9, 0.4, 0.1, 0.0, 0.1]  # moveto row: blue, cyan, green near; yellow, orange, magenta far
+    assert block2_figures(t2) == {"near colours": 0.4, "far colours": pytest.approx(0.2 / 3)}
+    rng = np.random.default_rng(0)
+    local = np.clip(t + 0.02 * rng.standard_normal((5, 2, 6, 6)), 0, 1)  # 5 networks, 2 test seeds
+    assert ordering_holds("1", local)["holds"]
+    flat = local.copy()
+    flat[..., 1:, 1] = 0.8  # transfer to every offset: no locality
+    result = ordering_holds("1", flat)
+    assert not result["holds"] and abs(result["difference"]) < 0.05
+    s = summarise("1", local)
+    assert s["offset 18"].seed_lo < s["offset 18"].mean < s["offset 18"].seed_hi
+    assert len(s["offset 30"].test_seed_means) == 2
