@@ -45,10 +45,14 @@ parse:
 bibtex_bibfiles:
   - book/references.bib
 
-# >>> PLACEHOLDER: the one place the repository address is set. Replace EXAMPLE with the real
-# >>> owner before publishing; the launch and repository buttons all read it from here.
+# The kit's public repository: the one place its address is set. Empty: no public copy yet, so the
+# book shows no launch (Binder, Colab) or repository button and every chapter's first cell tells
+# the reader how to install the kit from their own copy. To publish, run
+#     python -m snnpb.book.publish https://github.com/OWNER/REPO
+# which sets the address here and writes it into the chapters' first cells (Colab opens the stored
+# notebooks); the buttons then appear when the book is built (book/_ext/offline_book.py).
 repository:
-  url: https://github.com/EXAMPLE/snnpb-course-kit
+  url: ""
   path_to_book: ""
   branch: main
 
@@ -59,7 +63,7 @@ launch_buttons:
   jupyterhub_url: ""  # fill in your course's JupyterHub address to get a JupyterHub button
 
 html:
-  use_repository_button: true
+  # use_repository_button: on exactly when repository.url is set (book/_ext/offline_book.py)
   use_issues_button: false
   use_edit_page_button: false
   home_page_in_navbar: true

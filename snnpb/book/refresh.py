@@ -17,7 +17,8 @@ Each chapter `book/NN_x.ipynb` is paired with the MyST markdown file `book/text/
 
 `--check` (run by .ci/run) syncs a copy of every pair in a temporary folder and fails when that
 changes a file: a text file and its notebook disagree (one was edited and not synced), or a
-chapter lacks one of its two files.
+chapter lacks one of its two files. It also fails when a chapter's first cell is not the install
+cell for the address in _config.yml (`snnpb.book.publish`, which writes it).
 """
 
 from __future__ import annotations
@@ -111,7 +112,9 @@ def check(book: Path = BOOK, config: Path = CONFIG) -> list[str]:
             for rel in (f"{s}.ipynb", f"text/{s}.md"):
                 if (copy / "book" / rel).read_bytes() != (book / rel).read_bytes():
                     found.append(f"book/{rel} changes under `jupytext --sync`: run python -m snnpb.book.refresh book/text/{s}.md")
-    return found
+    from .publish import mismatches
+
+    return found + mismatches(book=book)
 
 
 def main(argv=None) -> int:
