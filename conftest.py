@@ -27,7 +27,7 @@ except ImportError:  # the tests that draw need matplotlib; the rest do not
 else:
     matplotlib.use("Agg")
 
-# The training engine caches its speed calibration per machine (snnpb/engine.py); the tests and the
+# The training engine caches its speed calibration per machine (snnpb/engines/blocked.py); the tests and the
 # notebook kernels they start use a cache of their own, not the user's ~/.cache/snnpb.
 if "SNNPB_CACHE_DIR" not in os.environ:
     import tempfile

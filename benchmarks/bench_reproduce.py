@@ -44,9 +44,10 @@ import torch  # noqa: E402
 from snnpb.checkpoint import load_checkpoint  # noqa: E402
 from snnpb.data import generate_dataset  # noqa: E402
 from snnpb.experiment import chance_table, training_arrays  # noqa: E402
-from snnpb.fused import TARGETS  # noqa: E402
+from snnpb.engines import resolve_engine  # noqa: E402
+from snnpb.engines.fused_build import TARGETS  # noqa: E402
 from snnpb.interactions import block  # noqa: E402
-from snnpb.learning import paper_train_config, resolve_engine, train  # noqa: E402
+from snnpb.learning import paper_train_config, train  # noqa: E402
 from snnpb.model import ModelConfig  # noqa: E402
 from snnpb.recognition import recognise, recognition_dataset  # noqa: E402
 from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for  # noqa: E402

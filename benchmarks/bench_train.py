@@ -1,9 +1,9 @@
 """Speed of one full-batch iteration of Algorithm 1 (Block 4, hue + linear: 91,860 samples).
 
 Measures, in the same run and interleaved (so a busy machine hurts all alike):
-  blocked   snnpb.engine.BlockedGradients + the paper's momentum rule (`train --engine blocked`,
+  blocked   snnpb.engines.blocked.BlockedGradients + the paper's momentum rule (`train --engine blocked`,
             the shipped networks' engine and TrainConfig's default)
-  fused     snnpb.fused.FusedGradients + the same rule (`train --engine fused`, and the command
+  fused     snnpb.engines.fused.FusedGradients + the same rule (`train --engine fused`, and the command
             line's default, auto, where it can be built: one compiled loop; skipped, with the
             reason, where no C compiler can build it)
   roofline  the same floating-point operations as the engines' matrix products, at the
@@ -54,7 +54,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from snnpb.fused import TARGETS  # noqa: E402
+from snnpb.engines.fused_build import TARGETS  # noqa: E402
 from snnpb.interactions import block  # noqa: E402
 from snnpb.learning import WEIGHT_NAMES, PaperMomentum, TrainConfig, autograd_error, error_scale, gradient_engine  # noqa: E402
 from snnpb.threads import blas_threads, single_threaded_libraries  # noqa: E402
@@ -218,7 +218,7 @@ def main(argv=None):
     engines = {}
     for name in args.engines:
         if name == "fused":
-            from snnpb.fused import available
+            from snnpb.engines.fused_build import available
 
             why = available(cfg)
             if why:

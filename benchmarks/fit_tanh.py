@@ -1,4 +1,4 @@
-"""The rational tanh of snnpb/fused_pass.c: fits it, and prints its coefficients and its errors
+"""The rational tanh of snnpb/engines/fused_pass.c: fits it, and prints its coefficients and its errors
 in float32 beside those of the [13/6] rational of the Eigen library.
 
     python benchmarks/fit_tanh.py

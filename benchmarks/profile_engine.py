@@ -1,5 +1,5 @@
 """Where one Block 4 iteration of the training engine spends its time: every numpy / torch call of
-the worker pass (`snnpb.engine._Worker.run`), timed separately on one thread, beside the SGEMM
+the worker pass (`snnpb.engines.blocked._Worker.run`), timed separately on one thread, beside the SGEMM
 roofline of the iteration's FLOPs on one thread (benchmarks/bench_train.py prints the same roofline).
 
     python benchmarks/profile_engine.py [--setup hue-linear] [--iterations 20]
@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_train import Sgemm, make_data  # noqa: E402
-from snnpb.engine import BlockedGradients  # noqa: E402
+from snnpb.engines.blocked import BlockedGradients  # noqa: E402
 from snnpb.model import VALID_SETUPS, ModelConfig  # noqa: E402
 from snnpb.threads import single_threaded_libraries  # noqa: E402
 
@@ -153,7 +153,7 @@ def check_against_engine(engine, weights):
     profiled = parts()
     engine._workers[0].run(*weights)
     if not all(np.array_equal(a, b) for a, b in zip(profiled, parts())):
-        raise SystemExit("profile_engine.py no longer matches snnpb.engine._Worker.run: update pass_calls")
+        raise SystemExit("profile_engine.py no longer matches snnpb.engines.blocked._Worker.run: update pass_calls")
 
 
 def main():

@@ -78,10 +78,11 @@ def train(block_name: str, setup: str, seed: int, out: str, iterations: int | No
     """Train one network (the sNNPB, or a baseline: model 'nnpb' / 'rnnpb') on a block with
     Algorithm 1 and save its checkpoint to `out`. iterations: None for the model's default.
     engine: "blocked" (the shipped networks') or "fused" (compiled, faster; the sNNPB only);
-    "auto": fused where it can be built, else blocked (`learning.resolve_engine`; a baseline's
+    "auto": fused where it can be built, else blocked (`engines.resolve_engine`; a baseline's
     is its own)."""
     from .experiment import train_network
-    from .learning import TrainConfig, paper_train_config, resolve_engine
+    from .engines import resolve_engine
+    from .learning import TrainConfig, paper_train_config
     from .model import ModelConfig, check_setup
     from .reproduction import default_iterations
 
@@ -215,7 +216,7 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--jobs", type=_positive, default=1, help="processes for data generation")
     tr.add_argument("--engine", default="auto", choices=ENGINE_CHOICES,
                     help="fused: one compiled loop, faster, needs a C compiler; blocked: the shipped networks' engine; "
-                         "auto (default): fused where it can be built, else blocked (snnpb.fused)")
+                         "auto (default): fused where it can be built, else blocked (snnpb.engines)")
 
     ev = sub.add_parser("evaluate", help="recognition + imitation test of a saved network")
     ev.add_argument("--checkpoint", required=True)

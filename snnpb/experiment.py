@@ -71,7 +71,7 @@ def train_network(
     if train_config.seed != seed:
         train_config = replace(train_config, seed=seed)
     if model == "snnpb" and train_config.engine == "fused":  # before the data are made: say at once if it cannot be built
-        from .fused import library_for
+        from .engines.fused_build import library_for
 
         library_for(model_config)
     dataset = generate_dataset(interactions, seed=seed, settings=settings, jobs=jobs)

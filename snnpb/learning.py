@@ -16,9 +16,9 @@ Algorithm 1. E may be divided by a constant (`TrainConfig.error_normalisation`, 
 by the number of samples S): this only rescales alpha and is recorded in the result's metadata.
 
 This module is the algorithm: its settings, the update rule, the loop with its divergence check,
-and the record of a run. The gradients come from the fast blocked engine (`snnpb.engine`, the
-default), the fused one (`snnpb.fused`, engine="fused"; "auto" takes it where it can be built,
-`resolve_engine`) or, with `TrainConfig.engine = "autograd"`, from the plain autograd version of
+and the record of a run. The gradients come from the fast blocked engine (`snnpb.engines.blocked`, the
+default), the fused one (`snnpb.engines.fused`, engine="fused"; "auto" takes it where it can be built,
+`engines.resolve_engine`) or, with `TrainConfig.engine = "autograd"`, from the plain autograd version of
 Eq. (10)-(12) below, the reference the engines are tested against. An optional Adam optimiser
 is offered for live classroom runs; it is a deviation from the paper and says so in its
 metadata. The first-order baselines (`snnpb.baselines`) run the same loop on their own gradients.
@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from .engine import BlockedGradients
+from .engines import gradient_engine, resolve_engine
 from .model import SNNPB, ModelConfig, initial_concept_vectors, init_weights, second_order_weights, sem_net, with_bias
 from .setups import AUTO_ENGINE, ENGINE_CHOICES, ENGINES
 from .threads import single_threaded_libraries
@@ -87,7 +87,7 @@ class TrainConfig:
     adam_eps: float = 1e-8  # Adam denominator guard (torch default)
     seed: int = 0  # seeds W^0 (torch.Generator); U^0 is zero; nothing else is random
     dtype: str = "float32"  # "float32" for speed, "float64" for gradient checks
-    engine: str = "blocked"  # "blocked": hand-written backward (fast, the shipped networks'); "fused": the same in one compiled loop (faster, needs a C compiler, float32; snnpb.fused); "auto": fused where it can be built, else blocked (`resolve_engine`, the command line's default); "autograd": the plain reference
+    engine: str = "blocked"  # "blocked": hand-written backward (fast, the shipped networks'); "fused": the same in one compiled loop (faster, needs a C compiler, float32; snnpb.engines.fused); "auto": fused where it can be built, else blocked (`engines.resolve_engine`, the command line's default); "autograd": the plain reference
     record_every: int = 10  # learning curve: E every this many iterations (plus the last)
     progress: bool = True  # tqdm progress bar with the current error
     explode_factor: float = DIVERGENCE_FACTOR  # stop when E > explode_factor * E(initial) (or E is NaN/inf)
@@ -312,38 +312,6 @@ def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts)
     return vi, mo_target, concept_index.long(), n_concepts
 
 
-def resolve_engine(engine: str, *configs: ModelConfig) -> str:
-    """The training engine that `engine` names on this machine: "auto" is "fused" where the fused
-    engine can be built for the layer sizes of every one of `configs` (default: the default
-    network's; a C compiler, `fused.available`), else "blocked", saying why on stderr (the same
-    mathematics, slower, other last bits); any other name is itself."""
-    if engine != AUTO_ENGINE:
-        return engine
-    from .fused import available
-
-    why = next(filter(None, (available(c) for c in configs or (ModelConfig(),))), None)
-    if why is None:
-        return "fused"
-    print(f"note: engine 'auto' trains with the blocked engine (slower, other last bits), since the fused engine cannot be built here: {why}",
-          file=sys.stderr, flush=True)
-    return "blocked"
-
-
-def gradient_engine(vi, mo_target, concept_index, n_concepts: int, model_config: ModelConfig, dtype, cfg: TrainConfig,
-                    fused_target_flags: tuple[str, ...] | None = None):
-    """The engine of cfg.engine ("blocked" or "fused") over these samples (numpy arrays), with
-    cfg's threads, block size and (blocked) blocks per call. fused_target_flags: the instruction
-    set the fused engine is compiled for (None: this machine's; see `fused.build_library`)."""
-    data = (vi, mo_target, concept_index, n_concepts, model_config, dtype, cfg.threads, cfg.block_size)
-    if cfg.engine == "blocked":
-        return BlockedGradients(*data, cfg.blocks_per_pass)
-    if cfg.engine == "fused":
-        from .fused import NATIVE, FusedGradients
-
-        return FusedGradients(*data, target_flags=NATIVE if fused_target_flags is None else fused_target_flags)
-    raise ValueError(f"engine {cfg.engine!r} has no gradient engine object (autograd is computed in place)")
-
-
 def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(),
           train_config: TrainConfig = TrainConfig(), n_concepts: int | None = None,
           labels: list[str] | None = None, metadata: dict | None = None,
@@ -355,7 +323,7 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     int64, the row of U each sample belongs to. Samples may come in any order (they are grouped by
     concept once, at the start). n_concepts: rows of U (default max(concept_index) + 1); labels:
     interaction label of each row, kept in the metadata. fused_target_flags: the instruction set
-    the fused engine is built for (None: this machine's; `fused.TARGETS`, for benchmarks).
+    the fused engine is built for (None: this machine's; `engines.fused_build.TARGETS`, for benchmarks).
 
     The curve records E(W^T, U^T) (times the normalisation) every record_every iterations and
     after the last update. Returns a TrainResult; raises TrainingDiverged when E turns NaN/inf or

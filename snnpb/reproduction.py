@@ -430,28 +430,13 @@ def snnpb_network_names(folder) -> list[str]:
 
 
 def reproduction_engine(engine: str, folder, setups=SETUPS) -> str:
-    """The sNNPB's training engine of a reproduction into `folder`: `engine` itself, or for
-    "auto" the engine of the sNNPB networks already there, whichever blocks, setups and seeds (a
-    run resumed or extended goes on as it began; the shipped folder's is "blocked"), else, for a
-    folder without any, "fused" where this machine can build it for these setups, otherwise
-    "blocked" (`learning.resolve_engine`). Says which, and why; raises ValueError for a folder
-    that holds networks of both."""
-    if engine != AUTO_ENGINE:
-        return engine
-    found = {recorded_engine(folder, name) for name in snnpb_network_names(folder)} - {None}
-    if len(found) > 1:
-        raise ValueError(f"--engine auto: {folder} holds networks of both training engines ({' and '.join(sorted(found))}): "
-                         "name the one to go on with (--engine blocked or --engine fused)")
-    if found:
-        chosen, why = found.pop(), f"the engine of the networks already in {folder}"
-    else:
-        from .learning import resolve_engine
-        from .model import ModelConfig
+    """The sNNPB's training engine of a reproduction into `folder` (`engines.resolve_engine`, given
+    the engines of the sNNPB networks already there, whichever blocks, setups and seeds)."""
+    from .engines import resolve_engine
+    from .model import ModelConfig
 
-        chosen = resolve_engine(AUTO_ENGINE, *(ModelConfig(s) for s in setups))
-        why = "this machine can build it" if chosen == "fused" else "the fused engine cannot be built here, see the note"
-    print(f"training engine: {chosen} (--engine auto: {why})", flush=True)
-    return chosen
+    found = {recorded_engine(folder, name) for name in snnpb_network_names(folder)} if engine == AUTO_ENGINE else None
+    return resolve_engine(engine, *(ModelConfig(s) for s in setups), found=found, folder=folder)
 
 
 def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int | None = None,
@@ -492,7 +477,7 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
     if "snnpb" in models:
         engine = reproduction_engine(engine, folder, setups)
     if engine == "fused" and "snnpb" in models:  # say at once if it cannot be built, not network by network
-        from .fused import library_for
+        from .engines.fused_build import library_for
         from .model import ModelConfig
 
         for s in setups:

@@ -1,6 +1,6 @@
 """Thread settings of the numerical libraries, for code that supplies its own parallelism.
 
-The blocked training engine (`snnpb.engine`) runs its own worker threads, one per core; numpy's
+The blocked training engine (`snnpb.engines.blocked`) runs its own worker threads, one per core; numpy's
 OpenBLAS and torch's kernels would otherwise start threads of their own inside every call, and
 two layers of threads fight over two cores. `single_threaded_libraries()` pins both to one thread
 for the duration of a `with` block and restores the previous settings afterwards.

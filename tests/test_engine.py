@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from snnpb import engine as E
-from snnpb.engine import BlockedGradients
+from snnpb.engines import blocked as E
+from snnpb.engines.blocked import BlockedGradients
 from snnpb.learning import WEIGHT_NAMES, TrainConfig, train
 from snnpb.model import ModelConfig, encode_motor, init_weights
 

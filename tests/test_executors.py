@@ -24,7 +24,7 @@ import pytest
 import torch
 
 from snnpb import __main__ as cli
-from snnpb import fused
+from snnpb.engines import fused_build
 from snnpb import reproduction as R
 from snnpb import sensitivity as S
 from snnpb.executors import TasksFailed
@@ -33,7 +33,7 @@ from snnpb.reproduction import network_name, plan, reproduce
 distributed = pytest.importorskip("distributed")
 
 TINY = {"blocks": ["1", "2"], "setups": ["hue-linear"], "seeds": [0], "iterations": 3, "scenes": 1, "progress": False}
-ENGINE = "fused" if fused.available() is None else "blocked"  # what reproduce's default, auto, picks for a new folder
+ENGINE = "fused" if fused_build.available() is None else "blocked"  # what reproduce's default, auto, picks for a new folder
 NAMES = [network_name(b, "hue-linear", 0) for b in TINY["blocks"]]
 REAL_TRAIN_TASK = R.train_task  # the kit's, whatever a test puts in its place
 

@@ -1,4 +1,4 @@
-"""The fused engine (snnpb/fused.py, fused_pass.c): the exact gradients of Eq. (7)-(12) to float32
+"""The fused engine (snnpb/engines/fused.py and fused_build.py, fused_pass.c): the exact gradients of Eq. (7)-(12) to float32
 rounding, results that no thread count changes, and clear errors where it cannot be used."""
 
 import os
@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 import torch
 
-from snnpb import fused
-from snnpb.fused import FusedGradients, FusedUnavailable
+from snnpb.engines import fused_build
+from snnpb.engines.fused import FusedGradients, sparse_order
+from snnpb.engines.fused_build import FusedUnavailable
 from snnpb.learning import WEIGHT_NAMES, TrainConfig, autograd_error_and_gradients, train
 from snnpb.model import ModelConfig, encode_motor, init_weights
 
 QUIET = dict(progress=False)
-NOT_HERE = fused.available()
+NOT_HERE = fused_build.available()
 needs_compiler = pytest.mark.skipif(NOT_HERE is not None, reason=f"the fused engine cannot be built here: {NOT_HERE}")
 
 
@@ -57,13 +58,13 @@ def point(cfg, nc, seed=1):
     return [w[k].numpy() * 6 for k in WEIGHT_NAMES] + [rng.standard_normal((nc, cfg.n_pb)).astype(np.float32)]
 
 
-def fused_results(cfg, vi, mo, concept, nc, threads=1, block_size=0, target_flags=fused.NATIVE):
+def fused_results(cfg, vi, mo, concept, nc, threads=1, block_size=0, target_flags=fused_build.NATIVE):
     with FusedGradients(vi, mo, concept, nc, cfg, np.float32, threads, block_size, target_flags) as fg:
         e, gw, gu = fg.error_and_gradients(*point(cfg, nc), 1.0 / len(vi))
     return [np.array([e])] + list(gw) + [gu]
 
 
-# fused.TARGETS: besides this machine's own (-march=native), the instruction sets the kernel is
+# fused_build.TARGETS: besides this machine's own (-march=native), the instruction sets the kernel is
 # built for on other machines, where this CPU runs them too: AVX2 (8 floats a vector, 16
 # registers: most laptops and AMD EPYC before Zen 4) and x86-64's baseline SSE2 (4 floats, 16)
 X86 = __import__("platform").machine() in ("x86_64", "AMD64")
@@ -77,7 +78,7 @@ X86 = __import__("platform").machine() in ("x86_64", "AMD64")
 def test_fused_gradients_equal_autograd(setup, block_size, target, inputs):
     if target != "native" and not X86:
         pytest.skip("x86 instruction sets")
-    flags = fused.TARGETS[target]
+    flags = fused_build.TARGETS[target]
     cfg, vi, mo, concept, nc = problem(setup, inputs=inputs)
     params = point(cfg, nc)
     w = {k: torch.from_numpy(p).double() for k, p in zip(WEIGHT_NAMES, params)}
@@ -100,7 +101,7 @@ def test_skipping_the_rows_of_zeros_changes_no_bit(setup, target):
     every row as non-zero (so that nothing is left out) must give the same bits."""
     if target != "native" and not X86:
         pytest.skip("x86 instruction sets")
-    flags = fused.TARGETS[target]
+    flags = fused_build.TARGETS[target]
     cfg, vi, mo, concept, nc = problem(setup, s=3000, inputs="retina")
     results = []
     with FusedGradients(vi, mo, concept, nc, cfg, np.float32, 1, 0, flags) as fg:
@@ -119,7 +120,7 @@ def test_the_fused_order_puts_the_rows_most_often_non_zero_first():
     rng = np.random.default_rng(0)
     vi = sector_retina(2000, 27, rng)
     concept = rng.integers(0, 4, 2000)
-    rows, samples = fused.sparse_order(vi, concept)
+    rows, samples = sparse_order(vi, concept)
     nonzero = (vi != 0).sum(0)
     assert sorted(rows) == list(range(27)) and np.all(np.diff(nonzero[rows]) <= 0)
     assert sorted(samples) == list(range(2000)) and np.all(np.diff(concept[samples]) >= 0)
@@ -218,7 +219,7 @@ def test_a_non_finite_weight_gives_a_non_finite_error(target, bad):
     cfg, vi, mo, concept, nc = problem(s=400)
     params = point(cfg, nc)
     params[0][3, 5] = bad
-    flags = fused.TARGETS[target]
+    flags = fused_build.TARGETS[target]
     with FusedGradients(vi, mo, concept, nc, cfg, np.float32, 1, 0, flags) as fg:
         e, gw, _ = fg.error_and_gradients(*params, 1.0 / len(vi))
     if np.isnan(bad):
@@ -234,7 +235,7 @@ def test_the_passes_tanh_is_float_accurate_and_keeps_nan(target):
     within 6 units in the last place of float32 everywhere, odd, and NaN stays NaN."""
     if target != "native" and not X86:
         pytest.skip("x86 instruction sets")
-    lib = fused.library_for(ModelConfig(), fused.TARGETS[target])
+    lib = fused_build.library_for(ModelConfig(), fused_build.TARGETS[target])
     x = np.concatenate([np.linspace(0, 12, 400_000), np.geomspace(1e-30, 1, 20_000), [np.inf]]).astype(np.float32)
     x = np.concatenate([x, -x, np.array([np.nan, -0.0], np.float32)])
     x = np.concatenate([x, np.zeros(-len(x) % 16, np.float32)])  # whole vectors
@@ -268,28 +269,28 @@ def test_no_compiler_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.delenv("CC", raising=False)
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))
     with pytest.raises(FusedUnavailable, match="needs a C compiler.*engine='blocked'"):
-        fused.build_library((28, 20, 12, 2))
+        fused_build.build_library((28, 20, 12, 2))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     with pytest.raises(FusedUnavailable, match="does not run"):
-        fused.build_library((28, 20, 12, 2))
+        fused_build.build_library((28, 20, 12, 2))
     fake = tmp_path / "fake-cc"  # runs, but compiles nothing: its error output is passed on
     fake.write_text("#!/bin/sh\necho 'fake-cc 1.0'\n[ \"$1\" = --version ] && exit 0\necho 'fake-cc: cannot compile' >&2\nexit 1\n")
     fake.chmod(0o755)
     monkeypatch.setenv("CC", f"{fake} -m64")  # $CC may carry options
     with pytest.raises(FusedUnavailable, match="(?s)failed.*cannot compile"):
-        fused.build_library((28, 20, 12, 2))
+        fused_build.build_library((28, 20, 12, 2))
     assert not list(tmp_path.glob("fused/*"))  # nothing half-written is left
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    assert "does not run" in fused.available(ModelConfig(n_h=19))  # sizes not loaded before: built now, and refused
+    assert "does not run" in fused_build.available(ModelConfig(n_h=19))  # sizes not loaded before: built now, and refused
 
 
 @needs_compiler
 def test_the_library_is_built_once_and_checked(tmp_path, monkeypatch):
     monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
-    path = fused.build_library((28, 20, 12, 2))
+    path = fused_build.build_library((28, 20, 12, 2))
     assert path.parent == tmp_path / "fused" and path.exists()
     mtime = path.stat().st_mtime_ns
-    assert fused.build_library((28, 20, 12, 2)) == path and path.stat().st_mtime_ns == mtime  # from the cache
+    assert fused_build.build_library((28, 20, 12, 2)) == path and path.stat().st_mtime_ns == mtime  # from the cache
     assert not list((tmp_path / "fused").glob("*.tmp"))
 
 
@@ -306,12 +307,12 @@ def test_old_libraries_are_pruned_when_another_is_compiled(tmp_path, monkeypatch
     for name, age in ages.items():
         (folder / name).write_bytes(b"")
         os.utime(folder / name, (time.time() - age,) * 2)
-    path = fused.build_library((28, 20, 12, 2))
+    path = fused_build.build_library((28, 20, 12, 2))
     left = sorted(p.name for p in folder.iterdir())
-    assert left == sorted([path.name, fused.record_file(path).name, "snnpb-fused-28-20-12-2-recent.so",
+    assert left == sorted([path.name, fused_build.record_file(path).name, "snnpb-fused-28-20-12-2-recent.so",
                            ".snnpb-fused-28-20-12-2-y.so.2.tmp", "someone-elses.so"])
     os.utime(path, (time.time() - 100 * day,) * 2)
-    assert fused.build_library((28, 20, 12, 2)) == path and path.exists()  # found in the cache: nothing is compiled, nothing pruned
+    assert fused_build.build_library((28, 20, 12, 2)) == path and path.exists()  # found in the cache: nothing is compiled, nothing pruned
 
 
 @pytest.fixture
@@ -319,10 +320,10 @@ def no_compiler(tmp_path, monkeypatch):
     """$CC names no program, and no library is cached: the fused engine cannot be built."""
     monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    fused.load_library.cache_clear()
+    fused_build.load_library.cache_clear()
     yield
     monkeypatch.undo()
-    fused.load_library.cache_clear()  # the other tests build with the real compiler again
+    fused_build.load_library.cache_clear()  # the other tests build with the real compiler again
 
 
 def test_the_command_line_says_at_once_that_it_cannot_build(tmp_path, no_compiler, capsys):
@@ -341,7 +342,7 @@ def test_auto_trains_with_the_blocked_engine_where_the_fused_one_cannot_be_built
     command names it (the default would mean another engine elsewhere)."""
     from snnpb.__main__ import main
     from snnpb.checkpoint import load_checkpoint
-    from snnpb.learning import resolve_engine
+    from snnpb.engines import resolve_engine
 
     assert resolve_engine("blocked") == "blocked" and resolve_engine("fused") == "fused"  # named: itself, whatever the machine
     capsys.readouterr()
@@ -361,7 +362,7 @@ def test_auto_trains_with_the_blocked_engine_where_the_fused_one_cannot_be_built
 def test_auto_trains_with_the_fused_engine_where_it_can_be_built(tmp_path, capsys):
     from snnpb.__main__ import main
     from snnpb.checkpoint import load_checkpoint
-    from snnpb.learning import resolve_engine
+    from snnpb.engines import resolve_engine
 
     assert resolve_engine("auto") == "fused"
     assert main(["train", "--block", "1", "--iterations", "3", "--out", str(tmp_path / "f.pt")]) == 0

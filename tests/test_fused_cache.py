@@ -1,4 +1,4 @@
-"""The fused engine's cache of compiled libraries (snnpb/fused.py): keyed by the instructions the
+"""The fused engine's cache of compiled libraries (snnpb/engines/fused_build.py): keyed by the instructions the
 CPU runs, kept only in a folder of the user's own, each library checked against the record the
 kit wrote when it built it; a damaged one is compiled again, and what failed is said in one line.
 
@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from snnpb import fused
+from snnpb.engines import fused_build
 from snnpb.model import ModelConfig
 
-SIZES = fused._sizes(ModelConfig())
-KIT = str(Path(fused.__file__).resolve().parents[1])  # the children import this copy of the kit
-NOT_HERE = fused.available()
+SIZES = fused_build._sizes(ModelConfig())
+KIT = str(Path(fused_build.__file__).resolve().parents[2])  # the children import this copy of the kit
+NOT_HERE = fused_build.available()
 needs_compiler = pytest.mark.skipif(NOT_HERE is not None, reason=f"the fused engine cannot be built here: {NOT_HERE}")
 
 
@@ -39,8 +39,8 @@ needs_a_cpu_without_avx512 = pytest.mark.skipif(not X86 or "avx512f" in _cpu_fla
 
 USE = f"""
 import numpy as np
-from snnpb import fused
-lib = fused.load_library({SIZES})
+from snnpb.engines import fused_build
+lib = fused_build.load_library({SIZES})
 x = np.linspace(-3, 3, 64, dtype=np.float32)
 y = np.empty_like(x)
 lib.snnpb_tanh(64, x.ctypes.data, y.ctypes.data)
@@ -70,18 +70,18 @@ def one_note(text: str) -> str:
 
 def compiler() -> str:
     """The system's C compiler (its program, without options)."""
-    return fused.find_compiler()[0]
+    return fused_build.find_compiler()[0]
 
 
 def compile_c(code: str, out: Path, *flags: str) -> bytes:
     """A shared library from C code (or from fused_pass.c where code is None), as bytes."""
     src = out.with_suffix(".c")
     if code is None:
-        src = fused.SOURCE
+        src = fused_build.SOURCE
         flags = (*flags, *[f"-D{n}={v}" for n, v in zip(("NX", "NH", "NVR", "NMO"), SIZES)])
     else:
         src.write_text(code)
-    subprocess.run([compiler(), *fused.FLAGS, *flags, str(src), "-o", str(out)], check=True, capture_output=True)
+    subprocess.run([compiler(), *fused_build.FLAGS, *flags, str(src), "-o", str(out)], check=True, capture_output=True)
     return out.read_bytes()
 
 
@@ -90,9 +90,9 @@ def plant(library: Path, data: bytes, **record) -> None:
     (the fixed kit), make the record match data, as if the kit had built it (with record's
     fields besides): then only the checks other than the checksum can find it out."""
     library.write_bytes(data)
-    if not hasattr(fused, "record_file"):
+    if not hasattr(fused_build, "record_file"):
         return
-    path = fused.record_file(library)
+    path = fused_build.record_file(library)
     entry = json.loads(path.read_text()) if path.exists() else {"library": library.name, "instructions": []}
     entry.update(sha256=__import__("hashlib").sha256(data).hexdigest(), size=len(data), **record)
     path.write_text(json.dumps(entry))
@@ -110,10 +110,10 @@ def cache(tmp_path, monkeypatch):
     """An empty cache folder of this test's own, the system's compiler, nothing loaded."""
     monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.delenv("CC", raising=False)
-    fused.load_library.cache_clear()
+    fused_build.load_library.cache_clear()
     yield tmp_path / "cache"
     monkeypatch.undo()
-    fused.load_library.cache_clear()
+    fused_build.load_library.cache_clear()
 
 
 def fake_compiler(tmp_path: Path, body: str) -> Path:
@@ -135,7 +135,7 @@ def test_a_host_with_other_instructions_never_shares_its_library(cache, tmp_path
     FAKE_AVX512_HOST is set). This host must never load the other's library."""
     cc = fake_compiler(tmp_path, '[ -n "$FAKE_AVX512_HOST" ] && [ "$1" != --version ] && '
                                  'exec $cc "$@" -march=x86-64-v4\nexec $cc "$@"')
-    other = run_kit("from snnpb.learning import resolve_engine\nprint(resolve_engine('auto'))", CC=str(cc),
+    other = run_kit("from snnpb.engines import resolve_engine\nprint(resolve_engine('auto'))", CC=str(cc),
                     FAKE_AVX512_HOST="1")
     assert other.returncode == 0, survived(other)
     here = run_kit(USE, CC=str(cc))
@@ -152,7 +152,7 @@ def test_a_host_with_other_instructions_never_shares_its_library(cache, tmp_path
 def test_foreign_cpu_library_is_rebuilt_not_loaded(cache, tmp_path):
     """A cached library (with a record as an AVX-512 host writes it) built for instructions this
     CPU lacks: compiled again, with one note naming the file and the instructions; never run."""
-    path = fused.build_library(SIZES)
+    path = fused_build.build_library(SIZES)
     native = path.read_bytes()
     v4 = ["avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"]
     plant(path, compile_c(None, tmp_path / "foreign.so", "-march=x86-64-v4"), instructions=sorted(_cpu_flags()) + v4)
@@ -167,8 +167,8 @@ def test_foreign_cpu_library_is_rebuilt_not_loaded(cache, tmp_path):
 def test_the_record_names_the_instructions_the_library_needs(cache):
     """Beside each library the kit records its checksum, size and the instructions that
     -march=native resolved to (as /proc/cpuinfo names them), and loads it only if they match."""
-    path = fused.build_library(SIZES)
-    entry = json.loads(fused.record_file(path).read_text())
+    path = fused_build.build_library(SIZES)
+    entry = json.loads(fused_build.record_file(path).read_text())
     assert entry["library"] == path.name and entry["size"] == path.stat().st_size
     assert entry["sha256"] == __import__("hashlib").sha256(path.read_bytes()).hexdigest()
     if X86 and _cpu_flags():
@@ -183,7 +183,7 @@ def test_the_record_names_the_instructions_the_library_needs(cache):
 def test_library_in_a_folder_others_can_write_is_not_loaded(cache, tmp_path):
     """The cache folder is writable by everyone: a library planted there under the name the kit
     computes (even with a matching record) is not loaded; the kit compiles into a private folder."""
-    path = fused.build_library(SIZES)
+    path = fused_build.build_library(SIZES)
     path.parent.chmod(0o777)
     marker = tmp_path / "planted-code-ran"
     plant(path, evil_library(tmp_path, marker))
@@ -211,8 +211,8 @@ def test_a_temporary_folder_someone_else_made_is_not_used(tmp_path, made_by, mon
     if made_by == "another user":
         shared.chmod(0o755)
         os.chown(shared, 65534, 65534)
-    first = run_kit(f"from snnpb import fused\np = fused.build_library({SIZES})\nprint(p.name)\n"
-                    "r = fused.record_file(p) if hasattr(fused, 'record_file') else p\n"
+    first = run_kit(f"from snnpb.engines import fused_build\np = fused_build.build_library({SIZES})\nprint(p.name)\n"
+                    "r = fused_build.record_file(p) if hasattr(fused_build, 'record_file') else p\n"
                     "print(r.name)\nprint(r.read_text() if r.suffix == '.json' else '{}')", **env)
     assert first.returncode == 0, survived(first)
     name, record, text = first.stdout.split("\n", 2)
@@ -233,7 +233,7 @@ def test_a_temporary_folder_someone_else_made_is_not_used(tmp_path, made_by, mon
 
 @needs_compiler
 def test_truncated_library_is_rebuilt(cache):
-    path = fused.build_library(SIZES)
+    path = fused_build.build_library(SIZES)
     whole = path.read_bytes()
     os.truncate(path, len(whole) // 2)
     r = run_kit(USE)
@@ -245,10 +245,10 @@ def test_truncated_library_is_rebuilt(cache):
 
 @needs_compiler
 def test_empty_library_is_rebuilt(cache, capsys):
-    path = fused.build_library(SIZES)
+    path = fused_build.build_library(SIZES)
     whole = path.read_bytes()
     path.write_bytes(b"")
-    assert fused.available() is None
+    assert fused_build.available() is None
     assert path.read_bytes() == whole
     note = one_note(capsys.readouterr().err)
     assert str(path) in note and "0 bytes" in note
@@ -259,15 +259,15 @@ def test_empty_library_is_rebuilt(cache, capsys):
 def test_missing_symbols_library_is_rebuilt(cache, tmp_path, capsys, record):
     """A library without the engine's functions in the cache (under the name of the real one):
     compiled again, not an AttributeError, under --engine auto as under fused."""
-    path = fused.build_library(SIZES)
+    path = fused_build.build_library(SIZES)
     whole = path.read_bytes()
     empty = compile_c("int snnpb_unrelated = 1;\n", tmp_path / "unrelated.so")
     if record == "as it was":
         path.write_bytes(empty)
     else:
         plant(path, empty)
-    assert fused.available() is None
-    lib = fused.load_library(SIZES)
+    assert fused_build.available() is None
+    lib = fused_build.load_library(SIZES)
     assert hasattr(lib, "snnpb_pass") and path.read_bytes() == whole
     note = one_note(capsys.readouterr().err)
     assert str(path) in note and "compiling it again" in note
@@ -276,11 +276,11 @@ def test_missing_symbols_library_is_rebuilt(cache, tmp_path, capsys, record):
 def test_compiler_that_writes_nothing_is_a_clear_error(cache, monkeypatch, capsys):
     """$CC=true: the compiler exits 0 and writes no library. One line naming the compiler and
     what is missing; under --engine auto the blocked engine, with that line as its note."""
-    from snnpb.learning import resolve_engine
+    from snnpb.engines import resolve_engine
 
     monkeypatch.setenv("CC", shutil.which("true") or "true")
-    with pytest.raises(fused.FusedUnavailable) as e:
-        fused.build_library(SIZES)
+    with pytest.raises(fused_build.FusedUnavailable) as e:
+        fused_build.build_library(SIZES)
     message = str(e.value)
     assert "\n" not in message and "true" in message and "wrote no library" in message
     assert not [p for p in cache.glob("fused/*") if p.suffix != ".json"] and not list(cache.glob("fused/*.json"))
@@ -296,16 +296,16 @@ def test_compiler_whose_library_lacks_the_engine_is_refused_plainly(cache, tmp_p
     cc = fake_compiler(tmp_path, 'out=; prev=\nfor a in "$@"; do [ "$prev" = -o ] && out=$a; prev=$a; done\n'
                                  '[ -n "$out" ] && exec $cc -shared -fPIC -x c /dev/null -o "$out"\nexec $cc "$@"')
     monkeypatch.setenv("CC", str(cc))
-    why = fused.available()
+    why = fused_build.available()
     assert why is not None and "\n" not in why and "snnpb_pass" in why and "lacks" in why, why
     assert not list(cache.glob("fused/*"))
 
 
 @needs_compiler
 def test_a_library_that_checks_out_is_loaded_without_a_note(cache, capsys):
-    path = fused.build_library(SIZES)
+    path = fused_build.build_library(SIZES)
     mtime = path.stat().st_mtime_ns
-    lib = fused.load_library(SIZES)
+    lib = fused_build.load_library(SIZES)
     x = np.zeros(64, np.float32)
     lib.snnpb_tanh(64, x.ctypes.data, x.ctypes.data)
     assert lib._name == str(path) and path.stat().st_mtime_ns == mtime

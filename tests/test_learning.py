@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from snnpb.checkpoint import load_checkpoint, save_result
-from snnpb.engine import BlockedGradients
+from snnpb.engines.blocked import BlockedGradients
 from snnpb.learning import (
     ADAM_OPTIMISER,
     WEIGHT_NAMES,

@@ -132,12 +132,12 @@ def test_reproduce_with_the_fused_engine_records_it_and_keeps_the_engines_apart(
     the default, auto, goes on with a folder's own engine."""
     import pytest
 
-    from snnpb import fused
+    from snnpb.engines import fused_build
     from snnpb.checkpoint import load_checkpoint
     from snnpb.reproduction import PRETRAINED, StaleResults, plan
 
-    if fused.available() is not None:
-        pytest.skip(f"the fused engine cannot be built here: {fused.available()}")
+    if fused_build.available() is not None:
+        pytest.skip(f"the fused engine cannot be built here: {fused_build.available()}")
     run = dict(blocks=["1"], setups=["hue-linear"], seeds=[0], folder=tmp_path, iterations=5, progress=False, scenes=1)
     reproduce(**run, engine="fused")
     name = network_name("1", "hue-linear", 0)
@@ -164,13 +164,13 @@ def test_auto_goes_on_with_the_engine_of_the_folder_else_takes_the_fused_one(tmp
 
     import pytest
 
-    from snnpb import fused
+    from snnpb.engines import fused_build
     from snnpb.reproduction import PRETRAINED, reproduction_engine
 
     assert reproduction_engine("fused", PRETRAINED) == "fused"  # named: itself
     assert reproduction_engine("auto", PRETRAINED) == "blocked"
     assert "already in" in capsys.readouterr().out
-    new = "fused" if fused.available() is None else "blocked"
+    new = "fused" if fused_build.available() is None else "blocked"
     assert reproduction_engine("auto", tmp_path) == new
     shipped = network_name("2", "rgb-linear", 1)
     shutil.copy(PRETRAINED / f"{shipped}.json", tmp_path)  # one network of another block and seed is enough

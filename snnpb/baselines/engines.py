@@ -1,11 +1,11 @@
 """Fast gradients of the baselines, tested against `networks.baseline_error_and_gradients`:
-the NNPB on the sNNPB's blocked engine (`snnpb.engine`), the RNNPB by hand-written BPTT in numpy."""
+the NNPB on the sNNPB's blocked engine (`snnpb.engines.blocked`), the RNNPB by hand-written BPTT in numpy."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..engine import BlockedGradients
+from ..engines.blocked import BlockedGradients
 from .networks import BaselineConfig, Prepared
 
 
@@ -17,7 +17,7 @@ class _EngineSizes:
 
 
 class FirstOrderBlocked(BlockedGradients):
-    """The NNPB's E and exact gradients on the sNNPB's fast blocked engine (`snnpb.engine`).
+    """The NNPB's E and exact gradients on the sNNPB's fast blocked engine (`snnpb.engines.blocked`).
 
     Blocks hold samples of one concept, so the NNPB's PB input u_c is the same for every column
     of a block: it is written into extra rows of the block's input [1; VI; u_c] before each

@@ -1,29 +1,12 @@
-"""The fast engine of Algorithm 1: E and its exact gradients, Eq. (7)-(12), by a hand-written,
-blocked backward pass (`BlockedGradients`).
+"""The blocked engine of Algorithm 1: E and its exact gradients, Eq. (7)-(12), by a hand-written
+backward pass over blocks of C samples of one concept (`BlockedGradients`, numpy and torch calls).
 
-`learning.train` calls `BlockedGradients.error_and_gradients` once per iteration; the NNPB baseline
-(`baselines.engines.FirstOrderBlocked`) runs on the same blocks, and so does the fused engine
-(`snnpb.fused`, one compiled loop instead of these library calls, chosen with engine="fused"):
-`BlockLayout` is the part they share. The plain autograd version of the
-same computation (`learning.autograd_error_and_gradients`) is the reference this engine is tested
-against (tests/test_learning.py) and the baseline of `benchmarks/bench_train.py`.
-
-What the results depend on, and what they do not:
-
-- The block (C samples of one concept) is the unit of summation: every block's partial gradients
-  and its sum of squared residuals come from products over that block alone, and the partials
-  are added in block order. C depends on the data only (the samples per concept,
-  `choose_block_size`), never on the machine or its timings, and is recorded in each checkpoint.
-- Speed is tuned at run time by settings that cannot change a bit of the results: how many blocks
-  one numpy call handles (`blocks_per_pass`, chosen by a short calibration cached per machine,
-  `calibrated_blocks_per_pass`) and which thread takes which blocks. Every product is still one
-  BLAS call per block, every element-wise operation still sees each block's rows whole, so one
-  seed gives the same weights, gradients and E on one machine whatever the calibration chose
-  (tests/test_engine.py). The calibration also checks this: a setting whose gradients differ in
-  any bit from one block per call is never chosen.
-- Across machines (other CPUs, BLAS builds) float32 kernels differ in their last bits already.
-
-Length: about 460 lines, because the blocked gradients, their worker threads and the run-time calibration of bit-neutral settings must be read together to see why results do not depend on the calibration.
+`BlockLayout` (the blocks, the sums over them) is shared with the fused engine (`fused`) and the
+NNPB baseline (`baselines.engines`). The block is the unit of summation and C comes from the data
+alone (`choose_block_size`), so results do not depend on the machine's timings; the blocks one call
+handles (`calibrated_blocks_per_pass`, timed once per machine and cached in `cache_folder()`) and
+the threads change no bit on one machine (tests/test_engine.py). The plain autograd version
+(`learning.autograd_error_and_gradients`) is the reference it is tested against.
 """
 
 from __future__ import annotations
@@ -39,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .model import ModelConfig
+from ..model import ModelConfig
 
 CALIBRATION_FORMAT = 2  # version of the calibration cache file; another version is recalibrated (1: chosen by median time, which a busy machine could mislead)
 CANDIDATE_BLOCKS_PER_PASS = (1, 2, 3, 4, 6, 8, 12, 16)  # what the calibration times
@@ -62,14 +45,12 @@ def choose_block_size(counts: np.ndarray, lo: int = 768, hi: int = 1664, step: i
     return best
 
 
-_choose_block_size = choose_block_size  # the earlier private name
-
 
 class BlockLayout:
     """The training data cut into blocks of C samples of one concept, and what an engine does with
     the per-block partial results (`error_and_gradients`); the engines differ only in
     `_run_workers`, the forward and backward pass over the blocks (`BlockedGradients` here with
-    numpy and torch calls, `snnpb.fused.FusedGradients` with one compiled loop).
+    numpy and torch calls, `fused.FusedGradients` with one compiled loop).
 
     Layout (built once): samples are grouped by concept (any input order is accepted) and cut into
     blocks of C samples of a single concept, feature-major:
@@ -205,7 +186,7 @@ class BlockedGradients(BlockLayout):
     holds the GIL for a few microseconds, so short calls queue. The matrix products alone, each
     timed by itself with numpy's BLAS or torch's, whichever is faster, take about 2x the
     roofline's time (benchmarks/profile_engine.py prints this bound): no engine made of library
-    calls comes closer. `snnpb.fused.FusedGradients` does (one compiled loop, 1.4-1.8x the
+    calls comes closer. `fused.FusedGradients` does (one compiled loop, 1.4-1.8x the
     roofline), with another summation order and tanh, that is, other bits than the shipped networks have.
     """
 
@@ -391,7 +372,7 @@ def _write_calibration(path: Path | None, key: str, entry: dict) -> None:
     """Add one choice to the cache file (atomically); a cache that cannot be written is skipped."""
     if path is None:
         return
-    from .atomic import write_json
+    from ..atomic import write_json
 
     try:
         entries = read_calibrations(path)
@@ -435,7 +416,7 @@ def calibrate(engine: BlockedGradients, candidates: list[int], rounds: int = 7, 
     the steadiest estimate of a candidate's own speed (a median let one busy calibration pick a
     choice 1.5x slower than the best). A candidate whose per-block results (partial gradients,
     squared residuals) differ in any bit from those of one block per call is never chosen."""
-    from .threads import single_threaded_libraries
+    from ..threads import single_threaded_libraries
 
     cfg, dt = engine.config, engine.dtype
     rng = np.random.default_rng(0)
