@@ -4,9 +4,10 @@ and the imitation test, 36 x 280 closed-loop episodes of 250 steps (book/choices
     python benchmarks/bench_eval.py [--setup hue-linear ...] [--checkpoint PATH] [--jobs 2] [--repeat 3] [--json OUT]
 
 Without --setup it times all three setups, one after the other, and prints a line per setup.
-Without a checkpoint it uses a freshly initialised network of each setup: evaluation costs about
-the same for any weights (the network runs every step of every episode either way; the Gaussian
-decoding's coarse search may fall back to the full search a little more often on some outputs).
+Without a checkpoint it times the shipped Block 4 seed 0 network of each setup (snnpb/pretrained),
+the evaluation the reproduction runs. --fresh times freshly initialised networks instead: their
+episodes cost more (an untrained hue-gaussian network drives its wheels to full speed, into walls
+and cylinders, so the physics has more contacts to resolve), a figure for the untrained rows.
 Target: <= 10 s on 2 cores for every setup, and hue-gaussian within 1.15 x hue-linear (the ratio is
 printed when both run). As on an AVX2 machine:
 
@@ -21,6 +22,7 @@ import time
 from standin import describe_limits
 
 from snnpb.checkpoint import load_checkpoint
+from snnpb.reproduction import PRETRAINED
 from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for
 from snnpb.model import SNNPB, VALID_SETUPS, ModelConfig
 from snnpb.recognition import recognise, recognition_dataset
@@ -39,17 +41,20 @@ def time_evaluation(net, scenes: int, jobs: int) -> dict:
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--checkpoint")
+    p.add_argument("--checkpoint", nargs="+", help="networks to time (default: the shipped Block 4 seed 0 network of each setup)")
+    p.add_argument("--fresh", action="store_true", help="freshly initialised networks instead (an untrained network drives differently)")
     p.add_argument("--setup", nargs="+", choices=VALID_SETUPS, help="default: all three (or the checkpoint's)")
     p.add_argument("--scenes", type=int, default=280)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--repeat", type=int, default=1, help="evaluations per setup, interleaved; the median is reported (a VM's timings scatter by 10%%)")
     p.add_argument("--json")
     a = p.parse_args()
-    if a.checkpoint:
-        nets = [load_checkpoint(a.checkpoint)[0]]
+    setups = a.setup or VALID_SETUPS
+    if a.fresh:
+        nets = [SNNPB(ModelConfig(s), seed=0) for s in setups]
     else:
-        nets = [SNNPB(ModelConfig(s), seed=0) for s in (a.setup or VALID_SETUPS)]
+        paths = a.checkpoint or [PRETRAINED / f"block4-{s}-seed0.pt" for s in setups]
+        nets = [load_checkpoint(path)[0] for path in paths]
     steps = 36 * a.scenes * ImitationConfig().steps
     print(f"{a.jobs} processes, {steps / 1e6:.2f} M robot-steps per imitation test; load average {os.getloadavg()[0]:.2f}")
     print(f"{'setup':14s}{'recognition':>13s}{'imitation':>11s}{'full':>9s}   (target <= 10 s on 2 cores)")

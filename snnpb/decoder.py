@@ -90,17 +90,29 @@ def _coarse_grid(dtype) -> tuple[np.ndarray, np.ndarray]:
     return _GRID_CACHE[key]
 
 
-def pick(d2: np.ndarray, start: np.ndarray, grid_v: np.ndarray) -> np.ndarray:
+def pick(d2: np.ndarray, start: np.ndarray, grid_v: np.ndarray, axis: int = 1) -> np.ndarray:
     """Nearest grid point of each row of d2 (n, w) (grid points start .. start + w - 1; the first on
-    ties, a row's first NaN where it has one), refined by a parabola through it and its neighbours."""
+    ties, a row's first NaN where it has one), refined by a parabola through it and its neighbours.
+    axis=0: d2 is (w, n), one code per column, all finite (`_first_minimum`)."""
     step = 2.0 / (DECODE_GRID - 1)
-    k = np.clip(start + d2.argmin(1), 1, DECODE_GRID - 2)  # (n,) nearest interior grid point
-    j = (k - start)[:, None]
-    lo, mid, hi = (np.take_along_axis(d2, j + o, 1)[:, 0] for o in (-1, 0, 1))
+    best = d2.argmin(1) if axis == 1 else _first_minimum(d2)
+    k = np.clip(start + best, 1, DECODE_GRID - 2)  # (n,) nearest interior grid point
+    j = k - start
+    n, w = (d2.shape[0], d2.shape[1]) if axis == 1 else (d2.shape[1], d2.shape[0])
+    at = np.arange(n) * w + j if axis == 1 else j * n + np.arange(n)  # (n,) flat index of each nearest point
+    along = 1 if axis == 1 else n  # flat step to the next grid point
+    flat = d2.ravel()
+    lo, mid, hi = (flat[at + o * along] for o in (-1, 0, 1))
     with np.errstate(invalid="ignore", divide="ignore"):  # non-finite codes give NaN, as the search
         curv = lo - 2.0 * mid + hi
         shift = np.clip(np.where(curv > 0, 0.5 * (lo - hi) / np.where(curv > 0, curv, 1), 0.0), -1.0, 1.0)
     return np.clip(grid_v[k] + (shift * step).astype(d2.dtype), -1.0, 1.0).astype(d2.dtype)
+
+
+def _first_minimum(d: np.ndarray) -> np.ndarray:
+    """argmin along axis 0 of d (w, n), no NaN: the first row holding each column's
+    minimum, by column-wise reductions (quicker than an arg-reduction across rows)."""
+    return _open_span_rows(d == d.min(0))[0]
 
 
 def full_search(x: np.ndarray, chunk: int = 8192) -> np.ndarray:
@@ -142,16 +154,17 @@ def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
     distances at it and its two neighbours then refines v (exact codes decode to within ~1e-6).
     The result is bit for bit that of `full_search`, found faster: a search of every 20th point,
     then of every 4th point near the best of those, each with a bound that rules out the rest of the
-    grid, leaves a window of 23 points, searched with the same distances as `full_search`
+    grid, leaves a window of 11-35 points, searched with the same distances as `full_search`
     (`grid_distances`' arithmetic, entry by entry the same bits).
 
     The bound: d(v) = |G(v)|^2 - 2 g.G(v) has |d''| <= D(g) = max|(|G|^2)''| + 2 |g|_1 max|f''| on
     [-1, 1], so between two searched points a, b (h apart) d >= min(d(a), d(b)) - D h^2 / 8. With e
     bounding the rounding error of a computed distance (those of the two first searches may sum in
     any order), a grid point outside the window is more than 2e above the best searched distance: no
-    computed distance there can reach the minimum, nor tie with it. Codes that leave a wider span
-    open take wider windows (DECODE_SPANS) or the full search, as do codes that are not finite or
-    that require a gradient.
+    computed distance there can reach the minimum, nor tie with it. Codes whose second search leaves
+    a wider span open take wider windows (DECODE_SPANS) or the full search, as do codes that are not
+    finite or that require a gradient. The searches' arrays live in per-thread buffers reused from
+    call to call (`_scratch`).
     """
     g = torch.as_tensor(g)
     dtype = g.dtype if g.is_floating_point() else torch.float32
@@ -169,8 +182,9 @@ def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
 
 
 MID_STRIDE = 4  # the second search reads every 4th grid point over the coarse intervals beside the open span
-MID_SPANS = (1, 2, 5)  # open coarse spans (in coarse steps) the second search takes, by tier; wider: _decode_wide
-FINE_SPANS = (1, 3, 6)  # open spans of the second search (in its steps) searched point by point, by tier
+MID_SPANS = (0, 1, 2, 5, 20, 100)  # open coarse spans (in coarse steps) the second search takes, by tier; 100: the whole grid
+# (an untrained network's near-zero codes leave every coarse point open, yet every 4th point rules out most of the grid)
+FINE_SPANS = (0, 1, 3, 6)  # open spans of the second search (in its steps) searched point by point, by tier
 
 
 def _threshold(best: np.ndarray, l1: np.ndarray, steps: int, dtype) -> np.ndarray:
@@ -188,36 +202,53 @@ def _threshold(best: np.ndarray, l1: np.ndarray, steps: int, dtype) -> np.ndarra
 
 
 def _window_table(dtype, stride: int, points: int) -> np.ndarray:
-    """(6, K - stride (points - 1), points): for each first grid point s, rows 0-4 the five
-    components of G and row 5 |G|^2 at s, s + stride, ..., s + stride (points - 1)."""
+    """(6, points, K - stride (points - 1)): for each first grid point s (last axis), rows 0-4 the
+    five components of G and row 5 |G|^2 at s, s + stride, ..., s + stride (points - 1)."""
     key = ("window", np.dtype(dtype), stride, points)
     if key not in _GRID_CACHE:
         _, grid_g_t, grid_g2 = decode_grid(dtype)
         rows = np.vstack([grid_g_t, grid_g2[None]])  # (6, K)
-        cols = np.arange(DECODE_GRID - stride * (points - 1))[:, None] + stride * np.arange(points)
+        cols = stride * np.arange(points)[:, None] + np.arange(DECODE_GRID - stride * (points - 1))
         _GRID_CACHE[key] = np.ascontiguousarray(rows[:, cols])
     return _GRID_CACHE[key]
 
 
+def _window_rows(dtype, points: int) -> np.ndarray:
+    """(6, K - points + 1, points): `_window_table` of stride 1 with one window per row."""
+    key = ("window-rows", np.dtype(dtype), points)
+    if key not in _GRID_CACHE:
+        _GRID_CACHE[key] = np.ascontiguousarray(_window_table(dtype, 1, points).transpose(0, 2, 1))
+    return _GRID_CACHE[key]
+
+
 def _any_order_distances(x: np.ndarray, tab: np.ndarray) -> np.ndarray:
-    """|G|^2 - 2 x.G (m, P) for codes x (m, 5) and their windows tab (6, m, P), in any order."""
-    d = tab[5].copy()
+    """|G|^2 - 2 x.G (P, m) for codes x (m, 5) and their windows tab (6, P, m), in any order."""
+    d, tmp = _scratch(tab.dtype, tab.shape[1:], "mid"), _scratch(tab.dtype, tab.shape[1:], "mid-tmp")
+    np.copyto(d, tab[5])
     for c in range(5):
-        d -= (2.0 * x[:, c : c + 1]) * tab[c]
+        np.multiply(-2.0 * x[:, c], tab[c], out=tmp)
+        d += tmp
     return d
 
 
 def _fixed_order_distances(x: np.ndarray, tab: np.ndarray) -> np.ndarray:
     """`grid_distances` for codes x (m, 5) and their windows tab (6, m, P): the same operations on
     the same numbers, element by element, so the same bits."""
-    acc = x[:, :1] * tab[0]
-    tmp = np.empty_like(acc)
+    acc, tmp = _scratch(tab.dtype, tab.shape[1:], "fine"), _scratch(tab.dtype, tab.shape[1:], "fine-tmp")
+    np.multiply(x[:, :1], tab[0], out=acc)
     for c in range(1, 5):
         np.multiply(x[:, c : c + 1], tab[c], out=tmp)
         acc += tmp
     acc *= -2.0
     acc += tab[5]
     return acc
+
+
+def _gather(tab: np.ndarray, at: np.ndarray, axis: int, tag: str) -> np.ndarray:
+    """np.take(tab, at, axis) into a reused buffer (at within bounds)."""
+    shape = list(tab.shape)
+    shape[axis] = at.size
+    return np.take(tab, at, axis=axis, out=_scratch(tab.dtype, tuple(shape), tag), mode="clip")
 
 
 def _open_span(near: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
@@ -231,73 +262,90 @@ def _coarse_table(dtype) -> np.ndarray:
     """(C, 6): -2 G and |G|^2 at every DECODE_STRIDE-th grid point, one row per point."""
     key = ("coarse-rows", np.dtype(dtype))
     if key not in _GRID_CACHE:
-        tab = _window_table(dtype, DECODE_STRIDE, (DECODE_GRID - 1) // DECODE_STRIDE + 1)[:, 0].T  # (C, 6)
+        tab = _window_table(dtype, DECODE_STRIDE, (DECODE_GRID - 1) // DECODE_STRIDE + 1)[:, :, 0].T  # (C, 6)
         _GRID_CACHE[key] = np.ascontiguousarray(tab * np.array([-2.0] * 5 + [1.0], dtype=dtype))
     return _GRID_CACHE[key]
 
 
-_SCRATCH = threading.local()  # per thread: a buffer for the coarse distances, grown as needed
+_SCRATCH = threading.local()  # per thread: buffers for the searches' arrays, grown as needed
 
 
-def _scratch(dtype, rows: int, cols: int) -> np.ndarray:
-    """A (rows, cols) array of `dtype` for this thread, reused from call to call (a fresh one of
-    several MB each step costs more in page faults than the product that fills it)."""
-    key = (np.dtype(dtype), rows)
-    buf = getattr(_SCRATCH, "buffers", {}).get(key)
-    if buf is None or buf.size < rows * cols:
-        buf = np.empty(rows * max(cols, 1024), dtype=dtype)
-        _SCRATCH.buffers = {**getattr(_SCRATCH, "buffers", {}), key: buf}
-    return buf[: rows * cols].reshape(rows, cols)
+def _scratch(dtype, shape: tuple, tag: str) -> np.ndarray:
+    """An array of `shape` and `dtype` for this thread and purpose `tag`, reused from call to call
+    (a fresh one of several hundred kB each step costs more in page faults than the arithmetic
+    that fills it). Its content is left over from the last call."""
+    size = int(np.prod(shape))
+    key = (np.dtype(dtype), tag)
+    buffers = getattr(_SCRATCH, "buffers", None)
+    if buffers is None:
+        buffers = _SCRATCH.buffers = {}
+    buf = buffers.get(key)
+    if buf is None or buf.size < size:
+        buf = buffers[key] = np.empty(max(size, 1 << 16), dtype=dtype)
+    return buf[:size].reshape(shape)
 
 
 def _open_span_rows(near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """`_open_span` along axis 0 of near (C, n) bool, C <= 255, by column-wise maxima (quicker than
-    an arg-reduction across rows)."""
+    """`_open_span` along axis 0 of near (C, n) bool, by column-wise maxima (quicker than an
+    arg-reduction across rows)."""
     c = near.shape[0]
-    down = np.arange(c, 0, -1, dtype=np.uint8)[:, None]  # C .. 1
-    up = np.arange(1, c + 1, dtype=np.uint8)[:, None]  # 1 .. C
-    first = c - (near * down).max(0).astype(np.int64)
-    return first, (near * up).max(0).astype(np.int64) - 1 - first
+    small = np.uint8 if c <= 255 else np.uint16
+    down = np.arange(c, 0, -1, dtype=small)[:, None]  # C .. 1
+    up = np.arange(1, c + 1, dtype=small)[:, None]  # 1 .. C
+    ranks = _scratch(small, near.shape, "ranks")
+    first = c - np.multiply(near, down, out=ranks).max(0).astype(np.int64)
+    return first, np.multiply(near, up, out=ranks).max(0).astype(np.int64) - 1 - first
+
+
+def _at_most(d: np.ndarray, thr: np.ndarray) -> np.ndarray:
+    """d <= thr (broadcast over rows) into a reused buffer."""
+    return np.less_equal(d, thr, out=_scratch(np.bool_, d.shape, "near"))
 
 
 def _decode_narrow(x: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Decode into `out` every code of x (n, 5) whose searches leave a narrow span open; return the
     rows of the others (not finite, or a wider span open)."""
     n, dtype = x.shape[0], x.dtype
-    l1 = np.abs(x).sum(1, dtype=np.float64) * (1 + 1e-5)  # (n,) |g|_1, rounded up
+    xa = np.vstack([x.T, np.ones((1, n), dtype=dtype)])  # (6, n)
+    l1 = np.abs(xa[:5]).sum(0, dtype=np.float64) * (1 + 1e-5)  # (n,) |g|_1, rounded up
     # 1. every 20th grid point, all codes at once, any summation order (torch: one thread in episodes)
     coarse = _coarse_table(dtype)  # (C, 6)
-    xa = np.vstack([x.T, np.ones((1, n), dtype=dtype)])  # (6, n)
-    dc = _scratch(dtype, coarse.shape[0], n)  # (C, n)
+    dc = _scratch(dtype, (coarse.shape[0], n), "coarse")  # (C, n)
     torch.mm(torch.from_numpy(coarse), torch.from_numpy(xa), out=torch.from_numpy(dc))
-    first, span = _open_span_rows(dc <= _threshold(dc.min(0), l1, DECODE_STRIDE, dtype))
-    finite = np.isfinite(x).all(1) & np.isfinite(l1)
+    first, span = _open_span_rows(_at_most(dc, _threshold(dc.min(0), l1, DECODE_STRIDE, dtype)))
+    finite = np.isfinite(xa).all(0) & np.isfinite(l1)
     # 2. every 4th grid point over the coarse intervals beside the open span, any summation order
     found, fine_start, fine_span, lower = [], [], [], -1
     for widest in MID_SPANS:
         rows = np.flatnonzero(finite & (span > lower) & (span <= widest))
         lower = widest
-        points = (widest + 2) * DECODE_STRIDE // MID_STRIDE + 1
-        tab = _window_table(dtype, MID_STRIDE, points)
-        start = np.clip(DECODE_STRIDE * (first[rows] - 1), 0, tab.shape[1] - 1)
-        dm = _any_order_distances(x[rows], np.take(tab, start, axis=1))  # (m, points)
-        near = dm <= _threshold(dm.min(1), l1[rows], MID_STRIDE, dtype)[:, None]
-        first_m, span_m = _open_span(near, 1)
+        if rows.size == 0:
+            continue
+        points = min((widest + 2) * DECODE_STRIDE // MID_STRIDE + 1, (DECODE_GRID - 1) // MID_STRIDE + 1)
+        tab = _window_table(dtype, MID_STRIDE, points)  # at most every 4th point of the whole grid
+        start = np.clip(DECODE_STRIDE * (first[rows] - 1), 0, tab.shape[2] - 1)
+        dm = _any_order_distances(x[rows], _gather(tab, start, 2, "mid-tab"))  # (points, m)
+        first_m, span_m = _open_span_rows(_at_most(dm, _threshold(dm.min(0), l1[rows], MID_STRIDE, dtype)))
         found.append(rows)
         fine_start.append(start + MID_STRIDE * (first_m - 1) - 1)
         fine_span.append(span_m)
+    if not found:
+        return np.flatnonzero(np.ones(n, dtype=bool))
     rows, start, span = (np.concatenate(a) for a in (found, fine_start, fine_span))
     # 3. the window, point by point, in the arithmetic of grid_distances
     done, lower = np.zeros(n, dtype=bool), -1
     for widest in FINE_SPANS:
-        sel = (span > lower) & (span <= widest)
+        sel = rows[(span > lower) & (span <= widest)]
+        at = start[(span > lower) & (span <= widest)]
         lower = widest
+        if sel.size == 0:
+            continue
         points = (widest + 2) * MID_STRIDE + 3
-        tab = _window_table(dtype, 1, points)
-        at = np.clip(start[sel], 0, tab.shape[1] - 1)
-        d2 = _fixed_order_distances(x[rows[sel]], np.take(tab, at, axis=1))  # (m, points)
-        out[rows[sel]] = pick(d2, at, decode_grid(dtype)[0])
-        done[rows[sel]] = True
+        tab = _window_rows(dtype, points)
+        at = np.clip(at, 0, tab.shape[1] - 1)
+        d2 = _fixed_order_distances(x[sel], _gather(tab, at, 1, "fine-tab"))  # (m, points)
+        out[sel] = pick(d2, at, decode_grid(dtype)[0])
+        done[sel] = True
     return np.flatnonzero(~done)
 
 

@@ -94,7 +94,7 @@ def test_a_wrong_grid_point_is_seen():
     ref = reference_decode(x)
     pick = decoder.pick
     try:
-        decoder.pick = lambda d2, start, grid_v: pick(d2, start + 1, grid_v)
+        decoder.pick = lambda d2, start, grid_v, **kw: pick(d2, start + 1, grid_v, **kw)
         assert (decode_gaussian(x) != ref).float().mean() > 0.9
     finally:
         decoder.pick = pick
@@ -135,8 +135,10 @@ def test_any_batch_any_chunk_the_same_bits(dtype):
 def test_every_tier_of_windows_is_used_and_exact():
     # codes far from the curve leave wider spans open: each tier of every search meets some of them
     x = hard_codes(3000, seed=9)
-    fine, wide = [], []
-    spies = {"_fixed_order_distances": lambda f: lambda x, tab: fine.append(tab.shape[2]) or f(x, tab),
+    x = torch.cat([x, 0.05 * torch.randn(300, 5, generator=torch.Generator().manual_seed(3))])  # near zero: open everywhere
+    mid, fine, wide = [], [], []
+    spies = {"_any_order_distances": lambda f: lambda x, tab: mid.append(tab.shape[1]) or f(x, tab),
+             "_fixed_order_distances": lambda f: lambda x, tab: fine.append(tab.shape[2]) or f(x, tab),
              "_decode_windows": lambda f: lambda x, start, width: wide.append(width) or f(x, start, width)}
     saved = {name: getattr(decoder, name) for name in spies}
     try:
@@ -146,11 +148,13 @@ def test_every_tier_of_windows_is_used_and_exact():
     finally:
         for name, f in saved.items():
             setattr(decoder, name, f)
+    whole = (decoder.DECODE_GRID - 1) // decoder.MID_STRIDE + 1
+    assert sorted(set(mid)) == [min((k + 2) * decoder.DECODE_STRIDE // decoder.MID_STRIDE + 1, whole) for k in decoder.MID_SPANS], mid
     assert sorted(set(fine)) == [decoder.MID_STRIDE * (k + 2) + 3 for k in decoder.FINE_SPANS], fine
     assert sorted(wide) == [decoder.DECODE_STRIDE * (k + 2) + 3 for k in decoder.DECODE_SPANS], wide
     for spans in (decoder.MID_SPANS, decoder.FINE_SPANS, decoder.DECODE_SPANS):
         assert np.all(np.diff(spans) > 0)
-    assert decoder.DECODE_SPANS[0] > decoder.MID_SPANS[-1]
+    assert decoder.MID_SPANS[-1] == (decoder.DECODE_GRID - 1) // decoder.DECODE_STRIDE  # every coarse span meets the second search
 
 
 def test_the_coarse_search_does_the_work():
@@ -165,6 +169,21 @@ def test_the_coarse_search_does_the_work():
             assert sum(calls) <= most * 2000, (part, sum(calls))
     finally:
         decoder.full_search = full
+
+
+def test_near_zero_codes_avoid_the_full_search():
+    # an untrained network's outputs are near zero: every coarse point stays open, yet the second
+    # search (every 4th point of the grid) rules out most of it, so few codes take the full search
+    full = decoder.full_search
+    codes = 0.1 * torch.rand(5000, 5, generator=torch.Generator().manual_seed(8)) - 0.05
+    calls = []
+    try:
+        decoder.full_search = lambda x, *a: calls.append(len(x)) or full(x, *a)
+        got = decode_gaussian(codes)
+    finally:
+        decoder.full_search = full
+    assert sum(calls) <= 0.05 * len(codes), sum(calls)
+    assert torch.equal(got, reference_decode(codes))
 
 
 def test_motor_decoding_of_a_network_output():
