@@ -1,20 +1,23 @@
-"""Benchmark: how long a widget of chapters 12 and 14 takes to answer a change of its controls.
+"""Benchmark: how long each widget of chapters 12 and 14 takes to answer a change of its controls.
 
     python benchmarks/bench_widgets.py [--json PATH] [--repeat 1] [--baseline /work/orig]
 
 A redraw is what a slider or menu change does in JupyterLab: a new PB vector (or scene) ->
 the closed-loop episode(s) -> the figure -> PNG bytes in the widget's Image. The script builds
-the PB explorer, the concept blender and the scene editor of `snnpb.book.widgets` on the
-shipped Block 4 network (no kernel, no browser: the controls' values are set from Python, which
-runs the same observers a slider does) and times a fixed list of changes, each to a value not
-shown before (no cached answer): menu choices, slider moves, a new scene. The first figure of
-each widget is drawn before the clock starts, as in a chapter, where it is drawn when the cell runs.
+every widget of `snnpb.book.widgets` (the PB explorer, the concept blender and the scene editor
+of chapter 12 on the shipped Block 4 network and its recognised vectors; the concept composer
+of chapter 14 on the same network with its trained vectors) with no kernel and no browser (the
+controls' values are set from Python, which runs the same observers a slider does) and times a
+fixed list of changes, each to a value not shown before (no cached answer): menu choices,
+slider moves, a new scene. The first figure of each widget is drawn before the clock starts, as
+in a chapter, where it is drawn when the cell runs. It prints each widget's median and the
+worst of them, the figure the target is for.
 
 --baseline DIR runs the same list, in a subprocess, with the package found in DIR (e.g. a
 worktree of an older commit: `PYTHONPATH=DIR`), and reports both medians from the same run.
 Give the machine's load with the numbers (`os.getloadavg`, in the JSON).
 
-Target (issue 14): median redraw <= 0.25 s on 2 cores.
+Target: every widget's median redraw <= 0.25 s on an idle 2-core machine.
 """
 
 from __future__ import annotations
@@ -31,7 +34,10 @@ import time
 TARGET_S = 0.25
 
 
-def changes(ex, bl, ed):
+WIDGETS = ("explorer", "blender", "editor", "composer")
+
+
+def changes(ex, bl, ed, co):
     """[(widget name, what changes, a function that makes the change)], the fixed list."""
     def slider(k, frac):
         s = ex.sliders[k]
@@ -58,6 +64,14 @@ def changes(ex, bl, ed):
         ("editor", "interaction orientto+18", lambda: setattr(ed.kind, "value", "orientto+18")),
         ("editor", "target colour yellow", lambda: setattr(ed.target_colour, "value", "yellow")),
         ("editor", "dummy y -50", lambda: setattr(ed.dummy_y, "value", -50.0)),
+        ("composer", "weight 1.5", lambda: setattr(co.weight, "value", 1.5)),
+        ("composer", "weight 2.0", lambda: setattr(co.weight, "value", 2.0)),
+        ("composer", "+ u(moveto-yellow)", lambda: setattr(co.plus, "value", "moveto-yellow")),
+        ("composer", "base orientto-green+0", lambda: setattr(co.base, "value", "orientto-green+0")),
+        ("composer", "weight 0.5", lambda: setattr(co.weight, "value", 0.5)),
+        ("composer", "compare moveto-green", lambda: setattr(co.compare, "value", "moveto-green")),
+        ("composer", "- u(moveto-blue)", lambda: setattr(co.minus, "value", "moveto-blue")),
+        ("composer", "scene cyan left, green right", lambda: setattr(co.scene, "value", "cyan left, green right")),
     ]
 
 
@@ -66,15 +80,23 @@ def measure(repeat: int) -> dict:
     from snnpb.book import concept_views as V
     from snnpb.book import widgets as W
 
+    from snnpb import arithmetic
+    from snnpb.analysis.network import AnalysedNetwork
+    from snnpb.reproduction import PRETRAINED
+
     space = V.ConceptSpace.load()
+    model4, concepts4, _ = arithmetic.trained_concepts(PRETRAINED / "block4-hue-linear-seed0.pt")  # as chapter 14
+    net4 = AnalysedNetwork(model=model4, concepts=concepts4, block="4", name="block4-hue-linear-seed0 (trained vectors)")
     rows = []
     for _ in range(repeat):
         ex = W.PBExplorer(space, concept="moveto-green", scene="green left, cyan right")
         bl = W.ConceptBlender(space, a="orientto-cyan+0", b="orientto-green+0", w=0.5, scene="green left, cyan right")
         ed = W.SceneEditor(space, kind="moveto", target_colour="green", target_xy=(70.0, 30.0),
                            dummy_colour="cyan", dummy_xy=(65.0, -35.0))
-        widgets = {"explorer": ex, "blender": bl, "editor": ed}
-        for name, what, change in changes(ex, bl, ed):
+        co = W.Composer(net4, concepts4, base="orientto-cyan+0", plus="moveto-green", minus="moveto-cyan",
+                        compare="orientto-green+0", scene="green left, cyan right")
+        widgets = {"explorer": ex, "blender": bl, "editor": ed, "composer": co.view}
+        for name, what, change in changes(ex, bl, ed, co):
             w = widgets[name]
             before, image = w.renders, w.image.value
             t0, c0 = time.perf_counter(), time.process_time()
@@ -84,11 +106,12 @@ def measure(repeat: int) -> dict:
                 raise RuntimeError(f"{name}: '{what}' did not redraw the figure once ({w.message.value})")
             rows.append({"widget": name, "change": what, "wall_s": round(wall, 4), "cpu_s": round(cpu, 4)})
     walls = [r["wall_s"] for r in rows]
+    per_widget = {n: round(statistics.median(r["wall_s"] for r in rows if r["widget"] == n), 4) for n in WIDGETS}
     return {"median_redraw_s": round(statistics.median(walls), 4),
+            "worst_widget_median_s": max(per_widget.values()),
             "median_cpu_s": round(statistics.median(r["cpu_s"] for r in rows), 4),
             "max_redraw_s": round(max(walls), 4),
-            "per_widget_median_s": {n: round(statistics.median(r["wall_s"] for r in rows if r["widget"] == n), 4)
-                                    for n in ("explorer", "blender", "editor")},
+            "per_widget_median_s": per_widget,
             "changes": rows, "package": os.path.dirname(snnpb.__file__)}
 
 
@@ -109,14 +132,15 @@ def main(argv=None) -> int:
         out = subprocess.run([sys.executable, os.path.abspath(__file__), "--_raw", "--repeat", str(args.repeat)],
                              env=env, cwd=os.path.abspath(args.baseline), capture_output=True, text=True, check=True)
         base = json.loads(out.stdout.strip().splitlines()[-1])
-        result["baseline"] = {k: base[k] for k in ("median_redraw_s", "median_cpu_s", "max_redraw_s",
-                                                   "per_widget_median_s", "package")}
+        result["baseline"] = {k: base.get(k) for k in ("median_redraw_s", "worst_widget_median_s", "median_cpu_s",
+                                                       "max_redraw_s", "per_widget_median_s", "package")}
     result["load_average"] = [round(x, 2) for x in os.getloadavg()]  # after the runs: 1, 5, 15 min
-    line = f"median redraw {result['median_redraw_s']:.3f} s (CPU {result['median_cpu_s']:.3f} s), " \
-           f"per widget {result['per_widget_median_s']}"
+    per = ", ".join(f"{n} {v:.3f} s" for n, v in result["per_widget_median_s"].items())
+    line = f"median redraw per widget: {per}; worst widget median {result['worst_widget_median_s']:.3f} s " \
+           f"(all changes: median {result['median_redraw_s']:.3f} s, CPU {result['median_cpu_s']:.3f} s)"
     if "baseline" in result:
         line += f"; baseline {result['baseline']['median_redraw_s']:.3f} s (CPU {result['baseline']['median_cpu_s']:.3f} s)"
-    print(line + f"; load {result['load_average']} on {result['cores']} cores; target <= {TARGET_S} s")
+    print(line + f"; load {result['load_average']} on {result['cores']} cores; target: worst widget median <= {TARGET_S} s")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=1)

@@ -233,3 +233,44 @@ def test_scene_editor_keeps_objects_in_the_arena_and_says_why(space):
     with pytest.raises(ValueError, match="target' or 'dummy"):
         ed.place("robot", (0, 0))
     assert V.clip_to_arena((50.0, 20.0)) == ((50.0, 20.0), "")
+
+
+# --- the static page: stored steps, disabled controls, the note beside each widget ---
+
+
+def test_blender_stores_every_step_and_follows_its_slider(space):
+    from snnpb.book import static_page as S
+
+    bl = W.ConceptBlender(space, w=0.5, render=False)
+    stored = bl.store_steps()
+    assert len(bl.stored.children) == len(bl.w.options) == W.ConceptBlender.BLEND_STEPS + 1
+    assert 0 < stored < S.STORED_BUDGET and S.OFFLINE in bl.w._dom_classes
+    assert bl.stored in bl.widget.children and bl.image not in bl.widget.children
+    assert bl.stored.selected_index == bl.w.index == 10
+    bl.w.value = 0.25  # in the kernel too: the stored figure, no new drawing
+    assert bl.image.value == bl.stored.children[5].value and bl.renders == 0
+    bl.b.value = "moveto-green"  # a menu: the stored figures no longer apply, live again
+    assert bl.stored is None and bl.image in bl.widget.children and bl.renders == 1
+    assert S.OFFLINE not in bl.w._dom_classes
+
+
+def test_static_page_disables_what_cannot_work_and_says_so(space):
+    from ipywidgets.embed import embed_data
+
+    from snnpb.book import static_page as S
+
+    bl = W.ConceptBlender(space, render=False)
+    bl.store_steps()
+    ed = W.SceneEditor(space, render=False)
+    data = embed_data(views=[bl.widget, ed.widget])
+    state = data["manager_state"]
+    assert S.disable_static_controls(state) > 0
+    models = state["state"]
+    assert not models[bl.w.model_id]["state"].get("disabled")  # works offline
+    assert models[bl.a.model_id]["state"]["disabled"] is True
+    assert models[ed.target_x.model_id]["state"]["disabled"] is True
+    links = [("in JupyterLab on your machine", "intro.html#set-up")]
+    note = S.static_note(state, bl.widget.model_id, links)
+    assert "blend weight w" in note and 'href="intro.html#set-up"' in note
+    note = S.static_note(state, ed.widget.model_id, links)
+    assert "greyed out" in note and "slider works" not in note

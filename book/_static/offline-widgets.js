@@ -7,6 +7,8 @@
 // 2. Its widgets typeset their descriptions with the MathJax 2 call MathJax.Hub.Queue, which
 //    MathJax 3 (the book's) does not have: every widget with a description then throws. A small
 //    stand-in forwards that call to MathJax 3's typesetPromise.
+// 3. A tap (or click) on a widget's figure opens it full size in a tab of its own, as a tap on
+//    the book's other figures does (they are links to their image files).
 (function () {
   var dist = new URL("vendor/html-manager-1.0.15/dist/", document.currentScript.src).href;
   window.__jupyter_widgets_assets_path__ = dist;
@@ -32,5 +34,11 @@
         }
       }
     };
+  });
+  document.addEventListener("click", function (event) {
+    var img = event.target && event.target.closest && event.target.closest(".jupyter-widgets img");
+    if (img && img.src) {
+      window.open(img.src, "_blank");
+    }
   });
 })();

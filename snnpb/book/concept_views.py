@@ -427,7 +427,8 @@ def _blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scen
                 start=False, heading_ray=45.0)
     parts["trail"], parts["end"], parts["ray"] = ax_scene.lines[n_lines + 6: n_lines + 9]
     parts["legend"] = ax_scene.get_legend()
-    ax_scene.set_title(f"(1 - w) u[{label_a}] + w u[{label_b}], {steps} steps", fontsize=9)
+    # two lines each, so the titles of the two upper panels never run into each other
+    ax_scene.set_title(f"u = (1 - w) u[{label_a}]\n+ w u[{label_b}], {steps} steps", fontsize=9)
 
     ax_sweep.plot(sweep.weights, sweep.heading_deg, "o-", color="k", ms=3, label="final heading [deg]")
     for k, name in enumerate(sweep.objects):
@@ -441,7 +442,7 @@ def _blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scen
     ax_sweep.legend(fontsize=8)
     ax_sweep.grid(alpha=0.3)
 
-    plot_concept_pca(ax_pca, space.pca.scores, ALL_LABELS, title="the blend among the 36 concept vectors")
+    plot_concept_pca(ax_pca, space.pca.scores, ALL_LABELS, title="the blend among\nthe 36 concept vectors")
     ends_pc = np.stack([space.to_pcs(space.vector(lab)) for lab in (label_a, label_b)])
     ax_pca.plot(ends_pc[:, 0], ends_pc[:, 1], color="crimson", lw=1, ls="--", zorder=2)
     s = space.to_pcs(blend(space.vector(label_a), space.vector(label_b), w))
@@ -543,22 +544,33 @@ def figure_png(fig: Figure, dpi: float = FIGURE_DPI) -> bytes:
     return buf.getvalue()
 
 
-def composition_figure(net, concepts: dict, base: str, plus: str | None, minus: str | None, weight: float = 1.0,
-                       scene: str = "green left, cyan right", compare: str | None = None, steps: int = 250):
-    """The robot driven by the composed vector (solid) and, for comparison, by the trained or
-    recognised vector of `compare` (dashed), in one of the preset scenes (`PRESET_SCENES`).
-    net: an `analysis.AnalysedNetwork`. Returns a matplotlib Figure."""
+def _composition_runs(net, concepts: dict, base: str, plus: str | None, minus: str | None, weight: float,
+                      scene: str, compare: str | None, steps: int):
+    """The composed vector's episode (and `compare`'s) in a preset scene: (scene, Record, names)."""
     sc = preset_scene(scene)
     vecs = [compose(concepts, base, plus, minus, weight)]
     names = [f"{base}" + (f" + {weight:g} (u({plus}) - u({minus}))" if plus and minus else "")]
     if compare:
         vecs.append(np.asarray(concepts[compare], float))
         names.append(f"u({compare})")
-    record = pb_episodes(net, np.stack(vecs), sc, steps)
+    return sc, pb_episodes(net, np.stack(vecs), sc, steps), names
+
+
+def _composition_panel(ax, sc: Scene, record: Record, names: list) -> None:
+    """What composition_figure shows inside its Axes (the live view redraws only this)."""
+    draw_scene(ax, sc, pose=record.pose[-1, 0], calibration=None, show_sectors=False)
+    plot_trails(ax, [record.pose[:, e, :3] for e in range(len(names))], labels=names,
+                styles=["-", "--"][: len(names)], heading_ray=25.0)
+
+
+def composition_figure(net, concepts: dict, base: str, plus: str | None, minus: str | None, weight: float = 1.0,
+                       scene: str = "green left, cyan right", compare: str | None = None, steps: int = 250):
+    """The robot driven by the composed vector (solid) and, for comparison, by the trained or
+    recognised vector of `compare` (dashed), in one of the preset scenes (`PRESET_SCENES`).
+    net: an `analysis.AnalysedNetwork`. Returns a matplotlib Figure."""
+    sc, record, names = _composition_runs(net, concepts, base, plus, minus, weight, scene, compare, steps)
     fig = Figure(figsize=(VIEW_WIDTH, 4.8), layout="constrained")
     ax = fig.subplots()
-    draw_scene(ax, sc, pose=record.pose[-1, 0], calibration=None, show_sectors=False)
-    plot_trails(ax, [record.pose[:, e, :3] for e in range(len(vecs))], labels=names,
-                styles=["-", "--"][: len(vecs)], heading_ray=25.0)
+    _composition_panel(ax, sc, record, names)
     ax.set_title(f"scene: {scene}", fontsize=9)
     return fig

@@ -17,9 +17,10 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from ..world import Scene
-from .concept_views import (FIGURE_DPI, STEPS, ConceptSpace, _blend_parts, _editor_parts, _editor_retina_panel,
-                            _editor_runs, _editor_scene_panel, _explorer_parts, _explorer_title, _move_robot,
-                            _sweep_end, _turn_map, blend, blend_episodes, edited_scene, editor_label, pb_episode)
+from .concept_views import (FIGURE_DPI, STEPS, ConceptSpace, _blend_parts, _composition_panel, _composition_runs,
+                            _editor_parts, _editor_retina_panel, _editor_runs, _editor_scene_panel, _explorer_parts,
+                            _explorer_title, _move_robot, _sweep_end, _turn_map, blend, blend_episodes,
+                            composition_figure, edited_scene, editor_label, pb_episode)
 from .figures_explore import plot_nearest_concepts
 
 
@@ -211,6 +212,33 @@ class EditorView(LiveView):
             _clear_contents(self.parts[name])
         _editor_scene_panel(self.parts["scene"], scene, label, record, net_hold, teacher_hold)
         _editor_retina_panel(self.parts["retina"], scene)
+
+
+class CompositionView(LiveView):
+    """composition_figure, live: png(base=..., plus=..., minus=..., weight=..., scene=..., compare=...).
+    A new scene (or comparison switched on or off) rebuilds it; any other change draws the Axes'
+    contents anew over the kept frame, ticks and title."""
+
+    def __init__(self, net, concepts: dict, steps: int = 250):
+        super().__init__()
+        self.net, self.concepts, self.steps = net, concepts, steps
+
+    def dynamic(self) -> list:
+        return _contents(self.parts["ax"])
+
+    def _static_key(self, base, plus, minus, weight, scene, compare):
+        return scene, compare is None
+
+    def _build(self, base, plus, minus, weight, scene, compare):
+        fig = composition_figure(self.net, self.concepts, base, plus, minus, weight, scene, compare, self.steps)
+        return fig, {"ax": fig.axes[0]}
+
+    def _update(self, base, plus, minus, weight, scene, compare):
+        sc, record, names = _composition_runs(self.net, self.concepts, base, plus, minus, weight, scene, compare,
+                                              self.steps)
+        ax = self.parts["ax"]
+        _clear_contents(ax)
+        _composition_panel(ax, sc, record, names)
 
 
 def _contents(ax) -> list:

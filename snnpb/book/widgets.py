@@ -22,7 +22,7 @@ from ..world import Scene
 from .concept_views import (KINDS, PRESET_SCENES, STEPS, ConceptSpace, blend, blend_figure, composition_figure,
                             edited_scene, editor_label, explorer_figure, figure_png, pb_episode, preset_scene,
                             scene_editor_figure, ARENA_RULE, clip_to_arena, object_bounds)
-from .live_views import BlendView, EditorView, ExplorerView
+from .live_views import BlendView, CompositionView, EditorView, ExplorerView
 
 SLIDER_STEPS = 50  # a slider's step is 1/50 of its range: each arrow-key press moves the robot visibly
 SLIDER_WIDTH = "420px"  # wide sliders: a 60 px drag moves a PC slider about a fifth of its range
@@ -275,9 +275,17 @@ class PBExplorer(_LiveFigure):
 
 
 class ConceptBlender(_LiveFigure):
-    """Two menus of concepts, a blend slider w in [0, 1] and a scene: the blend_figure."""
+    """Two menus of concepts, a blend slider w in [0, 1] (steps of 1/BLEND_STEPS) and a scene:
+    the blend_figure.
+
+    `store_steps()` stores the figure of every step of w for the current menus and scene in the
+    widget: the slider then switches between them in the page itself (a Stack of images linked
+    to the slider's index in the browser), so it works in the static book too, with no Python
+    behind the page (`snnpb.book.static_page`). A change of a menu or the scene drops them and
+    redraws live again."""
 
     title = "concept blender"
+    BLEND_STEPS = 20  # w = 0, 0.05, ..., 1: each step is a stored figure on the static page
 
     def __init__(self, space: ConceptSpace, a: str = "orientto-cyan+0", b: str = "orientto-green+0",
                  w: float = 0.5, scene: str = "green left, cyan right", steps: int = STEPS, render: bool = True):
@@ -287,15 +295,54 @@ class ConceptBlender(_LiveFigure):
         wide = {"description_width": "initial"}  # the whole description, never cut to "from (w =..."
         self.a = wd.Dropdown(options=list(space.labels), value=a, description="from (w = 0):", style=wide)
         self.b = wd.Dropdown(options=list(space.labels), value=b, description="to (w = 1):", style=wide)
-        self.w = wd.FloatSlider(value=w, min=0.0, max=1.0, step=1.0 / 20, description="blend weight w:",
-                                continuous_update=False, style=wide,
-                                layout=wd.Layout(width=SLIDER_WIDTH, max_width="100%"))
+        n = self.BLEND_STEPS
+        self.w = wd.SelectionSlider(options=[(f"{k / n:.2f}", k / n) for k in range(n + 1)],
+                                    value=round(float(w) * n) / n, description="blend weight w:",
+                                    continuous_update=False, style=wide,
+                                    layout=wd.Layout(width=SLIDER_WIDTH, max_width="100%"))
         self.scene = wd.Dropdown(options=list(PRESET_SCENES), value=scene, description="scene")
         self.view = BlendView(space, steps)
+        self.stored = None  # the Stack of stored figures, one per step of w (store_steps)
+        self._link = None
         super().__init__([self.a, self.b, self.w, self.scene], render=render)
 
     def _control_rows(self):
         return [_row([self.a, self.b]), _row([self.w, self.scene])]
+
+    def _changed(self, change=None):
+        if self.stored is not None:
+            if change is not None and change.get("owner") is self.w:
+                self.image.value = self.stored.children[self.w.index].value  # what the page shows
+                return
+            self._drop_steps()
+        super()._changed(change)
+
+    def store_steps(self, colours: int = 64) -> int:
+        """Store the figure of every step of w (menus and scene as they are) and show them instead
+        of the live image; the bytes stored. PNGs with a palette of `colours` (lines and flat
+        colours: 21 figures ~0.45 MB instead of ~1.5 MB)."""
+        import ipywidgets as wd
+
+        from .static_page import OFFLINE
+
+        scene = preset_scene(self.scene.value)
+        pngs = [palette_png(self.view.png(label_a=self.a.value, label_b=self.b.value, w=value, scene=scene), colours)
+                for _, value in self.w.options]
+        self.stored = wd.Stack([wd.Image(value=p, format="png", layout=wd.Layout(max_width="100%")) for p in pngs],
+                               selected_index=self.w.index)
+        self._link = wd.jslink((self.w, "index"), (self.stored, "selected_index"))
+        self.w.add_class(OFFLINE)
+        self.widget.children = tuple(self.stored if c is self.image else c for c in self.widget.children)
+        self.image.value = pngs[self.w.index]
+        return sum(map(len, pngs))
+
+    def _drop_steps(self):
+        from .static_page import OFFLINE
+
+        self._link.unlink()
+        self.w.remove_class(OFFLINE)
+        self.widget.children = tuple(self.image if c is self.stored else c for c in self.widget.children)
+        self.stored, self._link = None, None
 
     @property
     def u(self) -> np.ndarray:
@@ -308,6 +355,18 @@ class ConceptBlender(_LiveFigure):
     def png(self) -> bytes:
         return self.view.png(label_a=self.a.value, label_b=self.b.value, w=self.w.value,
                              scene=preset_scene(self.scene.value))
+
+
+def palette_png(png: bytes, colours: int = 64) -> bytes:
+    """The PNG with a palette of `colours` (median cut): a third of the bytes for a figure of lines
+    and flat colours, which looks the same."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.open(io.BytesIO(png)).convert("RGB").quantize(colors=colours).save(buf, format="png", optimize=True)
+    return buf.getvalue()
 
 
 class SceneEditor(_LiveFigure):
@@ -406,7 +465,7 @@ def _row(children):
 class Composer:
     """Drop-downs for u(base) + w (u(plus) - u(minus)) and a comparison concept, a weight slider
     and a scene menu; every change redraws `composition_figure` (an ipywidgets Image, as the
-    other widgets here, so the static book shows it too)."""
+    other widgets here, so the static book shows it too), in place (`live_views.CompositionView`)."""
 
     def __init__(self, net, concepts: dict, base="moveto-blue", plus="orientto-green+0", minus="orientto-blue+0",
                  compare="moveto-green", scene="green left, cyan right", render: bool = True):
@@ -420,6 +479,7 @@ class Composer:
         self.weight = w.FloatSlider(value=1.0, min=-0.5, max=2.0, step=0.05, description="weight", continuous_update=False)
         self.compare = w.Dropdown(options=["(none)", *labels], value=compare or "(none)", description="compare")
         self.scene = w.Dropdown(options=list(PRESET_SCENES), value=scene, description="scene")
+        self.live = CompositionView(net, concepts)
         composer = self
 
         class _View(_LiveFigure):
@@ -428,13 +488,18 @@ class Composer:
             def figure(self):
                 return composer.figure()
 
+            def png(self):
+                return composer.live.png(**composer._state())
+
         self.view = _View([self.base, self.plus, self.minus, self.weight, self.compare, self.scene], render=render)
         self.widget = self.view.widget
 
+    def _state(self) -> dict:
+        return dict(base=self.base.value, plus=self.plus.value, minus=self.minus.value, weight=self.weight.value,
+                    scene=self.scene.value, compare=None if self.compare.value == "(none)" else self.compare.value)
+
     def figure(self):
-        compare = None if self.compare.value == "(none)" else self.compare.value
-        return composition_figure(self.net, self.concepts, self.base.value, self.plus.value, self.minus.value,
-                                  self.weight.value, self.scene.value, compare)
+        return composition_figure(self.net, self.concepts, **self._state())
 
     def _repr_mimebundle_(self, **kwargs):
         return self.view._repr_mimebundle_(**kwargs)
