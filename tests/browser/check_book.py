@@ -20,6 +20,12 @@ fails (exit 1, each problem printed) unless, on every page:
 - on pages whose notebook saved widget state (`application/vnd.jupyter.widget-state+json`), every
   saved widget view has been drawn as a widget element;
 - on pages with matplotlib JS animations (`anim-state` controls), the first frame is shown;
+- a widget control that works on the static page (class `snnpb-offline`: its figures are stored
+  with the page, `snnpb.book.static_page`) changes the figure when moved, and every other control
+  of a saved widget is disabled, so none looks live and does nothing;
+- at a phone's width (390 px) the page is no wider than the screen (document scroll width <= 390:
+  wide code, tables and equations scroll inside their own box), checked for every page;
+- no page links to or names a placeholder repository (github.com/EXAMPLE/...);
 - and no request left the machine: not one non-local request was even attempted.
 """
 
@@ -47,6 +53,51 @@ CHROMIUM_ARGS = [  # headless Chromium that stays on this machine (--headless is
 ]
 WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
 WIDGET_TIMEOUT_MS = 20_000  # drawing saved widgets: embed-amd.js is 3.6 MB of JavaScript
+PHONE = {"width": 390, "height": 844}  # a phone's screen in CSS pixels
+PLACEHOLDER = re.compile(r"github\.com/EXAMPLE\b", re.IGNORECASE)
+
+# runs in the page at the phone's width: how wide the document is, and what sticks out
+PHONE_JS = r"""
+() => {
+  const W = document.documentElement.clientWidth;
+  const width = Math.max(document.documentElement.scrollWidth, document.body.scrollWidth);
+  const wide = [];
+  if (width > W) {
+    for (const e of document.querySelectorAll('main *')) {
+      const r = e.getBoundingClientRect();
+      if (r.right > W + 1 && r.width > 0 && !(e.parentElement && e.parentElement.getBoundingClientRect().right > W + 1)) {
+        wide.push(`${e.tagName.toLowerCase()}.${String(e.className).split(' ')[0]} (to ${Math.round(r.right)} px): ${(e.textContent || '').trim().slice(0, 40)}`);
+      }
+      if (wide.length >= 3) break;
+    }
+  }
+  return {width, viewport: W, wide};
+}
+"""
+
+# runs in the page: each control that works offline, moved with the keyboard, changes its widget's figure
+OFFLINE_JS = r"""
+async () => {
+  const shown = w => [...w.querySelectorAll('img')].filter(i => i.offsetParent !== null).map(i => i.src).join(' ');
+  const results = [];
+  for (const control of document.querySelectorAll('.snnpb-offline')) {
+    const widget = control.closest('div.cell_output') || document.body;
+    const handle = control.querySelector('.noUi-handle, input, select');
+    if (!handle) { results.push({ok: false, what: 'no handle'}); continue; }
+    const before = shown(widget);
+    handle.focus();
+    for (const key of ['ArrowRight', 'ArrowRight']) {
+      handle.dispatchEvent(new KeyboardEvent('keydown', {key, bubbles: true}));
+    }
+    await new Promise(r => setTimeout(r, 400));
+    results.push({ok: before !== shown(widget), what: (control.textContent || '').trim().slice(0, 40)});
+  }
+  const disabled = [...document.querySelectorAll('.jupyter-widgets')].filter(e => !e.closest('.snnpb-offline'))
+    .flatMap(e => [...e.querySelectorAll(':scope > input, :scope > select, :scope > button, :scope > .noUi-target, :scope .widget-toggle-buttons button')])
+    .filter(e => !(e.disabled || e.hasAttribute('disabled'))).length;
+  return {results, enabled_elsewhere: disabled};
+}
+"""
 MATH_TIMEOUT_MS = 20_000
 
 # runs in the page: what the checks need, in one round trip
@@ -126,6 +177,7 @@ class Checker:
         self.problems: list[str] = []
         self.blocked: list[dict] = []
         self.report: dict = {"pages": []}
+        self.phone_mode = "http"  # the mode whose pass also opens every page at a phone's width
 
     def problem(self, page: str, mode: str, what: str):
         self.problems.append(f"[{mode}] {page}: {what}")
@@ -134,6 +186,7 @@ class Checker:
         from playwright.sync_api import sync_playwright
 
         pages = pages_of(self.html)
+        self.phone_mode = modes[0]
         if not pages:
             raise SystemExit(f"no HTML pages under {self.html}: build the book first (jupyter-book build .)")
         server = serve(self.html)
@@ -210,7 +263,10 @@ class Checker:
                 pass
         page.wait_for_timeout(200)  # let late requests (fonts) start, so they are seen
         facts = page.evaluate(PAGE_FACTS_JS)
+        offline = page.evaluate(OFFLINE_JS) if has_widgets and mode == "http" else None
         page.close()
+        forwards = bool(re.search(r'http-equiv="refresh"', source, re.IGNORECASE))
+        phone = self.check_phone(context, url, rel, mode, has_widgets, forwards) if mode == self.phone_mode else None
         seconds = time.perf_counter() - start
 
         if not facts["title"].strip():
@@ -244,6 +300,18 @@ class Checker:
                 self.problem(rel, mode, f"{facts['widget_errors']} widgets drawn as errors")
         if facts["animations"] and facts["animation_frames_shown"] < facts["animations"]:
             self.problem(rel, mode, f"{facts['animations']} animations, {facts['animation_frames_shown']} show a frame")
+        if offline:
+            for r in offline["results"]:
+                if not r["ok"]:
+                    self.problem(rel, mode, f"a control that works offline did not change its figure: {r['what']!r}")
+            if offline["enabled_elsewhere"]:
+                self.problem(rel, mode, f"{offline['enabled_elsewhere']} widget controls look live on the static page "
+                                        "but do nothing (not disabled)")
+        if PLACEHOLDER.search(source):
+            self.problem(rel, mode, "names the placeholder repository github.com/EXAMPLE")
+        if phone and phone["width"] > PHONE["width"]:
+            self.problem(rel, mode, f"{phone['width']} px wide at a {PHONE['width']}-px phone screen: "
+                                    + "; ".join(phone["wide"]))
 
         self.report["pages"].append({
             "page": rel, "mode": mode, "seconds": round(seconds, 2), "title": facts["title"],
@@ -252,7 +320,36 @@ class Checker:
             "mathjax_version": facts["mathjax_version"], "widget_state": has_widgets,
             "widget_views": facts["widget_views"], "widget_elements": facts["widget_elements"],
             "animations": facts["animations"], "errors": len(errors), "failed_requests": len(failed),
+            "phone_scroll_width": phone["width"] if phone else None,
+            "offline_controls": len(offline["results"]) if offline else 0,
         })
+
+    def check_phone(self, context, url: str, rel: str, mode: str, has_widgets: bool, forwards: bool = False):
+        """The page at a phone's width: its document scroll width and what sticks out (a page
+        that forwards, index.html: the page it forwards to)."""
+        page = context.new_page()
+        page.set_viewport_size(PHONE)
+        page.route("**/*", lambda r: r.continue_() if is_local(r.request.url, urlsplit(url).port) else r.abort("blockedbyclient"))
+        try:
+            page.goto(url, wait_until="load", timeout=60_000)
+            if forwards:
+                page.wait_for_url(lambda u: u != url, timeout=10_000)
+                page.wait_for_load_state("load")
+            if has_widgets:
+                try:
+                    page.wait_for_function(
+                        "() => document.querySelectorAll('.jupyter-widgets').length >= "
+                        "document.querySelectorAll('script[type=\"application/vnd.jupyter.widget-view+json\"]').length",
+                        timeout=WIDGET_TIMEOUT_MS)
+                except Exception:  # noqa: BLE001 - the 1280-px pass reports widgets that do not draw
+                    pass
+            page.wait_for_timeout(300)
+            return page.evaluate(PHONE_JS)
+        except Exception as exc:  # noqa: BLE001
+            self.problem(rel, mode, f"did not load at {PHONE['width']} px: {exc}")
+            return None
+        finally:
+            page.close()
 
     def summary(self) -> dict:
         rows = self.report["pages"]
@@ -268,6 +365,9 @@ class Checker:
                 "widget_pages": [r["page"] for r in mine if r["widget_state"]],
                 "widget_elements": sum(r["widget_elements"] for r in mine if r["widget_state"]),
                 "animation_pages": [r["page"] for r in mine if r["animations"]],
+                "phone_widest": max((r["phone_scroll_width"] or 0 for r in mine), default=0),
+                "phone_pages": sum(r["phone_scroll_width"] is not None for r in mine),
+                "offline_controls": sum(r["offline_controls"] for r in mine),
                 "requests_blocked": sum(b["mode"] == mode for b in self.blocked),
                 "seconds": round(sum(r["seconds"] for r in mine), 1),
             }
@@ -306,7 +406,10 @@ def main(argv=None) -> int:
         anims = f"{len(s['animation_pages'])} with animations" if s["animation_pages"] else "no animation pages"
         print(f"{mode:4s}: {s['pages']} pages in {s['seconds']} s; images {s['images_loaded']}/{s['images']} loaded; "
               f"{s['math_pages']} pages with math ({s['mjx_containers']} equations typeset); {widgets}; {anims}; "
-              f"{s['requests_blocked']} non-local requests blocked")
+              f"{s['requests_blocked']} non-local requests blocked"
+              + (f"; {s['phone_pages']} pages at {PHONE['width']} px, the widest {s['phone_widest']} px"
+                 if s["phone_pages"] else "")
+              + (f"; {s['offline_controls']} offline controls moved" if s["offline_controls"] else ""))
     for b in checker.blocked[:20]:
         hint = next((h for part, h in HINTS.items() if part in b["url"]), "")
         print(f"  blocked [{b['mode']}] {b['page']}: {b['url']}" + (f"\n    hint: {hint}" if hint else ""))

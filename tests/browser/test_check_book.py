@@ -42,3 +42,20 @@ def test_check_flags_a_broken_page_and_passes_a_clean_one(tmp_path):
         assert any("missing.png" in p and "failed request" in p for p in mine), mine
     assert {(b["page"], b["mode"], b["url"]) for b in checker.blocked} == {
         ("broken.html", mode, "https://cdn.example.org/lib.js") for mode in ("http", "file")}
+
+
+def test_check_flags_a_page_wider_than_a_phone_and_a_placeholder_link(tmp_path):
+    (tmp_path / "index.html").write_text(
+        '<html><head><title>Narrow</title></head><body><main><h1>Narrow</h1>'
+        '<div style="overflow-x: auto"><pre>' + "x" * 300 + '</pre></div></main></body></html>')
+    (tmp_path / "wide.html").write_text(
+        '<html><head><title>Wide</title></head><body><main><h1>Wide</h1>'
+        '<div style="width: 600px">a block wider than a phone</div>'
+        '<a href="https://github.com/EXAMPLE/snnpb-course-kit">repository</a></main></body></html>')
+    checker = check_book.Checker(tmp_path, CHROMIUM)
+    checker.run(("http",))
+    assert [p for p in checker.problems if "index.html" in p] == []
+    wide = [p for p in checker.problems if "wide.html" in p]
+    assert any("wide at a 390-px phone screen" in p and "div" in p for p in wide), wide
+    assert any("placeholder repository" in p for p in wide), wide
+    assert {r["page"]: r["phone_scroll_width"] for r in checker.report["pages"]}["index.html"] <= 390
