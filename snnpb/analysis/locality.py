@@ -105,3 +105,23 @@ def ordering_holds(block: str, tables) -> dict[str, object]:
     mean, lo, hi = t_interval(diff)
     return {"higher": high, "lower": low, "margin": margin, "difference": float(mean), "lo": float(lo), "hi": float(hi),
             "holds": bool(mean >= margin and lo > 0)}
+
+
+TEST_SEED_SHIFT = 100  # the second test seed of network seed K is K + 100 (the recognition budget's converged run)
+
+
+def shipped_tables(block: str, setup: str, folder=None, budget_folder=None) -> tuple[list[int], np.ndarray]:
+    """The seeds and tables (networks, 2, 6, 6) of a block's shipped networks at their two test seeds:
+    the reproduction's evaluation (test seed K for network seed K) and the recognition budget's
+    converged one (N = 10,000, test seed K + 100: recognition examples and scenes drawn anew).
+    Only networks that have both are taken."""
+    from ..recognition_budget import load_budget_tables
+    from ..reproduction import PRETRAINED, cells_to_table, read_network_result, result_files
+
+    folder = PRETRAINED if folder is None else folder
+    first = {seed: path for (b, s, seed), path in result_files(folder, seeds=None).items() if b == str(block) and s == setup}
+    budget = load_budget_tables(budget_folder, setups=(setup,), blocks=(str(block),), seeds=tuple(sorted(first)),
+                                budgets=(10_000,)).get((str(block), setup, 10_000), {})
+    seeds = sorted(set(first) & set(budget))
+    tables = [[cells_to_table(read_network_result(first[k])), budget[k]] for k in seeds]
+    return seeds, np.asarray(tables, dtype=float).reshape(len(seeds), 2, 6, 6)
