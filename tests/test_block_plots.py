@@ -81,3 +81,15 @@ def test_figures_draw_with_missing_results():
     figures_tables.plot_block_summary(ax, figures_tables.block_summary(results, chance))
     for f in figs + [fig]:
         plt.close(f)
+
+
+def test_difference_table_never_shows_a_signed_zero():
+    import matplotlib.pyplot as plt
+
+    diff = np.zeros((6, 6))
+    diff[0, :3] = [-0.004, 0.004, -0.02]  # -0.4, +0.4 and -2 points
+    fig, ax = plt.subplots()
+    figures_tables.plot_difference_table(ax, diff)
+    texts = {t.get_position(): t.get_text() for t in ax.texts}
+    assert texts[(0, 0)] == texts[(1, 0)] == "0" and texts[(2, 0)] == "-2"
+    plt.close(fig)

@@ -106,23 +106,22 @@ def test_widgets_draw_without_a_kernel(space):
     assert np.array_equal(bl.u, space.vector(bl.b.value)) and bl.renders == 1
 
 
-# --- live redraws, the fast policy, slider steps, the busy cue, the editor's arena (issue 14) ---
+# --- live redraws, the model's policy, slider steps, the busy cue, the editor's arena (issue 14) ---
 
 
-def test_linear_policy_follows_the_torch_policy(space):
+def test_episodes_run_on_the_imitation_tests_policy(space):
     from snnpb.episodes import run_episodes
     from snnpb.imitation import NetworkPolicy
 
     scene = V.preset_scene("green left, cyan right").subset([0, 0])
     u = np.stack([space.vector("moveto-green"), space.vector("orientto-cyan+18")])
-    fast, _ = run_episodes(scene, V.LinearNetworkPolicy(space.net.model, u), 200)
-    torch_policy = NetworkPolicy(space.net.model, V.torch.as_tensor(u, dtype=V.torch.float32))
-    slow, _ = run_episodes(scene, torch_policy, 200)
-    assert np.allclose(fast.speeds, slow.speeds, atol=1e-4)  # float32 rounding only
-    assert np.allclose(fast.pose, slow.pose, atol=1e-2)
+    record = V.pb_episodes(space.net, u, scene, 200)
+    direct, _ = run_episodes(scene, NetworkPolicy(space.net.model, u), 200)
+    assert np.array_equal(record.pose, direct.pose) and np.array_equal(record.speeds, direct.speeds)
+    assert not hasattr(V, "LinearNetworkPolicy")  # one implementation of Eq. (7)-(9): the model's
 
 
-def test_map_with_cached_sem_net_equals_network_speeds(space):
+def test_map_is_network_speeds_for_any_vector(space):
     from snnpb.analysis.behaviour import DIRECTIONS_DEG, HUES_40_DEG, MAP_DISTANCE, network_speeds
 
     hh, th = np.meshgrid(np.asarray(HUES_40_DEG, float), np.asarray(DIRECTIONS_DEG, float), indexing="ij")
@@ -143,7 +142,7 @@ def test_explorer_view_redraws_in_place_and_shows_the_new_episode(space):
     record = V.pb_episode(space.net, u, scene, steps=120)
     assert np.allclose(np.stack(view.parts["trail"].get_data(), axis=1), record.pose[:, 0, :2])
     assert np.allclose(view.parts["robot"].center, record.pose[-1, 0, :2])
-    assert np.allclose(view.parts["map"].get_array(), V._turn_map(space.net, u)[..., 1].T)
+    assert np.allclose(view.parts["map"].get_array(), V.turn_map(space.net, u)[..., 1].T)
     labels = [t.get_text() for t in view.parts["near"].get_yticklabels()]
     assert labels[-1] == "orientto-cyan+18"  # nearest first, drawn on top
     assert "b\nafter 120 steps" in view.parts["title"].get_text()
@@ -170,10 +169,10 @@ def test_blend_view_runs_only_the_new_weight(space, monkeypatch):
 
 def test_editor_runs_network_and_teacher_together_as_apart(space):
     scene = V.edited_scene("green", (80.0, 25.0), "cyan", (60.0, -40.0))
-    record, net_hold, teacher_hold = V._editor_runs(space, "moveto-green", scene, 250)
+    record, net_hold, teacher_hold = V.editor_runs(space, "moveto-green", scene, 250)
     from snnpb.episodes import TeacherPolicy
 
-    teacher_alone, hold = V._scored_run(scene, TeacherPolicy.for_interactions(["moveto-green"]), "moveto-green", 250)
+    teacher_alone, hold = V.scored_run(scene, TeacherPolicy.for_interactions(["moveto-green"]), "moveto-green", 250)
     assert teacher_hold == hold and np.allclose(record.pose[:, 1], teacher_alone.pose[:, 0])
     net_alone = V.pb_episode(space.net, space.net.u("moveto-green"), scene, 250)
     assert np.allclose(record.pose[:, 0], net_alone.pose[:, 0], atol=1e-3) and net_hold >= 100

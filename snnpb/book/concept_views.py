@@ -27,7 +27,10 @@ and the re-run outputs would never agree. The wrappers draw the figure into PNG 
 by an `Image` widget instead: a plain widget state, stored in the notebook, shown by the static
 book, and a live view whenever a kernel runs. They respond to the controls only with a kernel.
 
-Length: about 560 lines, kept in one module because the three views share the concept space, the episode helpers and the scene panels; the in-place redraws live in `snnpb.book.live_views`.
+The parts of each figure (`explorer_parts`, `blend_parts`, `editor_parts`, `composition_runs`,
+`composition_panel`, `move_robot`, `turn_map`, ...) are public: `snnpb.book.live_views` lays them
+out once and redraws them in place. Episodes run on the imitation test's policy
+(`imitation.NetworkPolicy`), maps on `analysis.behaviour.network_speeds`: the model's Eq. (7)-(9).
 """
 
 from __future__ import annotations
@@ -41,13 +44,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Wedge
 
 from ..arithmetic import compose
-from ..analysis.behaviour import DIRECTIONS_DEG, HUES_40_DEG, MAP_DISTANCE, one_object_vi
+from ..analysis.behaviour import DIRECTIONS_DEG, HUES_40_DEG, MAP_DISTANCE, network_speeds
 from ..analysis.concepts import ConceptPCA, pca
 from ..analysis.network import AnalysedNetwork, load_network, pretrained_path
 from ..episodes import EpisodeSettings, Record, TeacherPolicy, run_episodes
 from ..imitation import ImitationConfig, NetworkPolicy, SuccessMonitor
 from ..interactions import ALL_LABELS, OFFSETS_DEG, as_interaction
-from ..model import decode_motor, motor_output
 from ..threads import single_threaded_torch
 from ..vision import RetinaConfig
 from ..world import Scene, WorldConfig, single_scene
@@ -154,51 +156,18 @@ def blend(u_a, u_b, w: float) -> np.ndarray:
 
 
 def pb_episodes(net: AnalysedNetwork, vectors, scene: Scene, steps: int = STEPS,
-                settings: EpisodeSettings = EpisodeSettings(), exact: bool = False) -> Record:
+                settings: EpisodeSettings = EpisodeSettings()) -> Record:
     """Run the network closed-loop with each PB vector (E, N_PB) in scene row 0 (or in each of the
-    scene's E rows); returns the Record of the E episodes. exact=True drives it with the imitation
-    test's own policy (`imitation.NetworkPolicy`, torch), bit for bit; by default a linear motor
-    code runs on `LinearNetworkPolicy`, the same equations in numpy, faster for a few robots."""
+    scene's E rows), driven by the imitation test's own policy (`imitation.NetworkPolicy`, Eq. 7-9);
+    returns the Record of the E episodes."""
     u = torch.as_tensor(np.atleast_2d(np.asarray(vectors, float)), dtype=net.model.w_sc_pb.dtype)  # (E, N_PB)
     if len(scene) == 1 and len(u) > 1:
         scene = scene.subset(np.zeros(len(u), dtype=int))
     if len(scene) != len(u):
         raise ValueError(f"{len(u)} PB vectors for a scene of {len(scene)} rows")
     with single_threaded_torch():
-        policy = NetworkPolicy(net.model, u) if exact else fast_policy(net.model, u)
-        record, _ = run_episodes(scene, policy, steps, settings)
+        record, _ = run_episodes(scene, NetworkPolicy(net.model, u), steps, settings)
     return record
-
-
-class LinearNetworkPolicy:
-    """`imitation.NetworkPolicy` for the linear motor codes, in numpy: the same Eq. (7)-(9) in
-    float32, without torch's per-call overhead (the widgets run one to three robots, where that
-    overhead is most of a step: 250 steps took 0.12 s of CPU with torch, 0.06 s here). The
-    rounding differs from torch's in the last bits (trajectories agree to ~1e-5 cm); the
-    imitation test keeps using NetworkPolicy."""
-
-    def __init__(self, model, episode_concepts):
-        with torch.no_grad():
-            sc = model.second_order_weights(torch.as_tensor(episode_concepts)).numpy()  # (E, N_MO, 1 + N_VR)
-        self.code = model.config.visual_code
-        w1, w2 = (w.detach().numpy() for w in (model.w_h_vi, model.w_vr_h))
-        self.w1, self.b1, self.w2, self.b2 = w1[:, 1:].T.copy(), w1[:, 0], w2[:, 1:].T.copy(), w2[:, 0]
-        self.sc, self.sc0 = sc[:, :, 1:], sc[:, :, 0]
-
-    def __call__(self, obs) -> np.ndarray:
-        vi = obs.vision(self.code).astype(np.float32)
-        vr = np.tanh(np.tanh(vi @ self.w1 + self.b1) @ self.w2 + self.b2)  # (N, N_VR), Eq. (7)
-        e = obs.episodes
-        mo = np.einsum("nij,nj->ni", self.sc[e], vr) + self.sc0[e]  # (N, N_MO), Eq. (8)
-        return np.clip(mo, -1.0, 1.0)
-
-
-def fast_policy(model, episode_concepts):
-    """The network as a policy for a few robots: LinearNetworkPolicy for the linear motor codes,
-    NetworkPolicy (torch) for the Gaussian one (its decoding needs torch)."""
-    if model.config.n_mo == 2:
-        return LinearNetworkPolicy(model, episode_concepts)
-    return NetworkPolicy(model, episode_concepts)
 
 
 class _WithTeacher:
@@ -213,10 +182,9 @@ class _WithTeacher:
 
 
 def pb_episode(net: AnalysedNetwork, u, scene: Scene, steps: int = STEPS,
-               settings: EpisodeSettings = EpisodeSettings(), exact: bool = False) -> Record:
-    """The network driven by one PB vector u (N_PB,) in a one-row scene: its Record (E = 1);
-    exact: see pb_episodes."""
-    return pb_episodes(net, np.asarray(u, float)[None], scene.subset([0]), steps, settings, exact)
+               settings: EpisodeSettings = EpisodeSettings()) -> Record:
+    """The network driven by one PB vector u (N_PB,) in a one-row scene: its Record (E = 1)."""
+    return pb_episodes(net, np.asarray(u, float)[None], scene.subset([0]), steps, settings)
 
 
 def blend_episodes(space: ConceptSpace, label_a: str, label_b: str, weights, scene: Scene,
@@ -236,24 +204,10 @@ def object_distances(record: Record, scene: Scene, episode: int = 0, step: int =
 def hue_direction_speeds(net: AnalysedNetwork, u, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG,
                          distance: float = MAP_DISTANCE) -> np.ndarray:
     """(n_hue, n_dir, 2) network (vL, vR) with PB vector u for one object of each hue at each
-    direction, `distance` cm away: the map of Fig. 10 for any PB vector."""
+    direction, `distance` cm away: `analysis.behaviour.hue_direction_map` (Fig. 10) for any PB
+    vector, not only a recognised one."""
     hh, th = np.meshgrid(np.asarray(hues_deg, float), np.asarray(directions_deg, float), indexing="ij")
-    key = (id(net.model), tuple(np.ravel(hh)), tuple(np.ravel(th)), float(distance))
-    cached = _MAP_VR.get(key)
-    if cached is None or cached[0] is not net.model:  # VR does not depend on u: the grid's sem-net once
-        with torch.no_grad():
-            vi = one_object_vi(np.full(hh.shape, float(distance)), th, hh, net.model.config.visual_code)
-            cached = _MAP_VR[key] = (net.model, net.model.sem_net(vi.to(net.model.w_h_vi.dtype)))
-        while len(_MAP_VR) > 8:
-            _MAP_VR.pop(next(iter(_MAP_VR)))
-    model, vr = cached
-    with torch.no_grad():
-        sc = model.second_order_weights(torch.as_tensor(np.asarray(u, float)))
-        speeds = decode_motor(motor_output(vr, sc), model.config.setup).clamp(-1.0, 1.0)  # = network_speeds
-    return speeds.numpy().astype(np.float64).reshape(*hh.shape, 2)
-
-
-_MAP_VR: dict = {}  # the sem-net's VR over a map's grid, per network (hue_direction_speeds)
+    return network_speeds(net.model, u, np.full(hh.shape, float(distance)), th, hh)
 
 
 ARENA = (-75.0, 140.0, -95.0, 95.0)  # x_min, x_max, y_min, y_max [cm]: the area the scene panels show (draw_scene)
@@ -320,7 +274,7 @@ def _robot_artists(ax, start: int, start_lines: int):
     return {"wedge": next(p for p in patches if isinstance(p, Wedge)), "robot": patches[-1], "heading": lines[-1]}
 
 
-def _move_robot(parts: dict, pose, world: WorldConfig = WorldConfig(), retina: RetinaConfig = RetinaConfig()):
+def move_robot(parts: dict, pose, world: WorldConfig = WorldConfig(), retina: RetinaConfig = RetinaConfig()):
     """Move the robot artists of _robot_artists to pose (x, y, heading), as draw_scene draws them."""
     x, y, h = pose
     half = np.degrees(retina.field_of_view / 2)
@@ -331,7 +285,7 @@ def _move_robot(parts: dict, pose, world: WorldConfig = WorldConfig(), retina: R
     parts["heading"].set_data([x, x + world.robot_radius * np.cos(h)], [y, y + world.robot_radius * np.sin(h)])
 
 
-def _turn_map(net: AnalysedNetwork, u) -> np.ndarray:
+def turn_map(net: AnalysedNetwork, u) -> np.ndarray:
     """(n_hue, n_dir, 2): wheel 0 vL, wheel 1 the turning speed vR - vL."""
     speeds = hue_direction_speeds(net, u)  # (n_hue, n_dir, 2)
     return np.stack([speeds[..., 0], speeds[..., 1] - speeds[..., 0]], axis=-1)
@@ -339,19 +293,19 @@ def _turn_map(net: AnalysedNetwork, u) -> np.ndarray:
 
 def _map_panel(fig, ax, net: AnalysedNetwork, u, title: str):
     """Turning speed vR - vL over object hue and direction (red: turns left, blue: turns right)."""
-    im = plot_hue_direction_map(ax, _turn_map(net, u), HUES_40_DEG, DIRECTIONS_DEG, title=title, vmax=0.6)
+    im = plot_hue_direction_map(ax, turn_map(net, u), HUES_40_DEG, DIRECTIONS_DEG, title=title, vmax=0.6)
     ax.set_title(title, fontsize=9)
     fig.colorbar(im, ax=ax, shrink=0.85, label="vR - vL [cm/step] (+: turns left)")
     return im
 
 
-def _explorer_title(scene: Scene, record: Record, steps: int, title: str) -> str:
+def explorer_title(scene: Scene, record: Record, steps: int, title: str) -> str:
     d = object_distances(record, scene)
     ends = ", ".join(f"{c} {v:.0f} cm" for c, v in zip(_object_names(scene), d) if not np.isnan(v))
     return (title + "\n" if title else "") + f"after {steps} steps: {ends}"
 
 
-def _explorer_parts(space: ConceptSpace, u, scene: Scene, steps: int, k_nearest: int, title: str):
+def explorer_parts(space: ConceptSpace, u, scene: Scene, steps: int, k_nearest: int, title: str):
     """explorer_figure and the artists that change with u: (fig, {name: artist or Axes})."""
     fig = ViewFigure(figsize=(VIEW_WIDTH, 6.0), layout="constrained")
     axes = fig.subplot_mosaic([["scene", "near"], ["map", "map"]], width_ratios=(1.25, 1), height_ratios=(1.2, 1))
@@ -361,7 +315,7 @@ def _explorer_parts(space: ConceptSpace, u, scene: Scene, steps: int, k_nearest:
                show_sectors=False)
     parts = _robot_artists(ax_scene, 0, 0)
     parts["trail"] = ax_scene.lines[0]
-    ax_scene.set_title(_explorer_title(scene, record, steps, title), fontsize=9)
+    ax_scene.set_title(explorer_title(scene, record, steps, title), fontsize=9)
     parts["title"] = ax_scene.title
     parts["map"] = _map_panel(fig, ax_map, space.net, u, f"turning, one object {MAP_DISTANCE:.0f} cm away (as Fig. 10)")
     near = space.nearest(u, k_nearest)
@@ -377,7 +331,7 @@ def explorer_figure(space: ConceptSpace, u, scene: Scene, steps: int = STEPS, k_
     as in Fig. 10 but of the turning speed vR - vL (Fig. 10 shows vR; for orientto, which turns
     on the spot, vR - vL = 2 vR, and for moveto vR mixes turning with driving forward), and the
     recognised concepts nearest to u in PB space."""
-    return _explorer_parts(space, u, scene, steps, k_nearest, title)[0]
+    return explorer_parts(space, u, scene, steps, k_nearest, title)[0]
 
 
 @dataclass
@@ -401,20 +355,20 @@ def blend_sweep(space: ConceptSpace, label_a: str, label_b: str, scene: Scene, w
     return BlendSweep(weights, np.degrees(record.pose[-1, :, 2]), distances, _object_names(scene), record)
 
 
-def _sweep_end(sweep: BlendSweep, w: float) -> np.ndarray | None:
+def sweep_end(sweep: BlendSweep, w: float) -> np.ndarray | None:
     """(T+1, 3) poses of the sweep's episode with weight w, or None if the sweep lacks w."""
     k = np.flatnonzero(np.isclose(sweep.weights, w, rtol=0.0, atol=1e-9))  # 0.3 is linspace's 0.30000000000000004
     return sweep.record.pose[:, k[0]] if len(k) else None
 
 
-def _blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scene: Scene, steps: int,
+def blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scene: Scene, steps: int,
                  sweep_weights, sweep: BlendSweep | None = None):
     """blend_figure and the artists that change with w: (fig, {name: artist}, sweep)."""
     fig = ViewFigure(figsize=(VIEW_WIDTH, 6.4), layout="constrained")
     axes = fig.subplot_mosaic([["scene", "pca"], ["sweep", "sweep"]], width_ratios=(1.15, 1), height_ratios=(1.3, 1))
     ax_scene, ax_sweep, ax_pca = axes["scene"], axes["sweep"], axes["pca"]
     sweep = blend_sweep(space, label_a, label_b, scene, sweep_weights, steps) if sweep is None else sweep
-    ends = [_sweep_end(sweep, 0.0), _sweep_end(sweep, 1.0)]
+    ends = [sweep_end(sweep, 0.0), sweep_end(sweep, 1.0)]
     if ends[0] is None or ends[1] is None:  # a sweep without its ends: run them
         both = blend_episodes(space, label_a, label_b, [0.0, 1.0], scene, steps)
         ends = [both.pose[:, 0], both.pose[:, 1]]
@@ -457,14 +411,14 @@ def blend_figure(space: ConceptSpace, label_a: str, label_b: str, w: float, scen
     headings with u_a (w = 0), u_b (w = 1) and the blend in `scene`; the final heading and
     distances for a sweep of w (the current w marked); and where the blend lies on the first two
     principal axes of the 36 recognised vectors."""
-    return _blend_parts(space, label_a, label_b, w, scene, steps, sweep_weights)[0]
+    return blend_parts(space, label_a, label_b, w, scene, steps, sweep_weights)[0]
 
 
-def _editor_runs(space: ConceptSpace, label: str, scene: Scene, steps: int):
+def editor_runs(space: ConceptSpace, label: str, scene: Scene, steps: int):
     """The network (row 0) and the teacher (row 1) of `label` in the same scene, one run, scored
     by the imitation test's monitor: (Record of both, longest hold of each)."""
     teacher = TeacherPolicy.for_interactions([label, label])
-    policy = _WithTeacher(fast_policy(space.net.model, np.stack([space.net.u(label)] * 2)), teacher, [False, True])
+    policy = _WithTeacher(NetworkPolicy(space.net.model, np.stack([space.net.u(label)] * 2)), teacher, [False, True])
     monitor = lambda episodes: SuccessMonitor(episodes, teacher.is_moveto, teacher.offset, ImitationConfig())
     with single_threaded_torch():
         record, scores = run_episodes(scene.subset([0, 0]), policy, steps, monitor=monitor)
@@ -472,7 +426,7 @@ def _editor_runs(space: ConceptSpace, label: str, scene: Scene, steps: int):
     return record, int(hold[0]), int(hold[1])
 
 
-def _editor_scene_panel(ax, scene: Scene, label: str, record: Record, net_hold: int, teacher_hold: int):
+def editor_scene_panel(ax, scene: Scene, label: str, record: Record, net_hold: int, teacher_hold: int):
     need = ImitationConfig().hold_steps
     draw_scene(ax, scene, pose=record.pose[-1, 0], calibration=None)
     plot_trails(ax, [record.pose[:, 0, :2], record.pose[:, 1, :2]], colours=["crimson", "0.3"],
@@ -482,22 +436,22 @@ def _editor_scene_panel(ax, scene: Scene, label: str, record: Record, net_hold: 
     ax.set_title(f"{label}: the network {verdict} (needs {need} steps in a row)", fontsize=9)
 
 
-def _editor_retina_panel(ax, scene: Scene):
+def editor_retina_panel(ax, scene: Scene):
     from ..vision import see
 
     draw_retina(ax, see(np.zeros((1, 3)), scene))
     ax.set_title("what the robot sees at the start", fontsize=9)
 
 
-def _editor_parts(space: ConceptSpace, kind: str, target_colour: str, target_xy, dummy_colour, dummy_xy, steps: int):
+def editor_parts(space: ConceptSpace, kind: str, target_colour: str, target_xy, dummy_colour, dummy_xy, steps: int):
     """scene_editor_figure and its two Axes: (fig, {"scene": Axes, "retina": Axes})."""
     label = editor_label(kind, target_colour)
     scene = edited_scene(target_colour, target_xy, dummy_colour, dummy_xy)
-    record, net_hold, teacher_hold = _editor_runs(space, label, scene, steps)
+    record, net_hold, teacher_hold = editor_runs(space, label, scene, steps)
     fig = ViewFigure(figsize=(VIEW_WIDTH, 6.4), layout="constrained")
     ax_scene, ax_retina = fig.subplots(2, 1, height_ratios=(1.6, 1))
-    _editor_scene_panel(ax_scene, scene, label, record, net_hold, teacher_hold)
-    _editor_retina_panel(ax_retina, scene)
+    editor_scene_panel(ax_scene, scene, label, record, net_hold, teacher_hold)
+    editor_retina_panel(ax_retina, scene)
     return fig, {"scene": ax_scene, "retina": ax_retina}
 
 
@@ -508,7 +462,7 @@ def scene_editor_figure(space: ConceptSpace, kind: str = "moveto", target_colour
     `kind`-`target_colour` (solid) against the teacher of the same interaction (dashed), the
     longest run of steps each kept the imitation test's condition (book/choices.md, Imitation test), and the retina
     at the start."""
-    return _editor_parts(space, kind, target_colour, target_xy, dummy_colour, dummy_xy, steps)[0]
+    return editor_parts(space, kind, target_colour, target_xy, dummy_colour, dummy_xy, steps)[0]
 
 
 def editor_label(kind: str, target_colour: str) -> str:
@@ -518,7 +472,7 @@ def editor_label(kind: str, target_colour: str) -> str:
     return f"moveto-{target_colour}" if kind == "moveto" else f"orientto-{target_colour}{kind[len('orientto'):]}"
 
 
-def _scored_run(scene: Scene, policy, label: str, steps: int) -> tuple[Record, int]:
+def scored_run(scene: Scene, policy, label: str, steps: int) -> tuple[Record, int]:
     """Run one episode, recorded, and score it with the imitation test's monitor: (Record, longest hold)."""
     teacher = TeacherPolicy.for_interactions([label])
     monitor = lambda episodes: SuccessMonitor(episodes, teacher.is_moveto, teacher.offset, ImitationConfig())
@@ -544,7 +498,7 @@ def figure_png(fig: Figure, dpi: float = FIGURE_DPI) -> bytes:
     return buf.getvalue()
 
 
-def _composition_runs(net, concepts: dict, base: str, plus: str | None, minus: str | None, weight: float,
+def composition_runs(net, concepts: dict, base: str, plus: str | None, minus: str | None, weight: float,
                       scene: str, compare: str | None, steps: int):
     """The composed vector's episode (and `compare`'s) in a preset scene: (scene, Record, names)."""
     sc = preset_scene(scene)
@@ -556,7 +510,7 @@ def _composition_runs(net, concepts: dict, base: str, plus: str | None, minus: s
     return sc, pb_episodes(net, np.stack(vecs), sc, steps), names
 
 
-def _composition_panel(ax, sc: Scene, record: Record, names: list) -> None:
+def composition_panel(ax, sc: Scene, record: Record, names: list) -> None:
     """What composition_figure shows inside its Axes (the live view redraws only this)."""
     draw_scene(ax, sc, pose=record.pose[-1, 0], calibration=None, show_sectors=False)
     plot_trails(ax, [record.pose[:, e, :3] for e in range(len(names))], labels=names,
@@ -568,9 +522,9 @@ def composition_figure(net, concepts: dict, base: str, plus: str | None, minus: 
     """The robot driven by the composed vector (solid) and, for comparison, by the trained or
     recognised vector of `compare` (dashed), in one of the preset scenes (`PRESET_SCENES`).
     net: an `analysis.AnalysedNetwork`. Returns a matplotlib Figure."""
-    sc, record, names = _composition_runs(net, concepts, base, plus, minus, weight, scene, compare, steps)
+    sc, record, names = composition_runs(net, concepts, base, plus, minus, weight, scene, compare, steps)
     fig = Figure(figsize=(VIEW_WIDTH, 4.8), layout="constrained")
     ax = fig.subplots()
-    _composition_panel(ax, sc, record, names)
+    composition_panel(ax, sc, record, names)
     ax.set_title(f"scene: {scene}", fontsize=9)
     return fig

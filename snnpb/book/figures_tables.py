@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
+from ..analysis.locality import hue_distance_deg
 from ..interactions import COLOURS, ROW_NAMES
 from ..reproduction import chance_mean, mean_table, seed_tables
 
@@ -28,13 +29,14 @@ def plot_success_table(ax, success: np.ndarray, trained: np.ndarray | None = Non
     return _table_heatmap(ax, pct, 0, 100, cmap, "{:.0f}", lambda v: v < 60, trained, title)
 
 
-def _table_heatmap(ax, values, vmin, vmax, cmap, fmt: str, dark, trained, title: str):
-    """A 6 x 6 heatmap with a number in every cell (white where dark(v)), trained cells framed."""
+def _table_heatmap(ax, values, vmin, vmax, cmap, fmt, dark, trained, title: str):
+    """A 6 x 6 heatmap with a number in every cell (fmt: a format string or a function of the
+    value; white where dark(v)), trained cells framed."""
     ax.imshow(values, vmin=vmin, vmax=vmax, cmap=cmap)
     for r in range(6):
         for c in range(6):
             v = values[r, c]
-            text = "–" if np.isnan(v) else fmt.format(v)
+            text = "–" if np.isnan(v) else fmt(v) if callable(fmt) else fmt.format(v)
             ax.text(c, r, text, ha="center", va="center", fontsize=9, color="white" if not np.isnan(v) and dark(v) else "black")
             if trained is not None and trained[r, c]:
                 ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, fill=False, edgecolor="black", lw=2.5))
@@ -89,7 +91,12 @@ def plot_difference_table(ax, diff, trained=None, title: str = "", limit: float 
     """A 6 x 6 table of differences (fractions, shown in percentage points, e.g. ours minus the
     paper's): blue where positive, red where negative, signed numbers, trained cells framed."""
     pts = 100 * np.asarray(diff, dtype=float)
-    return _table_heatmap(ax, pts, -limit, limit, "RdBu", "{:+.0f}", lambda v: abs(v) > 0.6 * limit, trained, title)
+    return _table_heatmap(ax, pts, -limit, limit, "RdBu", signed_points, lambda v: abs(v) > 0.6 * limit, trained, title)
+
+
+def signed_points(v: float) -> str:
+    """A difference in points as a table shows it: +3, -12, and 0 (never "-0" or "+0")."""
+    return "0" if round(v) == 0 else f"{v:+.0f}"
 
 
 def plot_mean_table(ax, block, setup: str, results: dict, chance: dict | None = None, margin: float = CHANCE_MARGIN, title: str | None = None):
@@ -221,14 +228,6 @@ def plot_setup_overview(block, results: dict, chance: dict | None = None, setups
     none = f"\nthe paper shows no {' or '.join(missing)} table for this block" if missing else ""
     fig.suptitle(f"Block {block}: success (%) under the three setups\n(framed: trained{pale}){none}", fontsize=10)
     return fig
-
-
-def hue_distance_deg(colour_a: str, colour_b: str) -> float:
-    """Distance of two object colours on the hue circle, in degrees (0-180)."""
-    from ..interactions import HUES_DEG
-
-    d = abs(HUES_DEG[colour_a] - HUES_DEG[colour_b]) % 360
-    return float(min(d, 360 - d))
 
 
 def transfer_profile(success, colour: str = "cyan", offset_deg: int = 0, exclude=None):

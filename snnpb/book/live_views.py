@@ -17,9 +17,9 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from ..world import Scene
-from .concept_views import (FIGURE_DPI, STEPS, ConceptSpace, _blend_parts, _composition_panel, _composition_runs,
-                            _editor_parts, _editor_retina_panel, _editor_runs, _editor_scene_panel, _explorer_parts,
-                            _explorer_title, _move_robot, _sweep_end, _turn_map, blend, blend_episodes,
+from .concept_views import (FIGURE_DPI, STEPS, ConceptSpace, blend_parts, composition_panel, composition_runs,
+                            editor_parts, editor_retina_panel, editor_runs, editor_scene_panel, explorer_parts,
+                            explorer_title, move_robot, sweep_end, turn_map, blend, blend_episodes,
                             composition_figure, edited_scene, editor_label, pb_episode)
 from .figures_explore import plot_nearest_concepts
 
@@ -116,7 +116,7 @@ class ExplorerView(LiveView):
         return (scene.positions.tobytes(), scene.hues.tobytes(), scene.present.tobytes())
 
     def _build(self, u, scene: Scene, title: str = ""):
-        fig, parts = _explorer_parts(self.space, u, scene, self.steps, self.k_nearest, title)
+        fig, parts = explorer_parts(self.space, u, scene, self.steps, self.k_nearest, title)
         _clear_contents(parts["near"])
         plot_nearest_concepts(parts["near"], [self.LONGEST] * self.k_nearest, [1.0] * self.k_nearest)  # layout room
         parts["near"].set_xlim(0, self._distance_axis)
@@ -145,10 +145,10 @@ class ExplorerView(LiveView):
     def _update(self, u, scene: Scene, title: str = ""):
         p = self.parts
         record = pb_episode(self.space.net, u, scene, self.steps)
-        _move_robot(p, record.pose[-1, 0])
+        move_robot(p, record.pose[-1, 0])
         p["trail"].set_data(record.pose[:, 0, 0], record.pose[:, 0, 1])
-        p["title"].set_text(_explorer_title(scene, record, self.steps, title))
-        p["map"].set_data(_turn_map(self.space.net, u)[..., 1].T)
+        p["title"].set_text(explorer_title(scene, record, self.steps, title))
+        p["map"].set_data(turn_map(self.space.net, u)[..., 1].T)
         self._nearest(u)
 
 
@@ -164,15 +164,15 @@ class BlendView(LiveView):
         return (label_a, label_b, scene.positions.tobytes(), scene.hues.tobytes(), scene.present.tobytes())
 
     def _build(self, label_a, label_b, w, scene: Scene):
-        fig, parts, self.sweep = _blend_parts(self.space, label_a, label_b, w, scene, self.steps, self.sweep_weights)
+        fig, parts, self.sweep = blend_parts(self.space, label_a, label_b, w, scene, self.steps, self.sweep_weights)
         return fig, parts
 
     def _update(self, label_a, label_b, w, scene: Scene):
         p = self.parts
-        pose = _sweep_end(self.sweep, w)
+        pose = sweep_end(self.sweep, w)
         if pose is None:
             pose = blend_episodes(self.space, label_a, label_b, [w], scene, self.steps).pose[:, 0]
-        _move_robot(p, pose[-1])
+        move_robot(p, pose[-1])
         p["trail"].set_data(pose[:, 0], pose[:, 1])
         p["trail"].set_label(f"w = {w:.2f}")
         x, y, h = pose[-1]
@@ -202,16 +202,16 @@ class EditorView(LiveView):
         return 0
 
     def _build(self, kind, target_colour, target_xy, dummy_colour, dummy_xy):
-        return _editor_parts(self.space, kind, target_colour, target_xy, dummy_colour, dummy_xy, self.steps)
+        return editor_parts(self.space, kind, target_colour, target_xy, dummy_colour, dummy_xy, self.steps)
 
     def _update(self, kind, target_colour, target_xy, dummy_colour, dummy_xy):
         label = editor_label(kind, target_colour)
         scene = edited_scene(target_colour, target_xy, dummy_colour, dummy_xy)
-        record, net_hold, teacher_hold = _editor_runs(self.space, label, scene, self.steps)
+        record, net_hold, teacher_hold = editor_runs(self.space, label, scene, self.steps)
         for name in ("scene", "retina"):
             _clear_contents(self.parts[name])
-        _editor_scene_panel(self.parts["scene"], scene, label, record, net_hold, teacher_hold)
-        _editor_retina_panel(self.parts["retina"], scene)
+        editor_scene_panel(self.parts["scene"], scene, label, record, net_hold, teacher_hold)
+        editor_retina_panel(self.parts["retina"], scene)
 
 
 class CompositionView(LiveView):
@@ -234,11 +234,11 @@ class CompositionView(LiveView):
         return fig, {"ax": fig.axes[0]}
 
     def _update(self, base, plus, minus, weight, scene, compare):
-        sc, record, names = _composition_runs(self.net, self.concepts, base, plus, minus, weight, scene, compare,
+        sc, record, names = composition_runs(self.net, self.concepts, base, plus, minus, weight, scene, compare,
                                               self.steps)
         ax = self.parts["ax"]
         _clear_contents(ax)
-        _composition_panel(ax, sc, record, names)
+        composition_panel(ax, sc, record, names)
 
 
 def _contents(ax) -> list:

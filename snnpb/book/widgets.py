@@ -248,8 +248,8 @@ class PBExplorer(_LiveFigure):
         return self.view.png(u=self._u, scene=self.current_scene(), title=self._name())
 
     def record(self) -> Record:
-        """The current episode's Record (the episode of the figure: `pb_episode`'s fast policy;
-        `pb_episode(..., exact=True)` gives the imitation test's, within ~1e-5 cm of it)."""
+        """The current episode's Record (the episode of the figure, `pb_episode`: the imitation
+        test's policy)."""
         return pb_episode(self.space.net, self._u, self.current_scene(), self.steps)
 
     def playback(self, **kwargs):
