@@ -152,3 +152,50 @@ def plot_moveto_leak(outcomes, contact_cm: float, zone_cm: float, figsize=(9.5, 
     fig.suptitle(f"moveto scored within {zone_cm:.0f} cm of the target's centre, not touching (contact at {contact_cm:.1f} cm)",
                  fontsize=9)
     return fig
+
+
+def moveto_leak(network: str = "block1-hue-linear-seed0", label: str = "moveto-green", held_back: int = 300,
+                folder=None, scenes: int = 280):
+    """`analysis.moveto_leak.moveto_outcomes` for one shipped Block 1 network and moveto interaction
+    at the recognition budget's test seed: the concept vector recognition finds after `held_back`
+    iterations, the converged one (10,000), u = 0, the trained vector, and the teacher's orientto.
+    Returns (outcomes, contact distance in cm, the moveto zone's radius in cm)."""
+    from ..analysis.moveto_leak import moveto_outcomes
+    from ..checkpoint import load_checkpoint
+    from ..paper import MOVETO_RADIUS_CM, OBJECT_DIAMETER_CM, ROBOT_DIAMETER_CM
+    from ..recognition_budget import result_path
+    from ..reproduction import PRETRAINED
+    from ..validate import read_json
+
+    folder = PRETRAINED if folder is None else folder
+    net = load_checkpoint(folder / f"{network}.pt")[0]
+    early = read_json(result_path(folder / "recognition-budget", network, held_back))
+    late = read_json(result_path(folder / "recognition-budget", network, 10_000))
+    trained = next(name for name, cell in late["cells"].items() if cell["trained"])
+    vectors = {f"held back (N = {held_back:,})": early["concept_vectors"][label],
+               "converged (N = 10,000)": late["concept_vectors"][label],
+               "u = 0": [0.0] * net.config.n_pb,
+               f"trained u ({trained})": late["concept_vectors"][trained]}
+    outcomes = moveto_outcomes(net, label, vectors, scenes=scenes, seed=early["eval_seed"])
+    return outcomes, (ROBOT_DIAMETER_CM + OBJECT_DIAMETER_CM) / 2, MOVETO_RADIUS_CM
+
+
+def moveto_row_by_budget(block: str = "1", setups=SETUPS, seeds=(0, 1, 2), budgets=None, folder=None):
+    """The moveto row of Block `block` at each recognition budget N, from the shipped budget files:
+    mean success, the fraction of scenes that end touching the target, and the median of the
+    cells' median final distances, over the moveto cells of every network."""
+    from ..recognition_budget import BUDGETS, result_path
+    from ..reproduction import PRETRAINED, network_name
+    from ..validate import read_json
+
+    folder = (PRETRAINED if folder is None else folder) / "recognition-budget"
+    rows = []
+    for setup in setups:
+        for n in budgets or BUDGETS:
+            cells = [c for k in seeds for label, c in read_json(result_path(folder, network_name(block, setup, k), n))["cells"].items()
+                     if label.startswith("moveto")]
+            rows.append([SETUP_TITLES[setup], f"{n:,}", _pct(np.mean([c["success"] for c in cells])),
+                         _pct(np.mean([c["touching_at_end"] for c in cells])),
+                         f"{np.median([c['median_final_distance_cm'] for c in cells]):.0f}"])
+    header = ["setup", "recognition iterations N", "moveto success, %", "ending in contact, %", "median final distance, cm"]
+    return markdown_table(header, rows, "lrrrr")
