@@ -207,7 +207,8 @@ def hue_direction_speeds(net: AnalysedNetwork, u, hues_deg=HUES_40_DEG, directio
     direction, `distance` cm away: `analysis.behaviour.hue_direction_map` (Fig. 10) for any PB
     vector, not only a recognised one."""
     hh, th = np.meshgrid(np.asarray(hues_deg, float), np.asarray(directions_deg, float), indexing="ij")
-    return network_speeds(net.model, u, np.full(hh.shape, float(distance)), th, hh)
+    with single_threaded_torch():  # a small grid: one thread answers sooner than two on a busy machine
+        return network_speeds(net.model, u, np.full(hh.shape, float(distance)), th, hh)
 
 
 ARENA = (-75.0, 140.0, -95.0, 95.0)  # x_min, x_max, y_min, y_max [cm]: the area the scene panels show (draw_scene)
