@@ -89,7 +89,8 @@ def test_teacher_episode_html_frames_size_and_reproducibility():
 
 def test_blitted_frames_match_full_draws():
     """The player's frames draw only the moving artists over a cached background; they must look
-    like frames drawn whole (to_jshtml), up to antialiasing at a few edges."""
+    like frames drawn whole (to_jshtml), up to antialiasing at a few edges and the palette's
+    (frame_png, 64 colours) rounding of their shades."""
     import base64
     import io
 
@@ -105,6 +106,6 @@ def test_blitted_frames_match_full_draws():
         img = [np.asarray(Image.open(io.BytesIO(base64.b64decode(s.replace("\\\n", "")))).convert("RGB"), dtype=int)
                for s in (x, y)]
         assert img[0].shape == img[1].shape
-        differ = (np.abs(img[0] - img[1]).sum(-1) > 30).mean()
+        differ = (np.abs(img[0] - img[1]).sum(-1) > 60).mean()
         assert differ < 0.005, f"{100 * differ:.2f}% of the pixels differ"
     assert a[0] != a[-1]  # the frames move

@@ -9,7 +9,7 @@ the wheel speeds its policy chose. `animate_episode` replays one episode of it i
     wheel speeds  vL(t) and vR(t) over the whole episode, a cursor at step t
 
 `playback_html` renders it with `FuncAnimation.to_jshtml` (frames embedded as PNG, a JavaScript
-player), small enough to store in a notebook (a few dozen frames at a low dpi), and identical from
+player), small enough to store in a notebook (a few dozen palette PNG frames, `frame_png`), and identical from
 run to run: matplotlib draws the frames deterministically, and the player's random element id is
 replaced by one derived from the frames themselves. `playback` wraps that for `IPython.display`.
 
@@ -31,7 +31,6 @@ import numpy as np
 from matplotlib.animation import FuncAnimation, HTMLWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.image import imsave
 from matplotlib.patches import Circle, Rectangle, Wedge
 
 from ..episodes import EpisodeSettings, Record
@@ -40,8 +39,11 @@ from .figures_world import object_colour
 
 EVERY = 2  # default: show every 2nd step (the robot moves at most 1 cm per step)
 MAX_FRAMES = 40  # default cap on frames; longer episodes are shown with a larger stride
-DPI = 60  # default resolution of the frames (a 9.5 x 3.8 inch figure: 570 x 228 pixels)
+DPI = 100  # default resolution of the frames: a 6.8 x 3.4 inch figure is 680 x 340 pixels, the book's
+# column at scale 1 (at 1280 px), so its smallest text (8 pt) is 11 px on the page
+FIGSIZE = (6.8, 3.4)  # inches
 INTERVAL_MS = 100  # default time per frame in the player [ms]
+PALETTE = 64  # colours of a frame's PNG (frame_png)
 
 
 def frame_steps(length: int, every: int = EVERY, max_frames: int = MAX_FRAMES) -> np.ndarray:
@@ -70,7 +72,7 @@ class EpisodePlayback:
 
     def __init__(self, scene: Scene, record: Record, episode: int, steps: np.ndarray,
                  settings: EpisodeSettings = EpisodeSettings(), title: str = "", dpi: float = DPI,
-                 figsize=(9.5, 3.8), view_range: float = 140.0):
+                 figsize=FIGSIZE, view_range: float = 140.0):
         n_steps = record.speeds.shape[0]
         _check_episode(scene, record, episode)
         if steps.min() < 0 or steps.max() >= n_steps:
@@ -85,8 +87,8 @@ class EpisodePlayback:
 
         # fixed margins, no layout engine: an engine would lay the figure out again for every frame
         self.figure = fig = Figure(figsize=figsize, dpi=dpi)
-        grid = fig.add_gridspec(2, 2, width_ratios=(1.25, 1), left=0.07, right=0.98, bottom=0.13, top=0.92,
-                                wspace=0.12, hspace=0.75)
+        grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1), left=0.1, right=0.98, bottom=0.13, top=0.91,
+                                wspace=0.2, hspace=0.85)
         self.ax_world = ax = fig.add_subplot(grid[:, 0])
         self.ax_retina = fig.add_subplot(grid[0, 1])
         self.ax_speeds = fig.add_subplot(grid[1, 1])
@@ -109,10 +111,10 @@ class EpisodePlayback:
         ax.set_aspect("equal")
         ax.set_xlim(-75, 140)
         ax.set_ylim(-95, 95)
-        ax.set_xlabel("x [cm]")
-        ax.set_ylabel("y [cm]")
+        ax.set_xlabel("x [cm]", fontsize=8)
+        ax.set_ylabel("y [cm]", fontsize=8, labelpad=2)
         ax.set_title(title or f"episode {e}", fontsize=9)
-        self.clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=8)
+        self.clock = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize=8)
 
         # retina: as plots.draw_retina, with patches whose height and colour change
         n = retina.n_sectors
@@ -123,7 +125,7 @@ class EpisodePlayback:
             bar = Rectangle((s, 0.5), 1, 0.0, facecolor="white", edgecolor="none")
             ar.add_patch(bar)
             self.bars.append(bar)
-            self.values.append(ar.text(s + 0.5, -0.1, "", ha="center", va="top", fontsize=7))
+            self.values.append(ar.text(s + 0.5, -0.1, "", ha="center", va="top", fontsize=8))
         ar.set_xlim(0, n)
         ar.set_ylim(-0.35, 1.05)
         ar.set_xticks([0, n / 2, n], [f"+{half:.0f}°", "0°", f"-{half:.0f}°"])
@@ -140,10 +142,12 @@ class EpisodePlayback:
         asp.axhline(0, color="0.7", lw=0.5)
         asp.set_xlim(-0.5, max(length - 0.5, 1))
         asp.set_ylim(-1.08, 1.08)
-        asp.set_xlabel("step t")
-        asp.set_ylabel("cm/step")
-        asp.legend(fontsize=7, loc="lower right", ncol=2)
+        asp.set_xlabel("step t", fontsize=8, labelpad=1)
+        asp.set_ylabel("cm/step", fontsize=8)
+        asp.legend(fontsize=8, loc="lower right", ncol=2)
         asp.set_title("wheel speeds", fontsize=9)
+        for a in (ax, ar, asp):
+            a.tick_params(labelsize=8)
         self.moving = self.draw(0)  # the artists every frame moves
 
     def draw(self, frame: int):
@@ -275,14 +279,22 @@ class _BlitHTMLWriter(HTMLWriter):
         canvas.restore_region(self._background)
         for a in self._layers:
             fig.draw_artist(a)
-        buf = io.BytesIO()
-        imsave(buf, np.asarray(canvas.buffer_rgba()), format="png")
-        data = base64.encodebytes(buf.getvalue()).decode("ascii")
+        data = base64.encodebytes(frame_png(np.asarray(canvas.buffer_rgba()))).decode("ascii")
         self._total_bytes += len(data)
         if self._total_bytes >= self._bytes_limit:
             self._hit_limit = True  # HTMLWriter warns about the limit itself when it finishes
             return
         self._saved_frames.append(data)
+
+
+def frame_png(rgba: np.ndarray, colours: int = PALETTE) -> bytes:
+    """PNG bytes of a frame (H, W, 4) with a palette of `colours` (median cut): flat colours and
+    lines look the same, at about a third of the bytes of a full-colour PNG."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgba)).convert("RGB").quantize(colors=colours).save(buf, format="png", optimize=True)
+    return buf.getvalue()
 
 
 class _FrameCanvas(FigureCanvasAgg):
