@@ -149,12 +149,11 @@ class NetworkPolicy:
     def __init__(self, net, episode_concepts):
         import torch  # torch is needed by network policies only; the teacher runs without it
 
-        from .model import fixed_order_affine
+        from .model import fixed_order_second_order_weights
 
         self.net = net
         u = torch.as_tensor(episode_concepts, dtype=net.w_sc_pb.dtype)  # (E, N_PB)
-        cfg = net.config
-        self.sc = fixed_order_affine(u, net.w_sc_pb).reshape(len(u), cfg.n_mo, 1 + cfg.n_vr)  # (E, N_MO, 1 + N_VR) Eq. (9)
+        self.sc = fixed_order_second_order_weights(net, u)  # (E, N_MO, 1 + N_VR) Eq. (9)
         self._episodes, self._sc_part = None, None  # the episodes of the last call and their rows of sc
 
     def _sc_of(self, episodes: np.ndarray):

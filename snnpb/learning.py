@@ -164,20 +164,22 @@ def error_scale(n_samples: int, normalisation: str) -> float:
 
 
 def autograd_error(weights: dict, u: torch.Tensor, vi: torch.Tensor, mo_target: torch.Tensor,
-                   concept_index: torch.Tensor, n_mo: int, scale: float) -> torch.Tensor:
-    """E of Eq. (10)-(12) (times `scale`) by plain tensor ops: sC gathered per sample."""
-    vr = sem_net(vi, weights["w_h_vi"], weights["w_vr_h"])  # (S, N_VR)
-    sc = second_order_weights(u, weights["w_sc_pb"], n_mo)[concept_index]  # (S, N_MO, 1+N_VR)
+                   concept_index: torch.Tensor, n_mo: int, scale: float, config: ModelConfig | None = None) -> torch.Tensor:
+    """E of Eq. (10)-(12) (times `scale`) by plain tensor ops: sC gathered per sample. config: the
+    network's structural readings (ModelConfig; None: the default ones)."""
+    vr = sem_net(vi, weights["w_h_vi"], weights["w_vr_h"], config=config)  # (S, N_VR)
+    sc = second_order_weights(u, weights["w_sc_pb"], n_mo, config)[concept_index]  # (S, N_MO, 1+N_VR)
     mo = (sc * with_bias(vr)[:, None, :]).sum(-1)  # (S, N_MO), Eq. (8)
     return scale * ((mo - mo_target) ** 2).sum()
 
 
 def autograd_error_and_gradients(weights: dict, u: torch.Tensor, vi: torch.Tensor, mo_target: torch.Tensor,
-                                 concept_index: torch.Tensor, n_mo: int, scale: float):
-    """(E, {name: dE/dW}, dE/dU) by loss.backward(). Inputs are not modified."""
+                                 concept_index: torch.Tensor, n_mo: int, scale: float, config: ModelConfig | None = None):
+    """(E, {name: dE/dW}, dE/dU) by loss.backward(). Inputs are not modified. The entries of absent
+    bias units (config) get a zero gradient."""
     w = {k: v.detach().clone().requires_grad_(True) for k, v in weights.items()}
     uu = u.detach().clone().requires_grad_(True)
-    e = autograd_error(w, uu, vi, mo_target, concept_index, n_mo, scale)
+    e = autograd_error(w, uu, vi, mo_target, concept_index, n_mo, scale, config)
     e.backward()
     return float(e.detach()), {k: v.grad for k, v in w.items()}, uu.grad
 
@@ -357,7 +359,7 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
         def gradients():
             w = {k: torch.from_numpy(p) for k, p in zip(WEIGHT_NAMES, params[:3])}
             e, gw, gu = autograd_error_and_gradients(w, torch.from_numpy(params[3]), vi_t, mo_t, concept_index,
-                                                     model_config.n_mo, scale)
+                                                     model_config.n_mo, scale, model_config)
             return e, [gw[k].numpy() for k in WEIGHT_NAMES] + [gu.numpy()]
 
     with engine, single_threaded_libraries() if cfg.engine != "autograd" else contextlib.nullcontext():

@@ -12,6 +12,13 @@ column 0 holds the biases: `w_h_vi` is w_{H(i) <- VI(j)} with shape (N_H, 1 + N_
 makes one second-order weight for each pair (MO node i, VR node j), j = 0 included, so sC has
 N_MO x (N_VR + 1) nodes.
 
+The structural readings the text leaves open are `ModelConfig` options whose defaults are the
+kit's reading: a layer's bias unit may be absent (`vi_bias`, `h_bias`, `vr_bias`; footnote 2 of
+the paper reads as if its VR layer had none), f_sC of Eq. (9) may be tanh (`f_sc`), and the
+pb-net may see tanh(u) instead of u (`pb_transfer`). An absent bias unit keeps its weight column
+(so every weight has the same shape), held at exactly 0 (`absent_bias_entries`): each of its
+products is an exact 0, so the network is the one without the unit.
+
 The weights W = {w_H<-VI, w_VR<-H, w_sC<-PB} are shared by every interaction; each interaction i
 has its own concept vector u_i (the PB activity), and U, the stack of all u_i, is kept outside
 the network (`concept_vectors`, shape (n_concepts, N_PB)).
@@ -33,7 +40,7 @@ from torch import nn
 from .decoder import DECODE_GRID, GAUSS_CENTRES, GAUSS_SIGMA, decode_gaussian, gaussian_code  # noqa: F401 (re-exported)
 from .setups import SETUPS, VALID_SETUPS, check_setup  # noqa: F401 (VALID_SETUPS: part of this module's interface)
 
-
+TRANSFERS = ("linear", "tanh")  # the transfer functions f_sC and the PB transfer may take
 
 class SetupSizes:
     """What a network config (ModelConfig, baselines.BaselineConfig) takes from its setup: the VI
@@ -73,9 +80,27 @@ class ModelConfig(SetupSizes):
     n_pb: int = 6  # PB nodes = length of a concept vector u_i (default of book/choices.md, Network; PCA text implies > 4)
     n_mo: int | None = None  # MO nodes; None: from the setup (2 linear, 10 Gaussian)
     init_range: float = 0.1  # initial weights uniform in [-init_range, init_range] (paper, "Learning")
+    # structural readings (module docstring); the defaults are the kit's reading, that of every shipped network
+    vi_bias: bool = True  # VI's bias unit VI_0 = 1, w_H<-VI column 0 (every H node's bias); False: held at 0
+    h_bias: bool = True  # H's bias unit H_0 = 1, w_VR<-H column 0 (every VR node's bias); False: held at 0
+    vr_bias: bool = True  # VR's bias unit VR_0 = 1 of Eq. (8) (sC's column j = 0); False: footnote 2's reading, MO_i = sum_{j>=1} sC_ij VR_j
+    f_sc: str = "linear"  # f_sC of Eq. (9): "linear" (book/choices.md, Network) or "tanh" (Eq. 9 allows either)
+    pb_transfer: str = "linear"  # what the pb-net sees of a concept vector: "linear", u itself; "tanh", tanh(u) (PB squashed)
 
     def __post_init__(self):
         self._resolve_setup_sizes()
+        for name in ("f_sc", "pb_transfer"):
+            if getattr(self, name) not in TRANSFERS:
+                raise ValueError(f"{name} must be one of {', '.join(TRANSFERS)}, got {getattr(self, name)!r}")
+        for name in ("vi_bias", "h_bias", "vr_bias"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+
+    @property
+    def is_quadratic(self) -> bool:
+        """Whether MO is affine in u with W frozen (linear f_sC and PB transfer), so that a recognition
+        error is a quadratic in u (`recognition`)."""
+        return self.f_sc == "linear" and self.pb_transfer == "linear"
 
     @property
     def weight_shapes(self) -> dict[str, tuple[int, int]]:
@@ -87,7 +112,52 @@ class ModelConfig(SetupSizes):
         }
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The config as a dict; a structural reading at its default is left out, so a default
+        network's record is the one made before these options existed (and compares equal to it)."""
+        d = asdict(self)
+        for name, default in STRUCTURE_DEFAULTS.items():
+            if d[name] == default:
+                del d[name]
+        return d
+
+
+STRUCTURE_DEFAULTS = {"vi_bias": True, "h_bias": True, "vr_bias": True, "f_sc": "linear", "pb_transfer": "linear"}  # ModelConfig's readings and their defaults
+
+
+def absent_bias_entries(config) -> dict[str, tuple]:
+    """{weight name: index} of the entries an absent bias unit holds at 0 (ModelConfig.vi_bias,
+    h_bias, vr_bias): column 0 of w_H<-VI or w_VR<-H, or the rows of w_sC<-PB that make sC's column
+    j = 0 (row i (1 + N_VR) for MO node i). Empty for the default network and for configs without
+    these options (the baselines')."""
+    out = {}
+    if not getattr(config, "vi_bias", True):
+        out["w_h_vi"] = (slice(None), 0)
+    if not getattr(config, "h_bias", True):
+        out["w_vr_h"] = (slice(None), 0)
+    if not getattr(config, "vr_bias", True):
+        out["w_sc_pb"] = (slice(0, None, 1 + config.n_vr), slice(None))
+    return out
+
+
+def hold_absent_biases(weights: dict, config) -> dict:
+    """`weights` (all of W or some of it, by name) with the entries of absent bias units
+    (`absent_bias_entries`) set to 0: the same tensors where none is absent, else copies (autograd
+    gives those entries a zero gradient)."""
+    absent = {name: index for name, index in absent_bias_entries(config).items() if name in weights}
+    if not absent:
+        return weights
+    out = dict(weights)
+    for name, index in absent.items():
+        w = torch.as_tensor(out[name]).clone()
+        w[index] = 0.0
+        out[name] = w
+    return out
+
+
+def pb_activity(u: torch.Tensor, config=None) -> torch.Tensor:
+    """What the pb-net sees of concept vector(s) u (..., N_PB): u itself (default), or tanh(u)
+    (ModelConfig.pb_transfer = "tanh")."""
+    return torch.tanh(u) if config is not None and config.pb_transfer == "tanh" else u
 
 
 # ---------------------------------------------------------------------------------------------
@@ -100,22 +170,32 @@ def with_bias(x: torch.Tensor) -> torch.Tensor:
     return torch.cat([torch.ones_like(x[..., :1]), x], dim=-1)
 
 
-def sem_net(vi: torch.Tensor, w_h_vi: torch.Tensor, w_vr_h: torch.Tensor, return_hidden: bool = False):
+def sem_net(vi: torch.Tensor, w_h_vi: torch.Tensor, w_vr_h: torch.Tensor, return_hidden: bool = False, config=None):
     """The sensory-to-motor net up to VR, Eq. (7).
 
     vi: (N, N_VI) encoded retina. Returns VR (N, N_VR) in (-1, 1), or (H, VR) with return_hidden.
+    config (a ModelConfig; None: the default one): its absent bias units are held at 0.
     """
+    if config is not None and absent_bias_entries(config):
+        w = hold_absent_biases({"w_h_vi": w_h_vi, "w_vr_h": w_vr_h}, config)
+        w_h_vi, w_vr_h = w["w_h_vi"], w["w_vr_h"]
     h = torch.tanh(with_bias(vi) @ w_h_vi.T)  # (N, N_H)
     vr = torch.tanh(with_bias(h) @ w_vr_h.T)  # (N, N_VR)
     return (h, vr) if return_hidden else vr
 
 
-def second_order_weights(u: torch.Tensor, w_sc_pb: torch.Tensor, n_mo: int) -> torch.Tensor:
-    """The pb-net, Eq. (9): concept vector(s) u (..., N_PB) -> sC (..., N_MO, 1 + N_VR), linear.
+def second_order_weights(u: torch.Tensor, w_sc_pb: torch.Tensor, n_mo: int, config=None) -> torch.Tensor:
+    """The pb-net, Eq. (9): concept vector(s) u (..., N_PB) -> sC (..., N_MO, 1 + N_VR), linear
+    (config None or default), or with config's f_sC, PB transfer and VR bias unit (held at 0 when absent).
 
     sC[..., i, j] is the weight from VR node j (j = 0: bias unit) to MO node i, Eq. (8).
     """
+    if config is not None:
+        w_sc_pb = hold_absent_biases({"w_sc_pb": w_sc_pb}, config)["w_sc_pb"]
+        u = pb_activity(u, config)
     sc = with_bias(u) @ w_sc_pb.T  # (..., N_MO * (1 + N_VR))
+    if config is not None and config.f_sc == "tanh":
+        sc = torch.tanh(sc)  # f_sC, Eq. (9)
     return sc.reshape(*u.shape[:-1], n_mo, -1)
 
 
@@ -166,11 +246,25 @@ def fixed_order_motor_output(vr: torch.Tensor, sc: torch.Tensor) -> torch.Tensor
 
 def fixed_order_forward(net, vi: torch.Tensor, sc: torch.Tensor) -> torch.Tensor:
     """Motor output MO (N, N_MO) of Eq. (7)-(8) for rows vi (N, N_VI) and their second-order weights
-    sc (N, N_MO, 1 + N_VR), every sum in `fixed_order_affine`'s order: row n depends on vi[n] and
-    sc[n] alone. Agrees with `net.forward` to float rounding; tanh is torch's, element by element."""
-    h = torch.tanh(fixed_order_affine(vi, net.w_h_vi))  # (N, N_H)    Eq. (7)
-    vr = torch.tanh(fixed_order_affine(h, net.w_vr_h))  # (N, N_VR)   Eq. (7)
+    sc (N, N_MO, 1 + N_VR) (`fixed_order_second_order_weights`), every sum in `fixed_order_affine`'s
+    order: row n depends on vi[n] and sc[n] alone. Agrees with `net.forward` to float rounding;
+    tanh is torch's, element by element. Absent bias units (net.config) are held at 0."""
+    w = hold_absent_biases({"w_h_vi": net.w_h_vi, "w_vr_h": net.w_vr_h}, net.config)
+    h = torch.tanh(fixed_order_affine(vi, w["w_h_vi"]))  # (N, N_H)    Eq. (7)
+    vr = torch.tanh(fixed_order_affine(h, w["w_vr_h"]))  # (N, N_VR)   Eq. (7)
     return fixed_order_motor_output(vr, sc)  # (N, N_MO)  Eq. (8)
+
+
+def fixed_order_second_order_weights(net, u: torch.Tensor) -> torch.Tensor:
+    """sC (E, N_MO, 1 + N_VR) of Eq. (9) for concept vectors u (E, N_PB), the sum in
+    `fixed_order_affine`'s order (row e depends on u[e] alone), with net.config's PB transfer,
+    f_sC and VR bias unit."""
+    cfg = net.config
+    w = hold_absent_biases({"w_sc_pb": net.w_sc_pb}, cfg)["w_sc_pb"]
+    sc = fixed_order_affine(pb_activity(u, cfg), w)  # (E, N_MO * (1 + N_VR))
+    if cfg.f_sc == "tanh":
+        sc = torch.tanh(sc)  # f_sC, Eq. (9)
+    return sc.reshape(len(u), cfg.n_mo, 1 + cfg.n_vr)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -211,14 +305,17 @@ def init_weights(config, seed: int = 0, dtype: torch.dtype = torch.float32) -> d
     for any network config with `weight_shapes` and `init_range` (ModelConfig, baselines.BaselineConfig).
 
     Drawn in the order w_h_vi, w_vr_h, w_sc_pb from a torch.Generator seeded with `seed`, in float64
-    and then cast, so float32 and float64 networks of one seed start from the same values.
+    and then cast, so float32 and float64 networks of one seed start from the same values. The
+    entries of absent bias units (`absent_bias_entries`) are drawn too and then set to 0, so every
+    other weight is that of the default network of the same seed.
     """
     gen = torch.Generator().manual_seed(int(seed))
     r = config.init_range
-    return {
+    weights = {
         name: ((torch.rand(shape, generator=gen, dtype=torch.float64) * 2.0 - 1.0) * r).to(dtype)
         for name, shape in config.weight_shapes.items()
     }
+    return hold_absent_biases(weights, config)
 
 
 def initial_concept_vectors(n_concepts: int, config: ModelConfig, dtype: torch.dtype = torch.float32) -> torch.Tensor:
@@ -249,20 +346,20 @@ class SNNPB(nn.Module):
                  weights: dict[str, torch.Tensor] | None = None):
         super().__init__()
         self.config = config
-        weights = init_weights(config, seed, dtype) if weights is None else weights
+        weights = init_weights(config, seed, dtype) if weights is None else hold_absent_biases(weights, config)
         register_weights(self, config.weight_shapes, weights, dtype, f"setup {config.setup!r}")
 
     # the paper's sub-networks ------------------------------------------------------------------
     def sem_net(self, vi: torch.Tensor, return_hidden: bool = False):
         """Eq. (7): VI (N, N_VI) -> VR (N, N_VR) (and H (N, N_H) with return_hidden)."""
-        return sem_net(self._as_input(vi), self.w_h_vi, self.w_vr_h, return_hidden)
+        return sem_net(self._as_input(vi), self.w_h_vi, self.w_vr_h, return_hidden, self.config)
 
     def second_order_weights(self, u: torch.Tensor) -> torch.Tensor:
         """Eq. (9): concept vector(s) u (..., N_PB) -> sC (..., N_MO, 1 + N_VR)."""
         u = torch.as_tensor(u, dtype=self.w_sc_pb.dtype)
         if u.shape[-1] != self.config.n_pb:
             raise ValueError(f"a concept vector has {self.config.n_pb} entries, got shape {tuple(u.shape)}")
-        return second_order_weights(u, self.w_sc_pb, self.config.n_mo)
+        return second_order_weights(u, self.w_sc_pb, self.config.n_mo, self.config)
 
     pb_net = second_order_weights
 

@@ -20,6 +20,7 @@ torch at module level (the command line checks its arguments before loading it).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -170,6 +171,24 @@ def mismatches(payload: dict, expect: dict, defaults: dict | None = None) -> lis
     return out
 
 
+def checkpoint_sha256(data: bytes) -> str:
+    """The SHA-256 of a checkpoint file's bytes (hex): what a result made from it records, so a
+    result is never taken for one of another network (a retrained one under the same name)."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def made_from_another_checkpoint(payload: dict, checkpoint) -> list[str]:
+    """['checkpoint_sha256 ... (the checkpoint now: ...)'] when a result records the SHA-256 of the
+    checkpoint it was made from and the file `checkpoint` now holds other bytes (the network was
+    trained again); [] when they agree, the checkpoint is not there, or the result is older than
+    the record (every shipped result has it, tests/test_reproduction.py)."""
+    made_from = payload.get("checkpoint_sha256")
+    if made_from is None or not Path(checkpoint).exists():
+        return []
+    now = checkpoint_sha256(Path(checkpoint).read_bytes())
+    return [] if made_from == now else [f"checkpoint_sha256 {made_from[:12]}... (the checkpoint now: {now[:12]}...)"]
+
+
 def finished(path, expect: dict, check=check_cells, checkpoint=None, again: str = "making it again") -> bool:
     """Whether a resumed run may keep the result at `path`: True if it holds a valid result made
     with `expect` (and, given `checkpoint`, from that checkpoint file as it is now); False if it is
@@ -187,8 +206,6 @@ def finished(path, expect: dict, check=check_cells, checkpoint=None, again: str 
         return False
     stale = mismatches(payload, expect)
     if checkpoint is not None:
-        from .checkpoint import made_from_another_checkpoint
-
         stale += made_from_another_checkpoint(payload, checkpoint)
     if stale:
         raise ValueError(f"{path}: made with other settings ({', '.join(stale)}); move it away or choose another folder")
@@ -200,7 +217,8 @@ def finished(path, expect: dict, check=check_cells, checkpoint=None, again: str 
 METADATA_TYPES = {"setup": str, "block": str, "interactions": list, "seed": int, "optimiser": str, "optimiser_settings": dict,
                   "iterations": int, "final_error": (int, float), "version": str, "command": str, "model_config": dict}
 CONFIG_TYPES = {"model": str, "setup": str, "n_vi": (int, type(None)), "n_h": int, "n_vr": int, "n_pb": int,
-                "n_mo": (int, type(None)), "init_range": (int, float)}
+                "n_mo": (int, type(None)), "init_range": (int, float),
+                "vi_bias": bool, "h_bias": bool, "vr_bias": bool, "f_sc": str, "pb_transfer": str}  # the readings: recorded only where not the default
 
 
 def check_checkpoint(path, contents: dict) -> None:

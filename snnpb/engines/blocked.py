@@ -22,11 +22,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..model import ModelConfig
+from ..model import ModelConfig, absent_bias_entries
 
 CALIBRATION_FORMAT = 2  # version of the calibration cache file; another version is recalibrated (1: chosen by median time, which a busy machine could mislead)
 CANDIDATE_BLOCKS_PER_PASS = (1, 2, 3, 4, 6, 8, 12, 16)  # what the calibration times
 DEFAULT_BLOCKS_PER_PASS = 4  # when calibration is switched off (SNNPB_ENGINE_CALIBRATION=off)
+WEIGHT_ORDER = ("w_h_vi", "w_vr_h", "w_sc_pb")  # the order of the weights an engine takes and returns
 _calibrations: dict[str, int] = {}  # this process's choices, by key (also when the cache cannot be written)
 
 
@@ -144,10 +145,21 @@ class BlockLayout:
         return float(self.e_blocks.astype(np.float64).sum())
 
     def error_and_gradients(self, w_h_vi, w_vr_h, w_sc_pb, u, scale: float):
-        """E * scale and its gradients (dE/dw_h_vi, dE/dw_vr_h, dE/dw_sc_pb, dE/dU), numpy arrays."""
+        """E * scale and its gradients (dE/dw_h_vi, dE/dw_vr_h, dE/dw_sc_pb, dE/dU), numpy arrays.
+
+        The pb-net, Eq. (9), runs here, outside the per-sample pass, which sees only sC: a tanh
+        f_sC or PB transfer (ModelConfig.f_sc, pb_transfer) enters by the chain rule around the
+        pass's dE/dsC. An absent bias unit (ModelConfig.vi_bias, h_bias, vr_bias) is its weight
+        entries held at 0 (`model.absent_bias_entries`): they come in as 0 (`init_weights`), their
+        gradient goes out as 0, so the update rule never moves them; each of their products is an
+        exact 0, so E and every other gradient are those of the network without the unit (up to the
+        order in which the pass adds exact zeros, which changes no sum)."""
         cfg = self.config
-        pbb = np.concatenate([np.ones((u.shape[0], 1), self.dtype), u], axis=1)  # (n_c, 1+N_PB)  [1, u_i]
+        pb = np.tanh(u) if cfg.pb_transfer == "tanh" else u  # (n_c, N_PB)  what the pb-net sees of u_i
+        pbb = np.concatenate([np.ones((u.shape[0], 1), self.dtype), pb], axis=1)  # (n_c, 1+N_PB)  [1, u_i]
         sc = (pbb @ w_sc_pb.T).reshape(-1, cfg.n_mo, 1 + cfg.n_vr)  # (n_c, N_MO, 1+N_VR)  Eq. (9)
+        if cfg.f_sc == "tanh":
+            sc = np.tanh(sc)  # f_sC, Eq. (9)
         np.take(sc.astype(self.dtype, copy=False), self.concept, axis=0, out=self.sc_blocks)  # (P, N_MO, 1+N_VR)  sC of each block's concept
         self.sc_t_blocks[...] = self.sc_blocks[:, :, 1:].transpose(0, 2, 1)  # (P, N_VR, N_MO)
         w_vr_h_t = np.ascontiguousarray(w_vr_h[:, 1:].T)  # (N_H, N_VR), bias column dropped
@@ -159,10 +171,17 @@ class BlockLayout:
             g_h_vi = two_s * sum_h_vi  # (N_H, 1+N_VI)
             g_vr_h = two_s * sum_vr_h  # (N_VR, 1+N_H)
             g_sc = two_s * sum_sc.reshape(self.n_concepts, -1)  # (n_c, N_MO*(1+N_VR))  dE/dsC_i
+            if cfg.f_sc == "tanh":
+                g_sc = g_sc * (1.0 - sc.reshape(self.n_concepts, -1) ** 2)  # dE/d(w_sC<-PB [1, u_i]): tanh' = 1 - sC^2
             g_sc_pb = g_sc.T @ pbb  # (N_MO*(1+N_VR), 1+N_PB)   through Eq. (9)
             g_u = g_sc @ w_sc_pb[:, 1:]  # (n_c, N_PB)                  dE/du_i
+            if cfg.pb_transfer == "tanh":
+                g_u = g_u * (1.0 - pb ** 2)  # d tanh(u)/du = 1 - tanh(u)^2
             e = scale * self.squared_residuals()
-        return e, (g_h_vi.astype(self.dtype), g_vr_h.astype(self.dtype), g_sc_pb.astype(self.dtype)), g_u.astype(self.dtype)
+        grads = [g_h_vi.astype(self.dtype), g_vr_h.astype(self.dtype), g_sc_pb.astype(self.dtype)]
+        for name, index in absent_bias_entries(cfg).items():
+            grads[WEIGHT_ORDER.index(name)][index] = 0.0  # an absent bias unit's entries stay at 0
+        return e, tuple(grads), g_u.astype(self.dtype)
 
 
 class BlockedGradients(BlockLayout):
