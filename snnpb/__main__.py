@@ -124,7 +124,11 @@ def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, s
 
     if seed is not None:
         check_seed(seed)
+    _check_checkpoint_file(checkpoint)
     check_output(json_path, "--json", inputs={"--checkpoint": checkpoint})
+    if progress:  # recognition has no bar of its own: say what the quiet seconds are
+        print(f"{checkpoint}: recognising the 36 interactions from fresh teacher examples "
+              "(about 10 s on 2 cores), then the imitation test", file=sys.stderr, flush=True)
     evaluation = evaluate_checkpoint(checkpoint, scenes=scenes, seed=seed, jobs=jobs, progress=progress, model=model,
                                      recognition_iterations=recognition_iterations)
     payload = evaluation.to_json_dict()
@@ -165,8 +169,44 @@ def recognition_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seed
 class _Parser(argparse.ArgumentParser):
     """Usage errors as one line on stderr (exit code 2), like every other error of the CLI."""
 
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _Help)
+        super().__init__(*args, **kwargs)
+
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class _Help(argparse.RawDescriptionHelpFormatter):
+    """--help as written: the examples line by line, and every option's default after its help
+    (unless the help says it already, or there is none: a required option, a flag, None)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        default = action.default
+        if action.required or default is None or default is False or default == argparse.SUPPRESS or "default" in text:
+            return text
+        shown = " ".join(map(str, default)) if isinstance(default, (list, tuple)) else default
+        return f"{text} (default: {shown})"
+
+
+def _command(sub, name: str, help: str, *examples: str):
+    """A subcommand with its help line and its examples (shown by `python -m snnpb NAME --help`)."""
+    lines = "\n".join(f"  python -m snnpb {name} {e}" for e in examples)
+    return sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".",
+                          epilog=f"example{'s' if len(examples) > 1 else ''}:\n{lines}")
+
+
+def _check_checkpoint_file(path: str) -> None:
+    """One clear line for a --checkpoint that is no checkpoint (torch's own message is about pickles)."""
+    import zipfile
+
+    p = Path(path)
+    if p.is_file() and not zipfile.is_zipfile(p):
+        what = " (this one is JSON: a result file? its checkpoint is the .pt file of the same name)" \
+            if p.read_bytes()[:1] in (b"{", b"[") else ""
+        raise ValueError(f"--checkpoint {path}: not a checkpoint; a checkpoint is the .pt file that "
+                         f"`python -m snnpb train` writes{what}")
 
 
 def scene_figure(out: str, seed: int = 3) -> Path:
@@ -189,26 +229,31 @@ def scene_figure(out: str, seed: int = 3) -> Path:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m snnpb", description="The sNNPB course kit (Sugita, Tani & Butz 2011).")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="python -m snnpb", description="The sNNPB course kit (Sugita, Tani & Butz 2011).",
+                epilog="examples:\n  python -m snnpb evaluate --checkpoint snnpb/pretrained/block4-hue-linear-seed0.pt --scenes 40\n"
+                       "  python -m snnpb train --block 1 --out runs/block1.pt\n"
+                       "  python -m snnpb COMMAND --help     (each command's options, defaults and an example)")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    d = sub.add_parser("data", help="write a block's training dataset (.npz)")
-    d.add_argument("--block", required=True, choices=VALID_BLOCKS)
-    d.add_argument("--seed", type=_seed, default=0)
+    d = _command(sub, "data", "write a block's training dataset (.npz)", "--block 1 --out data/block1.npz")
+    d.add_argument("--block", required=True, choices=VALID_BLOCKS, help="the training block (Blocks 1-4 of the paper; 4-hard: Block 4 with every orientto-blue withheld)")
+    d.add_argument("--seed", type=_seed, default=0, help="seed of the teacher's scenes")
     d.add_argument("--out", required=True, help="output .npz path")
     d.add_argument("--jobs", type=_positive, default=1, help="processes")
 
-    t = sub.add_parser("teacher-check", help="teacher episode lengths and success table")
+    t = _command(sub, "teacher-check", "teacher episode lengths and success table", "--scenes 40 --json runs/teacher.json")
     t.add_argument("--json", dest="json_path", help="write the result as JSON here")
     t.add_argument("--scenes", type=_positive, default=280, help="imitation scenes per interaction")
     t.add_argument("--sequences", type=_positive, default=120, help="teacher sequences per interaction for the lengths")
-    t.add_argument("--seed", type=_seed, default=0)
+    t.add_argument("--seed", type=_seed, default=0, help="seed of the scenes")
     t.add_argument("--jobs", type=_positive, default=1, help="processes")
 
-    tr = sub.add_parser("train", help="train an sNNPB on a block (Algorithm 1) and save a checkpoint")
-    tr.add_argument("--block", required=True, choices=VALID_BLOCKS)
-    tr.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
-    tr.add_argument("--seed", type=_seed, default=0)
+    tr = _command(sub, "train", "train an sNNPB on a block (Algorithm 1) and save a checkpoint",
+                  "--block 1 --out runs/block1.pt", "--block 3 --setup rgb-linear --seed 2 --out runs/b3-rgb-2.pt")
+    tr.add_argument("--block", required=True, choices=VALID_BLOCKS, help="the training block (Blocks 1-4 of the paper; 4-hard: Block 4 with every orientto-blue withheld)")
+    tr.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS,
+                    help="the retina's code and the motor code (the paper's three set-ups)")
+    tr.add_argument("--seed", type=_seed, default=0, help="seed of the dataset and the initial weights")
     tr.add_argument("--out", required=True, help="checkpoint path (.pt)")
     tr.add_argument("--iterations", type=_positive, default=None, help="default: 30,000 (sNNPB), the recorded choice for a baseline")
     tr.add_argument("--optimiser", default="paper", choices=("paper", "adam"), help="adam is a deviation from the paper")
@@ -218,8 +263,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="fused: one compiled loop, faster, needs a C compiler; blocked: the shipped networks' engine; "
                          "auto (default): fused where it can be built, else blocked (snnpb.engines)")
 
-    ev = sub.add_parser("evaluate", help="recognition + imitation test of a saved network")
-    ev.add_argument("--checkpoint", required=True)
+    ev = _command(sub, "evaluate", "recognition + imitation test of a saved network",
+                  "--checkpoint snnpb/pretrained/block4-hue-linear-seed0.pt --scenes 40")
+    ev.add_argument("--checkpoint", required=True, help="a network's .pt file (python -m snnpb train, snnpb/pretrained/)")
     ev.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
     ev.add_argument("--seed", type=_seed, default=None, help="test seed (default: the network's training seed)")
     ev.add_argument("--json", dest="json_path", help="write the result as JSON here")
@@ -227,10 +273,11 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--model", default=None, choices=VALID_MODELS, help="check that the checkpoint holds this model (default: any)")
     _recognition_option(ev)
 
-    rp = sub.add_parser("reproduce", help="train and evaluate every (block, setup, seed); resumable")
-    rp.add_argument("--blocks", nargs="+", default=["1", "2", "3", "4"], choices=VALID_BLOCKS)
-    rp.add_argument("--setups", nargs="+", default=list(VALID_SETUPS), choices=VALID_SETUPS)
-    rp.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1, 2])
+    rp = _command(sub, "reproduce", "train and evaluate every (block, setup, seed); resumable",
+                  "--blocks 1 --setups hue-linear --seeds 0 --out runs/repro --jobs 2")
+    rp.add_argument("--blocks", nargs="+", default=["1", "2", "3", "4"], choices=VALID_BLOCKS, help="training blocks")
+    rp.add_argument("--setups", nargs="+", default=list(VALID_SETUPS), choices=VALID_SETUPS, help="set-ups")
+    rp.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1, 2], help="training seeds")
     rp.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
     rp.add_argument("--iterations", type=_positive, default=None, help="default: each model's (30,000 for the sNNPB)")
     rp.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
@@ -245,14 +292,15 @@ def _parser() -> argparse.ArgumentParser:
     _executor_options(rp)
     _break_lock_option(rp)
 
-    sm = sub.add_parser("summary", help="rewrite SUMMARY.md of a results folder")
+    sm = _command(sub, "summary", "rewrite SUMMARY.md of a results folder", "--out runs/repro")
     sm.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
 
-    w = sub.add_parser("what-it-takes", help="the free choices varied one at a time (book/15); resumable")
+    w = _command(sub, "what-it-takes", "the free choices varied one at a time (book/15); resumable",
+                 "--variants pb-10 --blocks 3 --seeds 0 --out runs/wit", "--hard")
     w.add_argument("--variants", nargs="+", default=None, help="variant names (default: all; see snnpb.sensitivity.VARIANTS)")
     w.add_argument("--blocks", nargs="+", default=["1", "2", "3"], choices=["1", "2", "3", "4"],
                    help="default 1 2 3; Block 4 for the variants that made Block 3 robust (pb-10, near-30, iterations-10k)")
-    w.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1])
+    w.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1], help="training seeds")
     w.add_argument("--scenes", type=_positive, default=140, help="test scenes per interaction")
     w.add_argument("--hard", action="store_true", help="also the harder Block 4 (all orientto-blue withheld), seeds 0-2")
     w.add_argument("--jobs", type=_positive, default=None, help="--executor local: networks run at once (default 1, in this process)")
@@ -262,9 +310,11 @@ def _parser() -> argparse.ArgumentParser:
     _executor_options(w)
     _break_lock_option(w)
 
-    rb = sub.add_parser("recognition-budget", help="re-evaluate the shipped networks with recognition stopped after N iterations (book/15); resumable")
-    rb.add_argument("--blocks", nargs="+", default=["1", "2", "3", "4"], choices=["1", "2", "3", "4"])
-    rb.add_argument("--setups", nargs="+", default=["hue-linear"], choices=VALID_SETUPS)
+    rb = _command(sub, "recognition-budget",
+                  "re-evaluate the shipped networks with recognition stopped after N iterations (book/15); resumable",
+                  "--blocks 1 --seeds 0 --budgets 30 --out runs/budget")
+    rb.add_argument("--blocks", nargs="+", default=["1", "2", "3", "4"], choices=["1", "2", "3", "4"], help="training blocks")
+    rb.add_argument("--setups", nargs="+", default=["hue-linear"], choices=VALID_SETUPS, help="set-ups")
     rb.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1, 2], help="training seeds of the shipped networks")
     rb.add_argument("--budgets", nargs="+", type=_positive, default=None, help="recognition iterations N (default: 10 30 100 300 1000 10000, the last = converged)")
     rb.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
@@ -274,9 +324,9 @@ def _parser() -> argparse.ArgumentParser:
     _executor_options(rb)
     _break_lock_option(rb)
 
-    f = sub.add_parser("scene-figure", help="draw the README's picture of a scene and its retina")
+    f = _command(sub, "scene-figure", "draw the README's picture of a scene and its retina", "--out book/images/scene.png")
     f.add_argument("--out", required=True, help="output image path (.png)")
-    f.add_argument("--seed", type=_seed, default=3)
+    f.add_argument("--seed", type=_seed, default=3, help="seed of the scene drawn")
     return p
 
 
@@ -358,7 +408,8 @@ def main(argv=None) -> int:
             if not folder.is_dir():
                 raise ValueError(f"--out {folder} is not a folder of results")
             check_output_folder(folder, "--out")
-            print(f"-> {write_summary(folder)}")
+            written = write_summary(folder)
+            print(f"wrote {written}: the tables of the {len(list(folder.glob('*.json')))} result files in {folder}")
         elif args.command == "what-it-takes":
             from .sensitivity import DEFAULT_OUT, run_grid, run_hard, variants_for
 

@@ -107,7 +107,31 @@ def test_help(capsys):
     with pytest.raises(SystemExit) as info:
         main(["--help"])
     out = capsys.readouterr().out
-    assert info.value.code == 0 and "data" in out and "teacher-check" in out
+    assert info.value.code == 0 and "data" in out and "teacher-check" in out and "examples:" in out
+
+
+def test_every_option_has_help_and_every_command_an_example():
+    import argparse
+
+    from snnpb.__main__ import _parser
+
+    commands = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
+    assert len(commands) >= 9
+    for name, parser in commands.items():
+        text = parser.format_help()
+        assert f"python -m snnpb {name} " in text.split("example", 1)[1], name  # an example, after the options
+        for action in parser._actions:
+            assert action.help, f"{name} {action.option_strings}: no help"
+            if action.default not in (None, False, argparse.SUPPRESS) and not action.required:
+                assert "default" in parser._get_formatter()._get_help_string(action), (name, action.dest)
+
+
+def test_a_result_file_as_checkpoint_is_one_clear_line(tmp_path, capsys):
+    result = tmp_path / "block1-hue-linear-seed0.json"
+    result.write_text('{"cells": {}}')
+    assert main(["evaluate", "--checkpoint", str(result)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "not a checkpoint" in err and "Weights only" not in err
 
 
 # --- recognition budgets: --recognition-iterations, recognition-budget ---------------------------
