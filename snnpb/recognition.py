@@ -33,6 +33,18 @@ interactions only, alpha is lowered to STABLE_FRACTION of the bound (`stable_alp
 says so. Everywhere else alpha is the configured one, unchanged. The first-order baselines (`baselines.recognise_baseline`)
 run the same loop on gradients from their training engines; their error is not quadratic in u
 and they have no exact optimum.
+
+Two options leave the quadratic. Recognition bounded in a box (`RecognitionConfig.box` = b): after
+each step every u_k is clipped to [-b, b] (the projected momentum rule), and the exact optimum is
+the minimiser of the quadratic within the box (`box_minimiser`). A network whose f_sC or PB transfer
+is tanh (`model.ModelConfig.is_quadratic` False) has E_c quadratic in sC rather than in u,
+
+    E_c = sum_i sC_i G_c sC_i^T - 2 sum_ij sC_ij H_c,ij + const,
+    G_c = mean_s [1, VR_s] [1, VR_s]^T,   H_c,i = mean_s MO_hat_s,i [1, VR_s],
+
+so its exact gradient is 2 (sC G_c - H_c) taken back through f_sC and the PB transfer by the chain
+rule (`sc_statistics`, `SCRecognitionError`; tests check it against autograd); there is no exact
+optimum, and alpha is lowered (as above) where the Gauss-Newton curvature at u = 0 is over the bound.
 """
 
 from __future__ import annotations
@@ -46,7 +58,7 @@ from .data import RECOGNITION_STREAM, DataConfig, Dataset, generate_dataset
 from .episodes import EpisodeSettings
 from .interactions import ALL_INTERACTIONS
 from .learning import DIVERGENCE_FACTOR, PaperMomentum, check_divergence
-from .model import SNNPB, encode_motor, with_bias
+from .model import SNNPB, encode_motor, hold_absent_biases, pb_activity, with_bias
 
 
 STABLE_FRACTION = 0.9  # an interaction's alpha is lowered to this fraction of its stability bound, where it exceeds it
@@ -61,9 +73,18 @@ class RecognitionConfig:
     alpha: float = 2.0  # learning coefficient alpha_u of Eq. (14) on the averaged error
     eta: float = 0.1  # coefficient eta_u of Eq. (13)
     curve_every: int = 10  # record the error every this many iterations (and after the last)
+    box: float | None = None  # b: every u_k clipped to [-b, b] after each step (projected rule); None: unbounded (paper)
+
+    def __post_init__(self):
+        if self.box is not None and not (isinstance(self.box, (int, float)) and not isinstance(self.box, bool) and self.box > 0):
+            raise ValueError(f"box must be a positive number or None, got {self.box!r}")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The config as a dict; box is left out when None, so a record made before it existed compares equal."""
+        d = asdict(self)
+        if d["box"] is None:
+            del d["box"]
+        return d
 
 
 @dataclass
@@ -108,14 +129,15 @@ def stable_alpha(hessian_max_eigenvalue: torch.Tensor, alpha: float, eta: float,
 
 
 def momentum_descent(gradient, u0, iterations: int, alpha, eta: float, errors=None, curve_every: int = 10,
-                     what: str = "recognition"):
+                     what: str = "recognition", box: float | None = None):
     """Eq. (13)-(14) on u alone, W frozen: `iterations` steps of `learning.PaperMomentum` from u0.
     alpha: a number, or (C, 1) one per interaction (`stable_alpha`).
 
     gradient(u) -> dE_c/du_c (C, N_PB); errors(u) -> E_c (C,), optional. u0 (C, N_PB), numpy or
     torch (kept, not modified). With `errors`, the mean E_c is recorded every curve_every
     iterations and after the last, checked for divergence (`learning.check_divergence`), and
-    E_c is also kept at iteration int(0.9 * iterations). Returns (u, curve, E_c at 90% or None)."""
+    E_c is also kept at iteration int(0.9 * iterations). box = b: u clipped to [-b, b] after every
+    step (the projected rule). Returns (u, curve, E_c at 90% or None)."""
     u = u0.clone() if isinstance(u0, torch.Tensor) else np.array(u0, copy=True)
     rule = PaperMomentum([u], [alpha], [eta])
     curve, mark = [], None
@@ -131,6 +153,8 @@ def momentum_descent(gradient, u0, iterations: int, alpha, eta: float, errors=No
         if it == iterations:
             break
         rule.step([gradient(u)])
+        if box is not None:
+            u.clamp_(-box, box) if isinstance(u, torch.Tensor) else np.clip(u, -box, box, out=u)  # u_k in [-b, b]; the momentum term is kept
     return u, np.array(curve), mark
 
 
@@ -149,7 +173,8 @@ def quadratic_forms(net: SNNPB, dataset: Dataset) -> tuple[torch.Tensor, torch.T
     with torch.no_grad():
         vr = net.sem_net(torch.as_tensor(dataset.vision(cfg.visual_code))).to(dtype)  # (S, N_VR)
         target = encode_motor(torch.as_tensor(dataset.speeds, dtype=dtype), cfg.setup)  # (S, N_MO)
-        w = net.w_sc_pb.detach().to(dtype).reshape(cfg.n_mo, 1 + cfg.n_vr, 1 + cfg.n_pb)  # (MO, 1+VR, 1+PB)
+        w_sc_pb = hold_absent_biases({"w_sc_pb": net.w_sc_pb}, cfg)["w_sc_pb"]  # an absent VR bias unit: its rows at 0
+        w = w_sc_pb.detach().to(dtype).reshape(cfg.n_mo, 1 + cfg.n_vr, 1 + cfg.n_pb)  # (MO, 1+VR, 1+PB)
         a = torch.einsum("sj,ijk->sik", with_bias(vr), w)  # (S, MO, 1+PB): MO_s = A_s [1, u]
     concepts = torch.as_tensor(dataset.step_interaction())  # (S,) index into ALL_INTERACTIONS
     present = sorted(set(concepts.tolist()))
@@ -174,18 +199,144 @@ def _step_sizes(q: torch.Tensor, config: RecognitionConfig, interactions: list):
     when every interaction is within its stability bound, else (C, 1) from `stable_alpha`; and
     {label: lowered alpha} of the interactions over it (None: none)."""
     lam_max = torch.linalg.eigvalsh(2.0 * q[:, 1:, 1:])[:, -1]  # (C,) largest curvature of each E_c
-    alphas = stable_alpha(lam_max, config.alpha, config.eta)  # (C,)
+    return _lowered(stable_alpha(lam_max, config.alpha, config.eta), config, interactions)
+
+
+def box_minimiser(q: torch.Tensor, b: torch.Tensor, box: float, max_steps: int = 200) -> torch.Tensor:
+    """(C, P) the minimiser of each quadratic E_c (`quadratic_error`) with every u_k in [-box, box],
+    by the primal active-set method (exact: it ends at a point that meets the KKT conditions, each
+    free coordinate solved by least squares with the bound ones fixed)."""
+    a, g = q[:, 1:, 1:], b[:, 1:] - q[:, 1:, 0]  # E_c = u^T A u - 2 g^T u + const
+    out = torch.zeros_like(g)
+    for c in range(len(g)):
+        u, bound = torch.zeros_like(g[c]), torch.zeros(len(g[c]), dtype=torch.long)  # bound: -1 / +1 at a bound, 0 free
+        for _ in range(max_steps):
+            free = bound == 0
+            target = u.clone()
+            if free.any():
+                rhs = g[c][free] - a[c][free][:, ~free] @ u[~free]
+                target[free] = torch.linalg.lstsq(a[c][free][:, free], rhs.unsqueeze(-1)).solution.squeeze(-1)
+            outside = target.abs() > box
+            if outside.any():  # step towards target up to the first bound met, which joins the bound set
+                d = target - u
+                t = torch.where(outside, (torch.sign(d) * box - u) / torch.where(d == 0, torch.ones_like(d), d), torch.full_like(d, 2.0))
+                k = int(torch.argmin(t))
+                u = u + float(t[k].clamp(0, 1)) * d
+                u[k] = torch.sign(d[k]) * box
+                bound[k] = int(torch.sign(d[k]))
+                continue
+            u = target
+            grad = 2.0 * (a[c] @ u - g[c])  # dE_c/du; at a bound it must push outwards
+            wrong = (bound != 0) & (grad * bound > 0)
+            if not wrong.any():
+                break
+            bound[int(torch.argmax(torch.where(wrong, (grad * bound).abs(), torch.zeros_like(grad))))] = 0
+        out[c] = u
+    return out
+
+
+def sc_statistics(net: SNNPB, dataset: Dataset) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, list]:
+    """Per interaction c of the dataset: G_c (C, J, J), H_c (C, N_MO, J) and e0_c (C,) = mean |MO_hat|^2
+    with J = 1 + N_VR (module docstring): E_c as a quadratic in sC, for any f_sC and PB transfer."""
+    cfg = net.config
+    dtype = torch.float64
+    with torch.no_grad():
+        vrb = with_bias(net.sem_net(torch.as_tensor(dataset.vision(cfg.visual_code))).to(dtype))  # (S, J)
+        target = encode_motor(torch.as_tensor(dataset.speeds, dtype=dtype), cfg.setup)  # (S, N_MO)
+    concepts = torch.as_tensor(dataset.step_interaction())  # (S,)
+    present = sorted(set(concepts.tolist()))
+    g, h, e0 = [], [], []
+    for c in present:
+        rows = concepts == c
+        xc, yc = vrb[rows], target[rows]
+        g.append(xc.T @ xc / len(xc))
+        h.append(yc.T @ xc / len(xc))
+        e0.append((yc * yc).sum(-1).mean())
+    return torch.stack(g), torch.stack(h), torch.stack(e0), [ALL_INTERACTIONS[c] for c in present]
+
+
+class SCRecognitionError:
+    """E_c(u) of every interaction and its exact gradient, through sC (module docstring): for a
+    network of any f_sC and PB transfer. g, h, e0: `sc_statistics`. In float64 numpy (u (C, N_PB) in,
+    numpy out): these products are a few microseconds each, where torch's small matrix products
+    take up to milliseconds on a busy machine."""
+
+    def __init__(self, net: SNNPB, g: torch.Tensor, h: torch.Tensor, e0: torch.Tensor):
+        cfg = self.config = net.config
+        w = hold_absent_biases({"w_sc_pb": net.w_sc_pb}, cfg)["w_sc_pb"].detach().to(torch.float64).numpy()  # (N_MO J, 1+N_PB)
+        self.w_bias, self.w_u = w[:, 0].copy(), np.ascontiguousarray(w[:, 1:])  # (N_MO J,), (N_MO J, N_PB)
+        self.g, self.h, self.e0 = (np.asarray(x, np.float64) for x in (g, h, e0))  # (C, J, J), (C, N_MO, J), (C,)
+
+    def sc(self, u) -> np.ndarray:
+        """sC (C, N_MO, J) of concept vectors u (C, N_PB), Eq. (9) with the network's transfers."""
+        u = np.asarray(u, np.float64)
+        pb = np.tanh(u) if self.config.pb_transfer == "tanh" else u
+        z = (pb @ self.w_u.T + self.w_bias).reshape(len(u), self.config.n_mo, -1)
+        return np.tanh(z) if self.config.f_sc == "tanh" else z
+
+    def errors(self, u) -> np.ndarray:
+        """(C,) E_c at u (C, N_PB)."""
+        sc = self.sc(u)
+        return np.einsum("cij,cjk,cik->c", sc, self.g, sc) - 2.0 * (sc * self.h).sum((1, 2)) + self.e0
+
+    def gradient(self, u) -> np.ndarray:
+        """(C, N_PB) dE_c/du_c: 2 (sC G_c - H_c), back through f_sC, Eq. (9) and the PB transfer."""
+        u = np.asarray(u, np.float64)
+        sc = self.sc(u)
+        d = 2.0 * (sc @ self.g - self.h)  # (C, N_MO, J)  dE_c/dsC
+        if self.config.f_sc == "tanh":
+            d *= 1.0 - sc * sc
+        dp = d.reshape(len(u), -1) @ self.w_u  # (C, N_PB)  dE_c/d(what the pb-net sees)
+        return dp * (1.0 - np.tanh(u) ** 2) if self.config.pb_transfer == "tanh" else dp
+
+    def start_curvature(self, n: int) -> torch.Tensor:
+        """(C,) the largest eigenvalue of E_c's Gauss-Newton Hessian at u = 0 (exact there for a
+        linear f_sC: tanh'(0) = 1 and tanh''(0) = 0)."""
+        sc = self.sc(np.zeros((n, self.w_u.shape[1])))
+        jac = np.broadcast_to(self.w_u.reshape(1, self.config.n_mo, -1, self.w_u.shape[1]), (n, *sc.shape[1:], self.w_u.shape[1]))  # (C, N_MO, J, P)
+        if self.config.f_sc == "tanh":
+            jac = jac * (1.0 - sc * sc)[..., None]
+        hess = 2.0 * np.einsum("cijp,cjk,cikq->cpq", jac, self.g, jac)  # (C, P, P)
+        return torch.from_numpy(np.linalg.eigvalsh(hess)[:, -1])
+
+
+def _lowered(alphas: torch.Tensor, config: RecognitionConfig, interactions: list):
+    """(alpha for `momentum_descent`, {label: lowered alpha} or None) from the (C,) `stable_alpha`."""
     lowered = torch.nonzero(alphas < config.alpha).flatten().tolist()
     if not lowered:
         return config.alpha, None
     return alphas.unsqueeze(1), {interactions[c].label: round(float(alphas[c]), 6) for c in lowered}
 
 
+def _recognise_through_sc(net: SNNPB, dataset: Dataset, config: RecognitionConfig, stabilise: bool) -> Recognition:
+    """`recognise` for a network whose E_c is not quadratic in u (tanh f_sC or PB transfer)."""
+    g, h, e0, interactions = sc_statistics(net, dataset)
+    err = SCRecognitionError(net, g, h, e0)
+    u0 = np.zeros((len(g), net.config.n_pb))
+    alpha, lowered_alpha = (config.alpha, None)
+    if stabilise:
+        alpha, lowered_alpha = _lowered(stable_alpha(err.start_curvature(len(g)), config.alpha, config.eta), config, interactions)
+        alpha = alpha.numpy() if isinstance(alpha, torch.Tensor) else alpha
+    u, curve, mark = momentum_descent(err.gradient, u0, config.iterations, alpha, config.eta, err.errors, config.curve_every, box=config.box)
+    method = momentum_method(config.iterations) + f"; exact gradient through sC (f_sC {net.config.f_sc}, PB {net.config.pb_transfer})"
+    if config.box is not None:
+        method += f"; u bounded in [-{config.box:g}, {config.box:g}]"
+    if lowered_alpha:
+        method += f"; alpha lowered to {STABLE_FRACTION:g} of the bound at u = 0 for {len(lowered_alpha)} interaction(s)"
+    mark = None if mark is None else torch.from_numpy(mark)
+    return Recognition(concept_vectors=torch.from_numpy(u).to(net.w_sc_pb.dtype), error=torch.from_numpy(err.errors(u)), error_before_last_tenth=mark, curve=curve,
+                       interactions=interactions, method=method, lowered_alpha=lowered_alpha)
+
+
 def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = RecognitionConfig(), stabilise: bool = True) -> Recognition:
     """Fit one concept vector per interaction of `dataset` to its examples, W frozen, u from zero:
-    `momentum_descent` on the quadratic form of each E_c; the exact optimum alongside.
+    `momentum_descent` on the quadratic form of each E_c; the exact optimum alongside (within the
+    box where config.box is set). A network whose E_c is not quadratic in u (tanh f_sC or PB
+    transfer) runs the same rule on the exact gradient through sC, without an exact optimum.
     stabilise: lower alpha where it is over an interaction's stability bound (`stable_alpha`);
     False runs the configured alpha everywhere (and may diverge)."""
+    if not net.config.is_quadratic:
+        return _recognise_through_sc(net, dataset, config, stabilise)
     q, b, e0, interactions = quadratic_forms(net, dataset)
 
     def gradient(u):  # dE_c/du, (C, P)
@@ -196,11 +347,16 @@ def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = Recognit
 
     u0 = torch.zeros(q.shape[0], q.shape[1] - 1, dtype=torch.float64)
     alpha, lowered_alpha = _step_sizes(q, config, interactions) if stabilise else (config.alpha, None)
-    u, curve, mark = momentum_descent(gradient, u0, config.iterations, alpha, config.eta, errors, config.curve_every)
+    u, curve, mark = momentum_descent(gradient, u0, config.iterations, alpha, config.eta, errors, config.curve_every, box=config.box)
     method = momentum_method(config.iterations)
+    if config.box is not None:
+        method += f"; u bounded in [-{config.box:g}, {config.box:g}]"
     if lowered_alpha:
         method += f"; alpha lowered to {STABLE_FRACTION:g} of its stability bound for {len(lowered_alpha)} interaction(s)"
-    optimum = torch.linalg.lstsq(q[:, 1:, 1:], (b[:, 1:] - q[:, 1:, 0]).unsqueeze(-1)).solution.squeeze(-1)  # (C, P)
+    if config.box is None:
+        optimum = torch.linalg.lstsq(q[:, 1:, 1:], (b[:, 1:] - q[:, 1:, 0]).unsqueeze(-1)).solution.squeeze(-1)  # (C, P)
+    else:
+        optimum = box_minimiser(q, b, config.box)  # (C, P)
     return Recognition(
         concept_vectors=u.to(net.w_sc_pb.dtype),
         error=errors(u),
