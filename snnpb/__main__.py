@@ -21,6 +21,7 @@ from .episodes import EpisodeSettings
 from .atomic import write_json
 from .imitation import ImitationConfig, imitation_test, teacher_policy_for
 from .interactions import ALL_INTERACTIONS, VALID_BLOCKS, block
+from .paper import TEST_SCENES
 from .executors import EXECUTORS, TasksFailed, check_executor  # torch-free
 from .setups import ENGINE_CHOICES, MODELS as VALID_MODELS, VALID_SETUPS  # torch-free
 from .validate import SEED_MAX, check_output, check_output_folder, check_seed, command_line
@@ -43,7 +44,7 @@ def data(block_name: str, out: str, seed: int = 0, jobs: int = 1, progress: bool
     return dataset
 
 
-def teacher_check(json_path: str | None = None, scenes: int = 280, sequences: int = 120, seed: int = 0, jobs: int = 1, progress: bool = True) -> dict:
+def teacher_check(json_path: str | None = None, scenes: int = TEST_SCENES, sequences: int = 120, seed: int = 0, jobs: int = 1, progress: bool = True) -> dict:
     """The teacher's mean episode lengths and its success table over all 36 interactions.
 
     Lengths come from the datasets (book/choices.md, Datasets) of every interaction (sequences per interaction), the
@@ -114,7 +115,7 @@ def train(block_name: str, setup: str, seed: int, out: str, iterations: int | No
     return result
 
 
-def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, seed: int | None = None, jobs: int = 1, progress: bool = True,
+def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = TEST_SCENES, seed: int | None = None, jobs: int = 1, progress: bool = True,
              model: str | None = None, recognition_iterations: int | None = None) -> dict:
     """Recognise all 36 interactions and run the imitation test for a saved network (any model;
     `model`, when given, must be the checkpoint's). recognition_iterations: None for converged
@@ -146,7 +147,7 @@ def evaluate(checkpoint: str, json_path: str | None = None, scenes: int = 280, s
 
 
 def recognition_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=None, out: str | None = None,
-                       scenes: int = 280, jobs: int = 1, executor: str = "local", scheduler: str | None = None,
+                       scenes: int = TEST_SCENES, jobs: int = 1, executor: str = "local", scheduler: str | None = None,
                        break_lock: bool = False) -> list:
     """Re-evaluate the shipped networks with recognition stopped after each of `budgets`
     iterations (`snnpb.recognition_budget.run_budget`; default out: snnpb/pretrained/recognition-budget)."""
@@ -243,7 +244,7 @@ def _parser() -> argparse.ArgumentParser:
 
     t = _command(sub, "teacher-check", "teacher episode lengths and success table", "--scenes 40 --json runs/teacher.json")
     t.add_argument("--json", dest="json_path", help="write the result as JSON here")
-    t.add_argument("--scenes", type=_positive, default=280, help="imitation scenes per interaction")
+    t.add_argument("--scenes", type=_positive, default=TEST_SCENES, help="imitation scenes per interaction")
     t.add_argument("--sequences", type=_positive, default=120, help="teacher sequences per interaction for the lengths")
     t.add_argument("--seed", type=_seed, default=0, help="seed of the scenes")
     t.add_argument("--jobs", type=_positive, default=1, help="processes")
@@ -266,7 +267,7 @@ def _parser() -> argparse.ArgumentParser:
     ev = _command(sub, "evaluate", "recognition + imitation test of a saved network",
                   "--checkpoint snnpb/pretrained/block4-hue-linear-seed0.pt --scenes 40")
     ev.add_argument("--checkpoint", required=True, help="a network's .pt file (python -m snnpb train, snnpb/pretrained/)")
-    ev.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
+    ev.add_argument("--scenes", type=_positive, default=TEST_SCENES, help="test scenes per interaction")
     ev.add_argument("--seed", type=_seed, default=None, help="test seed (default: the network's training seed)")
     ev.add_argument("--json", dest="json_path", help="write the result as JSON here")
     ev.add_argument("--jobs", type=_positive, default=1, help="processes")
@@ -280,7 +281,7 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1, 2], help="training seeds")
     rp.add_argument("--out", default=None, help="folder (default: snnpb/pretrained)")
     rp.add_argument("--iterations", type=_positive, default=None, help="default: each model's (30,000 for the sNNPB)")
-    rp.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
+    rp.add_argument("--scenes", type=_positive, default=TEST_SCENES, help="test scenes per interaction")
     rp.add_argument("--jobs", type=_positive, default=None, help="--executor local: networks trained at once (default 1, in this process)")
     rp.add_argument("--model", nargs="+", default=["snnpb"], choices=VALID_MODELS, help="models to run (baselines: block<N>-<model>-<setup>-seed<K>)")
     rp.add_argument("--engine", default="auto", choices=ENGINE_CHOICES,
@@ -317,7 +318,7 @@ def _parser() -> argparse.ArgumentParser:
     rb.add_argument("--setups", nargs="+", default=["hue-linear"], choices=VALID_SETUPS, help="set-ups")
     rb.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1, 2], help="training seeds of the shipped networks")
     rb.add_argument("--budgets", nargs="+", type=_positive, default=None, help="recognition iterations N (default: 10 30 100 300 1000 10000, the last = converged)")
-    rb.add_argument("--scenes", type=_positive, default=280, help="test scenes per interaction")
+    rb.add_argument("--scenes", type=_positive, default=TEST_SCENES, help="test scenes per interaction")
     rb.add_argument("--jobs", type=_positive, default=None,
                     help="--executor local: evaluations run at once (default 1, in this process, its imitation test on two processes)")
     rb.add_argument("--out", default=None, help="folder (default: snnpb/pretrained/recognition-budget)")

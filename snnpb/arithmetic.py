@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .paper import TEST_SCENES
 from .interactions import ALL_INTERACTIONS, ALL_LABELS, COLOURS, Interaction, as_interaction, trained_mask
 
 CARRIERS = ("any", "moveto", "orientto")  # which roles X may carry a colour step (see synthesise)
@@ -129,7 +130,7 @@ def _suffix(carriers: str, step_scale: float) -> str:
     return ("" if carriers == "any" else f"-{carriers}") + ("" if step_scale == 1.0 else f"-x{step_scale:g}")
 
 
-def arithmetic_test(checkpoint, scenes: int = 280, seed: int | None = None, carriers: str = "any", jobs: int = 1,
+def arithmetic_test(checkpoint, scenes: int = TEST_SCENES, seed: int | None = None, carriers: str = "any", jobs: int = 1,
                     step_scale: float = 1.0) -> dict:
     """Imitation test (book/choices.md, Imitation test) of the untrained interactions of a network's block with
     synthesised concept vectors. Returns a JSON-ready dict (cells, terms, vectors)."""
@@ -157,13 +158,13 @@ def _check_arithmetic(payload: dict, path) -> None:
         raise ValueError(f"{path}: no cells")
 
 
-def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2), folder=None, scenes: int = 280,
+def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2), folder=None, scenes: int = TEST_SCENES,
                    carriers: str = "any", model: str = "snnpb", jobs: int = 2, step_scale: float = 1.0) -> list[str]:
     """arithmetic_test for each shipped network; writes <folder>/arithmetic/<name>.json (atomic;
     resumable: a finished file made with these settings from the network there now is kept, see
     `validate.finished`). Returns one line per network run."""
     from .atomic import write_json
-    from .reproduction import PRETRAINED, network_name
+    from .results import PRETRAINED, network_name
     from .validate import finished
 
     folder = Path(folder or PRETRAINED)
@@ -190,7 +191,7 @@ def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2)
 def load_arithmetic(block, setup: str = "hue-linear", folder=None, carriers: str = "any", model: str = "snnpb", seeds=(0, 1, 2),
                     step_scale: float = 1.0) -> dict:
     """{seed: (6, 6) success with synthesised vectors}, NaN where a cell was not tested."""
-    from .reproduction import PRETRAINED, network_name
+    from .results import PRETRAINED, network_name
 
     out = {}
     for k in seeds:
@@ -213,7 +214,7 @@ def compare_with_recognition(block, carriers: str = "any", setup: str = "hue-lin
     Returns {"mask": (6, 6), "synthesised"/"recognised": intervals.GroupSummary, "chance": float,
     "paired": (mean, lo, hi) of synthesised minus recognised over networks}."""
     from . import intervals
-    from .reproduction import PRETRAINED, chance_mean, load_chance, load_results, seed_tables
+    from .results import PRETRAINED, chance_mean, load_chance, load_results, seed_tables
 
     synth = load_arithmetic(block, setup, folder, carriers, seeds=seeds, step_scale=step_scale)
     if not synth:

@@ -66,7 +66,7 @@ def _umask() -> int:
     return mask
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
     if pid == os.getpid():
         return True
     try:
@@ -100,7 +100,7 @@ def _is_orphan(path: Path) -> bool:
     gone, or any (another machine's, or of an earlier version) older than ORPHAN_SECONDS."""
     m = _TEMP.match(path.name)
     if m and m["machine"] == machine_tag():
-        return not _alive(int(m["pid"]))
+        return not process_alive(int(m["pid"]))
     if m or _PID_TEMP.match(path.name) or _OLD_TEMP.match(path.name):
         return _age(path) > ORPHAN_SECONDS
     return False

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .paper import AREA_DEPTH_CM, AREA_WIDTH_CM
+
 
 @dataclass(frozen=True)
 class Calibration:
@@ -20,8 +22,8 @@ class Calibration:
 
     wheel_separation: float = 8.0  # b in omega = (vR - vL) / b [cm]; sets how fast the robot turns
     area_near: float = -67.0  # x of the area's near edge: the robot stands at its centre, facing +x
-    area_depth: float = 134.0  # placement area depth along x (paper: 134 cm)
-    area_width: float = 120.0  # placement area width along y, centred on the robot (paper: 120 cm)
+    area_depth: float = AREA_DEPTH_CM  # placement area depth along x (paper: 134 cm)
+    area_width: float = AREA_WIDTH_CM  # placement area width along y, centred on the robot (paper: 120 cm)
     min_object_distance: float = 50.0  # objects' centres at least this far from the robot's centre
     min_object_gap: float = 10.0  # free space between the two cylinders' surfaces
     corridor: float = 40.0  # dummy centre at least this far from the robot-target segment (book/choices.md, World)

@@ -34,31 +34,13 @@ import torch
 
 from . import __version__
 from .atomic import atomic_open
-from .validate import check_checkpoint
+from .validate import check_checkpoint, checkpoint_sha256, made_from_another_checkpoint  # noqa: F401  (public here too)
 from .model import SNNPB, ModelConfig, check_setup
 
 FORMAT = "snnpb-checkpoint"
 FORMAT_VERSION = 1
 REQUIRED_METADATA = ("setup", "model_config", "block", "interactions", "seed", "optimiser",
                      "optimiser_settings", "iterations", "final_error", "version", "command")
-
-
-def checkpoint_sha256(data: bytes) -> str:
-    """The SHA-256 of a checkpoint file's bytes (hex): what a result made from it records, so a
-    result is never taken for one of another network (a retrained one under the same name)."""
-    return hashlib.sha256(data).hexdigest()
-
-
-def made_from_another_checkpoint(payload: dict, checkpoint) -> list[str]:
-    """['checkpoint_sha256 ... (the checkpoint now: ...)'] when a result records the SHA-256 of the
-    checkpoint it was made from and the file `checkpoint` now holds other bytes (the network was
-    trained again); [] when they agree, the checkpoint is not there, or the result is older than
-    the record (every shipped result has it, tests/test_reproduction.py)."""
-    made_from = payload.get("checkpoint_sha256")
-    if made_from is None or not Path(checkpoint).exists():
-        return []
-    now = checkpoint_sha256(Path(checkpoint).read_bytes())
-    return [] if made_from == now else [f"checkpoint_sha256 {made_from[:12]}... (the checkpoint now: {now[:12]}...)"]
 
 
 def _plain(x, where: str = "metadata"):

@@ -28,6 +28,7 @@ from . import __version__
 from .atomic import atomic_open
 from .episodes import EpisodeSettings, TeacherPolicy, map_in_processes, run_episodes
 from .interactions import COLOURS, Interaction, as_interaction
+from .paper import SEQUENCES_PER_DUMMY_COLOUR, TARGET_ONLY_SEQUENCES
 from .teacher import at_rest
 from .vision import hue_code, rgb_code
 from .world import Scene, colour_hue, sample_scenes
@@ -41,8 +42,8 @@ FORMAT_VERSION = 1  # bump when the file layout changes
 class DataConfig:
     """How many sequences of each kind an interaction gets."""
 
-    target_only: int = 20  # sequences with the target alone (paper)
-    per_dummy_colour: int = 20  # sequences with a dummy, per each of the five other colours (paper)
+    target_only: int = TARGET_ONLY_SEQUENCES  # sequences with the target alone (paper: 20)
+    per_dummy_colour: int = SEQUENCES_PER_DUMMY_COLOUR  # sequences with a dummy, per each of the five other colours (paper: 20)
 
     @property
     def sequences_per_interaction(self) -> int:

@@ -24,6 +24,7 @@ from .imitation import ImitationConfig, SuccessTable, imitation_test, network_po
 from .interactions import ALL_INTERACTIONS, block, trained_mask
 from .learning import TrainConfig, TrainResult, paper_train_config, train
 from .model import SNNPB, ModelConfig, encode_motor
+from .paper import TEST_SCENES
 from .recognition import Recognition, RecognitionConfig, recognise, recognition_dataset
 from .setups import check_model
 from .validate import check_trained_block
@@ -116,7 +117,7 @@ class Evaluation:
 def evaluate_network(
     net: SNNPB,
     block_name: str | None = None,
-    scenes: int = 280,
+    scenes: int = TEST_SCENES,
     seed: int = 0,
     recognition_config: RecognitionConfig = RecognitionConfig(),
     settings: EpisodeSettings = EpisodeSettings(),
@@ -171,7 +172,7 @@ def evaluate_network(
     return Evaluation(table=table, recognition=rec, metadata=meta)
 
 
-def evaluate_checkpoint(path, scenes: int = 280, seed: int | None = None, setup: str | None = None, jobs: int = 1, progress: bool = False,
+def evaluate_checkpoint(path, scenes: int = TEST_SCENES, seed: int | None = None, setup: str | None = None, jobs: int = 1, progress: bool = False,
                         model: str | None = None, recognition_iterations: int | None = None) -> Evaluation:
     """evaluate_network for a saved network (any model); seed defaults to its training seed;
     recognition_iterations as for evaluate_network (None: converged recognition). The file is
@@ -186,6 +187,6 @@ def evaluate_checkpoint(path, scenes: int = 280, seed: int | None = None, setup:
     return evaluation
 
 
-def chance_table(scenes: int = 280, seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), jobs: int = 1) -> SuccessTable:
+def chance_table(scenes: int = TEST_SCENES, seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), jobs: int = 1) -> SuccessTable:
     """The floor of every table: the imitation test with a robot that never moves."""
     return imitation_test(still_policy_for, ImitationConfig(scenes=scenes), seed=seed, settings=settings, jobs=jobs)

@@ -34,7 +34,7 @@ import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
-from .atomic import _alive, machine_tag
+from .atomic import machine_tag, process_alive
 
 LOCK_NAME = ".snnpb-lock"
 HEARTBEAT_SECONDS = 60.0  # how often a live run touches its lock
@@ -140,7 +140,7 @@ def _age(path: Path) -> float:
 def _runs_here(held: dict) -> bool:
     """Whether the run that holds a lock of this machine is still running."""
     pid = held.get("pid")
-    if not isinstance(pid, int) or not _alive(pid):
+    if not isinstance(pid, int) or not process_alive(pid):
         return False
     start = held.get("process_start")
     return start is None or _process_start(pid) in (None, start)

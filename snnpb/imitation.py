@@ -18,6 +18,7 @@ import numpy as np
 from .episodes import EpisodeSettings, Monitor, Policy, TeacherPolicy, map_in_processes, run_episodes
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, Interaction, as_interaction
 from .data import random_scenes
+from .paper import HOLD_STEPS, MOVETO_RADIUS_CM, ORIENTTO_TOLERANCE_DEG, TEST_SCENES, TEST_STEPS
 from .world import Scene, wrap_angle
 
 SCENE_STREAM = 1  # seed stream of imitation scenes (datasets and recognition use others)
@@ -27,11 +28,11 @@ SCENE_STREAM = 1  # seed stream of imitation scenes (datasets and recognition us
 class ImitationConfig:
     """The success criterion of book/choices.md, Imitation test and the size of the test."""
 
-    scenes: int = 280  # fresh scenes per interaction (paper)
-    steps: int = 250  # closed-loop steps per episode (paper)
-    hold_steps: int = 100  # consecutive steps the condition must hold (paper)
-    moveto_radius: float = 40.0  # cm: moveto target centre within this distance (paper)
-    orientto_tolerance: float = np.radians(6.0)  # |theta - phi| within this (paper: 6 degrees)
+    scenes: int = TEST_SCENES  # fresh scenes per interaction (paper: 280)
+    steps: int = TEST_STEPS  # closed-loop steps per episode (paper: 250)
+    hold_steps: int = HOLD_STEPS  # consecutive steps the condition must hold (paper: 100)
+    moveto_radius: float = MOVETO_RADIUS_CM  # cm: moveto target centre within this distance (paper: 40)
+    orientto_tolerance: float = np.radians(ORIENTTO_TOLERANCE_DEG)  # |theta - phi| within this (paper: 6 degrees)
 
 
 def condition(r, theta, touching_target, is_moveto, offset, config: ImitationConfig = ImitationConfig()) -> np.ndarray:

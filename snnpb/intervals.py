@@ -28,8 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from .paper import TEST_SCENES
+
 CONFIDENCE = 0.95  # every interval of the kit is a 95% interval
-SCENES = 280  # test scenes per cell (paper; book/choices.md, Imitation test)
+SCENES = TEST_SCENES  # test scenes per cell (paper; book/choices.md, Imitation test)
 
 
 def _z(confidence: float) -> float:

@@ -38,6 +38,7 @@ from tqdm.auto import tqdm
 
 from .engines import gradient_engine, resolve_engine
 from .model import SNNPB, ModelConfig, initial_concept_vectors, init_weights, second_order_weights, sem_net, with_bias
+from .paper import LEARNING_ITERATIONS
 from .setups import AUTO_ENGINE, ENGINE_CHOICES, ENGINES
 from .threads import single_threaded_libraries
 
@@ -75,7 +76,7 @@ class TrainConfig:
     values ~ U(0, 1)) the same rule diverges within a few hundred iterations.
     """
 
-    iterations: int = 30_000  # learning iterations (paper: 30,000 in every experiment)
+    iterations: int = LEARNING_ITERATIONS  # learning iterations (paper: 30,000 in every experiment)
     optimiser: str = "paper"  # "paper": Eq. (13)-(16); "adam": faster, a deviation (classroom only)
     alpha_w: float = 2.0  # alpha_w, learning coefficient of W, Eq. (16) (prototype, with "mean")
     eta_w: float = 0.1  # eta_w, "momentum" of W, Eq. (15): weight of the new gradient (prototype)

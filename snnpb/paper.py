@@ -1,12 +1,33 @@
-"""The paper's success tables, Figs. 5-8 of Sugita, Tani & Butz (2011), in percent.
+"""What the paper states, named once: its constants and its success tables (Figs. 5-8) of Sugita,
+Tani & Butz (2011), each with the part of the paper it comes from (SPEC.md has the same list).
 
-Rows: moveto, orient-30, -18, +0, +18, +30; columns: blue, cyan, green, yellow, orange, magenta
-(the order of `interactions.ALL_INTERACTIONS`). The paper shows no RGB + linear table for
-Blocks 3 and 4. Each table is the paper's figure for that (block, setup); the text does not say
-whether it is one network or a mean over its three networks.
+Table rows: moveto, orient-30, -18, +0, +18, +30; columns: blue, cyan, green, yellow, orange,
+magenta (the order of `interactions.ALL_INTERACTIONS`), in percent. The paper shows no RGB + linear
+table for Blocks 3 and 4. Each table is the paper's figure for that (block, setup); the text does
+not say whether it is one network or a mean over its three networks.
 """
 
 import numpy as np
+
+# The robot and its world (the paper's experimental set-up; SPEC 2)
+ROBOT_DIAMETER_CM = 24.0  # the robot's round body
+ROBOT_HEIGHT_CM = 14.0  # the robot's height; its camera sits at half of it (book/choices.md, Vision)
+OBJECT_DIAMETER_CM = 13.0  # the cylinders
+OBJECT_HEIGHT_CM = 25.0  # the cylinders' height
+AREA_DEPTH_CM = 134.0  # the area the objects are placed in: depth ...
+AREA_WIDTH_CM = 120.0  # ... and width (where it lies relative to the robot is a choice: snnpb.calibration)
+# Datasets (the paper's training data; SPEC 6)
+TARGET_ONLY_SEQUENCES = 20  # teacher sequences per interaction with the target alone
+SEQUENCES_PER_DUMMY_COLOUR = 20  # teacher sequences per interaction with a dummy, per each of the five other colours
+# Learning (the paper's "Learning", Algorithm 1; SPEC 8)
+LEARNING_ITERATIONS = 30_000  # iterations of Algorithm 1, in every experiment
+# Recognition and the imitation test (the paper's "Testing Recognition and Imitation"; SPEC 9-10)
+RECOGNITION_EXAMPLES = 12  # fresh teacher examples per interaction that recognition fits u_i to
+TEST_SCENES = 280  # fresh random scenes per interaction in the imitation test
+TEST_STEPS = 250  # closed-loop steps per test episode
+HOLD_STEPS = 100  # consecutive steps the interaction's condition must hold for a success
+MOVETO_RADIUS_CM = 40.0  # moveto: the target's centre within this distance (and not touching it)
+ORIENTTO_TOLERANCE_DEG = 6.0  # orientto: |theta - phi| within this
 
 PAPER_TABLES = {
     ("1", "hue-linear"): [[0, 0, 0, 0, 0, 0], [9, 4, 24, 12, 13, 12], [6, 45, 20, 7, 11, 12], [33, 89, 33, 7, 7, 2], [21, 56, 53, 7, 10, 8], [16, 17, 33, 14, 10, 14]],

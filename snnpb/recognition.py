@@ -59,6 +59,7 @@ from .episodes import EpisodeSettings
 from .interactions import ALL_INTERACTIONS
 from .learning import DIVERGENCE_FACTOR, PaperMomentum, check_divergence
 from .model import SNNPB, encode_motor, hold_absent_biases, pb_activity, with_bias
+from .paper import RECOGNITION_EXAMPLES
 
 
 STABLE_FRACTION = 0.9  # an interaction's alpha is lowered to this fraction of its stability bound, where it exceeds it
@@ -68,7 +69,7 @@ STABLE_FRACTION = 0.9  # an interaction's alpha is lowered to this fraction of i
 class RecognitionConfig:
     """Recognition by the paper's momentum rule from u = 0."""
 
-    examples: int = 12  # fresh teacher examples per interaction (paper)
+    examples: int = RECOGNITION_EXAMPLES  # fresh teacher examples per interaction (paper: 12)
     iterations: int = 10_000  # momentum-rule steps from u = 0; the sNNPB's E_c has converged by then (book/02)
     alpha: float = 2.0  # learning coefficient alpha_u of Eq. (14) on the averaged error
     eta: float = 0.1  # coefficient eta_u of Eq. (13)
@@ -158,7 +159,7 @@ def momentum_descent(gradient, u0, iterations: int, alpha, eta: float, errors=No
     return u, np.array(curve), mark
 
 
-def recognition_dataset(seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), examples: int = 12, jobs: int = 1) -> Dataset:
+def recognition_dataset(seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), examples: int = RECOGNITION_EXAMPLES, jobs: int = 1) -> Dataset:
     """The fresh examples: `examples` random-layout teacher sequences per interaction."""
     return generate_dataset(
         ALL_INTERACTIONS, seed=seed, config=DataConfig(target_only=examples, per_dummy_colour=0), settings=settings,

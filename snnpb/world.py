@@ -31,16 +31,17 @@ import pymunk.batch as pb
 
 from .calibration import DEFAULT_CALIBRATION, Calibration
 from .interactions import COLOURS, HUES_DEG
+from .paper import OBJECT_DIAMETER_CM, OBJECT_HEIGHT_CM, ROBOT_DIAMETER_CM, ROBOT_HEIGHT_CM
 
 
 @dataclass(frozen=True)
 class WorldConfig:
     """Geometry and physics of one arena. Lengths in cm, angles in radians."""
 
-    robot_radius: float = 12.0  # robot body: 24 cm diameter (paper)
-    robot_height: float = 14.0  # robot body height (paper); the camera sits at half of it
-    object_radius: float = 6.5  # cylinders: 13 cm diameter (paper)
-    object_height: float = 25.0  # cylinder height (paper)
+    robot_radius: float = ROBOT_DIAMETER_CM / 2  # robot body: 24 cm diameter (paper)
+    robot_height: float = ROBOT_HEIGHT_CM  # robot body height (paper: 14 cm); the camera sits at half of it
+    object_radius: float = OBJECT_DIAMETER_CM / 2  # cylinders: 13 cm diameter (paper)
+    object_height: float = OBJECT_HEIGHT_CM  # cylinder height (paper: 25 cm)
     robot_mass: float = 1.0  # arbitrary: the joints impose the wheel velocities
     drive_max_force: float = 20.0  # PivotJoint force limit; > mass * 1 cm/step^2, so speeds are met
     turn_max_torque: float = 2000.0  # GearJoint torque limit, ample for the robot's moment

@@ -27,6 +27,7 @@ from snnpb import __main__ as cli
 from snnpb.engines import fused_build
 from snnpb import reproduction as R
 from snnpb import sensitivity as S
+from snnpb import sweep
 from snnpb.executors import TasksFailed
 from snnpb.reproduction import network_name, plan, reproduce
 
@@ -179,9 +180,9 @@ def test_the_client_refuses_files_a_task_should_not_make(local, tmp_path):
     for files, words in [({"../escape.json": good}, "expected the files"), ({f"{NAMES[0]}.json": b"{"}, "not JSON"),
                          ({f"{NAMES[0]}.json": good.replace(b'"scenes": 1', b'"scenes": 2')}, "scenes 2 (asked for now: 1)")]:
         with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)")):
-            R._take_result(tmp_path, spec, files)
+            sweep.take(R.network_item(tmp_path, spec), files)
     assert list(tmp_path.iterdir()) == []
-    assert R._take_result(tmp_path, spec, {f"{NAMES[0]}.json": good}).startswith(NAMES[0])
+    assert sweep.take(R.network_item(tmp_path, spec), {f"{NAMES[0]}.json": good}).startswith(NAMES[0])
     assert (tmp_path / f"{NAMES[0]}.json").read_bytes() == good
 
 

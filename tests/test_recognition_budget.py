@@ -89,27 +89,46 @@ def _result(settings: dict, value=0.5) -> dict:
     return {**settings, "cells": {it.label: {"success": value} for it in ALL_INTERACTIONS}}
 
 
+def _is_done(folder, settings: dict) -> bool:
+    """Whether a resumed budget sweep in `folder` takes the result of its item with `settings` as
+    done (the budget's declaration, `rb.budget_item`, planned by `sweep.plan`); StaleResults, a
+    ValueError naming the file and the mismatch, where it was made with other settings."""
+    from snnpb import sweep
+
+    n, scenes, sha = settings["recognition_iterations"], settings["scenes"], settings["checkpoint_sha256"]
+    item = rb.budget_item(folder, folder, "1", "hue-linear", 0, n, scenes, sha)
+    assert item.result.settings == settings
+    action, notes, stale = sweep.plan(item)
+    print(*notes, sep="\n")
+    sweep.refuse_stale(stale, folder)
+    return action == "done"
+
+
 def test_a_result_counts_as_done_only_with_the_same_settings_and_valid_cells(tmp_path, capsys):
     settings = rb._settings("block1-hue-linear-seed0", 30, 100, 280, "ab" * 32)
-    path = tmp_path / "n30.json"
+    path = rb.result_path(tmp_path, "block1-hue-linear-seed0", 30)
+    path.parent.mkdir()
     path.write_text(json.dumps(_result(settings)))
-    assert rb._is_done(path, settings)
-    with pytest.raises(ValueError, match=r"n30.json: made with other settings \(scenes 280 \(asked for now: 140\)"):
-        rb._is_done(path, rb._settings("block1-hue-linear-seed0", 30, 100, 140, "ab" * 32))
+    assert _is_done(tmp_path, settings)
+    with pytest.raises(ValueError, match=r"n30.json: scenes 280 \(asked for now: 140\)"):
+        _is_done(tmp_path, rb._settings("block1-hue-linear-seed0", 30, 100, 140, "ab" * 32))
+    path.rename(path.with_name("n100.json"))
     with pytest.raises(ValueError, match=r"recognition_iterations 30 \(asked for now: 100\)"):
-        rb._is_done(path, rb._settings("block1-hue-linear-seed0", 100, 100, 280, "ab" * 32))
+        _is_done(tmp_path, rb._settings("block1-hue-linear-seed0", 100, 100, 280, "ab" * 32))
+    path.with_name("n100.json").rename(path)
     with pytest.raises(ValueError, match=r"checkpoint_sha256 'abab.*' \(asked for now: 'cdcd"):  # the network was trained again
-        rb._is_done(path, rb._settings("block1-hue-linear-seed0", 30, 100, 280, "cd" * 32))
+        _is_done(tmp_path, rb._settings("block1-hue-linear-seed0", 30, 100, 280, "cd" * 32))
     older = {k: v for k, v in _result(settings).items() if k != "checkpoint_sha256"} | {"format_version": 1}
     path.write_text(json.dumps(older))
     with pytest.raises(ValueError, match=r"format_version 1 \(asked for now: 2\).*no checkpoint_sha256"):
-        rb._is_done(path, settings)
+        _is_done(tmp_path, settings)
     path.write_text(json.dumps(_result(settings, value=1.5)))
-    assert not rb._is_done(path, settings)  # out of range
+    assert not _is_done(tmp_path, settings)  # out of range
     path.write_text(json.dumps(_result(settings))[:-20])
-    assert not rb._is_done(path, settings)  # truncated
+    assert not _is_done(tmp_path, settings)  # truncated
     assert "evaluating again" in capsys.readouterr().out
-    assert not rb._is_done(tmp_path / "missing.json", settings)
+    path.unlink()
+    assert not _is_done(tmp_path, settings)
 
 
 def test_run_budget_writes_resumable_results(tmp_path):
@@ -136,7 +155,7 @@ def test_budget_results_of_a_network_trained_again_are_not_taken_for_its_own(tmp
     shutil.copy(PRETRAINED / "block1-hue-linear-seed0.pt", nets)
     rb.run_budget(blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path / "budget", scenes=1, jobs=1, pretrained=nets)
     shutil.copy(PRETRAINED / "block1-hue-linear-seed1.pt", nets / "block1-hue-linear-seed0.pt")  # another network, same name
-    with pytest.raises(ValueError, match=r"n10.json: made with other settings \(checkpoint_sha256"):
+    with pytest.raises(ValueError, match=r"n10.json: checkpoint_sha256"):
         rb.run_budget(blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path / "budget", scenes=1, jobs=1, pretrained=nets)
 
 

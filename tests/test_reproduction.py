@@ -72,7 +72,7 @@ def test_group_summary_is_the_group_mean_of_each_network():
 
 def test_every_shipped_network_counts_as_done_with_the_default_settings():
     """`python -m snnpb reproduce` over the shipped folder would redo nothing (and stop nowhere)."""
-    from snnpb.reproduction import PRETRAINED, _chance_status, default_iterations, plan
+    from snnpb.reproduction import PRETRAINED, chance_status, default_iterations, plan
 
     groups = [("snnpb", "1234", ("hue-linear", "rgb-linear", "hue-gaussian"), (0, 1, 2)), ("snnpb", "34", ("hue-linear",), range(10)),
               ("nnpb", "34", ("hue-linear",), range(10)), ("rnnpb", "34", ("hue-linear",), range(10))]
@@ -81,7 +81,7 @@ def test_every_shipped_network_counts_as_done_with_the_default_settings():
             for s in setups:
                 for k in seeds:
                     assert plan(PRETRAINED, b, s, k, model, default_iterations(model), 280) == ("done", [], []), (model, b, s, k)
-    assert all(_chance_status(PRETRAINED, k, 280) == (True, []) for k in range(10))
+    assert all(chance_status(PRETRAINED, k, 280) == (True, []) for k in range(10))
     _, _, stale = plan(PRETRAINED, "1", "hue-linear", 0, "snnpb", 29_999, 280)
     assert len(stale) == 2 and all("iterations 30000 (asked for now: 29999)" in s for s in stale), stale  # result and checkpoint
 

@@ -35,6 +35,7 @@ import torch
 
 import snnpb
 import snnpb.experiment
+import snnpb.results
 from snnpb import __main__ as cli
 from snnpb import atomic
 from snnpb import reproduction as R
@@ -128,7 +129,7 @@ def test_4_a_stray_file_is_not_read_by_the_other_readers(folder, monkeypatch):
     rewritten(folder / f"{NAME}.json", folder / f"{NAME}_testseed7.json", every_success(1.0))
     again = load_cell_metric("median_final_distance_cm", "1", "hue-linear", folder)[0]
     assert np.array_equal(again, metric, equal_nan=True)
-    monkeypatch.setattr(S, "PRETRAINED", folder)  # the grid's "shipped" row reads the main results
+    monkeypatch.setattr(snnpb.results, "PRETRAINED", folder)  # the grid's "shipped" row reads the main results (the store's)
     assert np.array_equal(S.load_variant("shipped", "1")[0], load_results(folder)[("1", "hue-linear")][0])
 
 
