@@ -134,9 +134,17 @@ def test_the_shipped_grid_is_read_from_the_package_and_new_runs_write_elsewhere(
         assert inspect.signature(run).parameters["folder"].default == S.DEFAULT_OUT
 
 
+NOT_SHIPPED_YET = {"no-vr-bias", "no-hidden-bias", "tanh-sc", "tanh-pb", "box-1"}  # declared (issue 33, item 3), no results shipped yet
+
+
+def shipped_variants():
+    assert {v.name for v in S.VARIANTS if not (S.RESULTS / v.name).is_dir()} == NOT_SHIPPED_YET
+    return [v for v in S.VARIANTS if v.name not in NOT_SHIPPED_YET]
+
+
 def test_every_shipped_grid_result_counts_as_done_with_its_own_settings():
     """A resumed run over the shipped folder with the shipped settings would redo nothing."""
-    items = [(v, b, k, S.GRID_SCENES) for v in S.VARIANTS for b in S.GRID_BLOCKS for k in S.GRID_SEEDS]
+    items = [(v, b, k, S.GRID_SCENES) for v in shipped_variants() for b in S.GRID_BLOCKS for k in S.GRID_SEEDS]
     items += [(S.HARD, "4-hard", k, S.HARD_SCENES) for k in S.HARD_SEEDS]
     for v, b, k, scenes in items:
         assert S.status(v, b, k, scenes, S.RESULTS) == (True, [], []), (v.name, b, k)
@@ -150,7 +158,7 @@ def test_grid_results_from_the_shipped_networks_record_which_and_go_stale_when_i
     import hashlib
     import shutil
 
-    reusing = [v for v in S.VARIANTS if not v.retrains]
+    reusing = [v for v in shipped_variants() if not v.retrains]
     assert [v.name for v in reusing] == ["recognition-30", "recognition-100"]
     for v in reusing:
         for b in S.GRID_BLOCKS:
