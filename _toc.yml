@@ -25,10 +25,24 @@ parts:
     chapters:
       - file: book/12_pb_explorer
       - file: book/13_why_second_order
+        sections:
+          - file: book/13_1_block3_new_colours
+          - file: book/13_2_block4_offsets
+          - file: book/13_3_network_or_recognition
+          - file: book/13_4_more_seeds
       - file: book/14_concept_arithmetic
       - file: book/15_what_it_takes
+        sections:
+          - file: book/15_1_block1_offsets
+          - file: book/15_2_block2_colours
+          - file: book/15_3_block3_recombination
+          - file: book/15_4_hard_block4
+          - file: book/15_5_block4_leads
+          - file: book/15_6_recognition_budget
+          - file: book/15_9_grid
   - caption: For the course
     chapters:
+      - file: book/teachers
       - file: book/exercises
       - file: book/choices
       - file: book/glossary

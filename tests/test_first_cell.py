@@ -42,7 +42,9 @@ def _run_install_logic(source: str, kit_present: bool, monkeypatch) -> list:
 
 
 def test_every_chapter_found():
-    assert len(CHAPTERS) == 15
+    """15 chapters; 13 and 15 are split into pages of one question each (book/13_N_x, book/15_N_x)."""
+    assert len({p.name[:2] for p in CHAPTERS}) == 15
+    assert len(CHAPTERS) == 15 + 4 + 7
 
 
 @pytest.mark.parametrize("path", CHAPTERS, ids=lambda p: p.stem)

@@ -151,3 +151,45 @@ def plot_trails(ax, trails, labels=None, colours=None, styles=None, start: bool 
     if labels is not None:
         ax.legend(fontsize=8, loc="lower right")
     return ax
+
+
+# ---------------------------------------------------------------------------------------------
+# The "what it takes" pages (chapter 15): one block's question per page
+
+
+def variant_names_table(names):
+    """Markdown table of the variants a page uses: each name and what it changes from the
+    shipped settings (`sensitivity.Variant.description`), so a page names its variants itself."""
+    from ..sensitivity import SHIPPED, variant
+    from .figures_tables import markdown_table
+
+    rows = [[f"`{n}`", (SHIPPED if n == SHIPPED.name else variant(n)).description] for n in names]
+    return markdown_table(["variant", "what it changes"], rows, align="ll")
+
+
+def variant_finding(name: str, block, metric: str) -> float:
+    """The mean over seeds [%] of one finding (`sensitivity.variant_findings`) of one variant."""
+    from ..sensitivity import variant_findings
+
+    return variant_findings(name, block)[metric][0]
+
+
+def variants_run(rows: list[dict], block) -> list[dict]:
+    """The grid rows (`sensitivity.grid_rows`) of the variants with at least one seed of `block`
+    that did not diverge."""
+    key = f"block{block}"
+    return [r for r in rows if r[key] and r[key]["diverged"] < r[key]["seeds"]]
+
+
+def plot_variant_tables(block, names, titles, width: float = 6.8):
+    """The mean success tables of three variants of a block and the paper's, on a 2 x 2 grid."""
+    from ..interactions import trained_mask
+    from ..paper import paper_table
+    from ..sensitivity import variant_mean
+    from .figures_tables import plot_success_table
+
+    fig, axes = plt.subplots(2, 2, figsize=(width, 6.9), layout="constrained")
+    for ax, name, title in zip(axes.flat, names, titles):
+        plot_success_table(ax, variant_mean(name, block), trained_mask(block), title)
+    plot_success_table(axes[1, 1], paper_table(block, "hue-linear"), trained_mask(block), "paper (%)")
+    return fig
