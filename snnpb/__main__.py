@@ -339,7 +339,7 @@ def _recognition_option(parser, more: str = "") -> None:
 
 def _executor_options(parser) -> None:
     parser.add_argument("--executor", default="local", choices=EXECUTORS,
-                        help="where the networks run: local (worker processes here, --jobs) or dask (a Dask cluster, --scheduler; README, Clusters)")
+                        help="where the networks run: local (worker processes here, --jobs) or dask (a Dask cluster, --scheduler; docs/clusters.md)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="--executor dask: the scheduler's address, e.g. tcp://host:8786")
 
 
