@@ -142,3 +142,30 @@ def test_an_absent_bias_is_the_network_without_it():
     assert torch.all(init_weights(ModelConfig(vr_bias=False), 0)["w_sc_pb"][::13] == 0)
     w0, w1 = init_weights(ModelConfig(), 0), init_weights(ModelConfig(vr_bias=False, h_bias=False), 0)
     assert torch.equal(w0["w_h_vi"], w1["w_h_vi"]) and torch.equal(w0["w_vr_h"][:, 1:], w1["w_vr_h"][:, 1:])  # the rest as drawn
+
+
+def test_a_variant_checkpoint_keeps_its_reading_and_a_bad_one_is_refused(tmp_path):
+    from snnpb.checkpoint import load_checkpoint, save_checkpoint
+
+    cfg = ModelConfig("hue-linear", vr_bias=False, f_sc="tanh")
+    net, u = SNNPB(cfg, seed=3), torch.randn(2, 6)
+    meta = {"block": "1", "interactions": ["moveto-blue", "moveto-cyan"], "seed": 3, "optimiser": "x", "optimiser_settings": {}, "iterations": 0, "final_error": 0.0}
+    path = save_checkpoint(tmp_path / "v.pt", net, u, meta)
+    again, u2, meta2, _ = load_checkpoint(path, setup="hue-linear")
+    assert again.config == cfg and meta2["model_config"]["vr_bias"] is False and torch.equal(u2, u)
+    vi = torch.rand(5, 27)
+    assert torch.equal(again(vi, u[0]), net(vi, u[0]))
+    contents = torch.load(path, weights_only=False)
+    contents["metadata"]["model_config"]["f_sc"] = "sigmoid"
+    torch.save(contents, tmp_path / "bad.pt")
+    with pytest.raises(ValueError, match="f_sc must be one of"):
+        load_checkpoint(tmp_path / "bad.pt", setup="hue-linear")
+
+
+def test_the_policy_of_a_variant_does_not_depend_on_its_batch():
+    net = SNNPB(ModelConfig("hue-linear", **READINGS["all"]), seed=4)
+    u, vi = torch.randn(30, 6) * 2, torch.rand(30, 27)
+    sc = NetworkPolicy(net, u).sc
+    whole = fixed_order_forward(net, vi, sc)
+    parts = torch.cat([fixed_order_forward(net, vi[a:b], NetworkPolicy(net, u[a:b]).sc) for a, b in ((0, 1), (1, 7), (7, 30))])
+    assert whole.numpy().tobytes() == parts.numpy().tobytes()
