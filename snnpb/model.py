@@ -83,9 +83,9 @@ class ModelConfig(SetupSizes):
     # structural readings (module docstring); the defaults are the kit's reading, that of every shipped network
     vi_bias: bool = True  # VI's bias unit VI_0 = 1, w_H<-VI column 0 (every H node's bias); False: held at 0
     h_bias: bool = True  # H's bias unit H_0 = 1, w_VR<-H column 0 (every VR node's bias); False: held at 0
-    vr_bias: bool = True  # VR's bias unit VR_0 = 1 of Eq. (8) (sC's column j = 0); False: footnote 2's reading, MO_i = sum_{j>=1} sC_ij VR_j
+    vr_bias: bool = True  # VR's bias unit VR_0 = 1 of Eq. (8), sC's column j = 0; False: footnote 2's reading
     f_sc: str = "linear"  # f_sC of Eq. (9): "linear" (book/choices.md, Network) or "tanh" (Eq. 9 allows either)
-    pb_transfer: str = "linear"  # what the pb-net sees of a concept vector: "linear", u itself; "tanh", tanh(u) (PB squashed)
+    pb_transfer: str = "linear"  # what the pb-net sees of u: "linear", u itself; "tanh", tanh(u) (PB squashed)
 
     def __post_init__(self):
         self._resolve_setup_sizes()
@@ -121,7 +121,8 @@ class ModelConfig(SetupSizes):
         return d
 
 
-STRUCTURE_DEFAULTS = {"vi_bias": True, "h_bias": True, "vr_bias": True, "f_sc": "linear", "pb_transfer": "linear"}  # ModelConfig's readings and their defaults
+# ModelConfig's structural readings and their defaults
+STRUCTURE_DEFAULTS = {"vi_bias": True, "h_bias": True, "vr_bias": True, "f_sc": "linear", "pb_transfer": "linear"}
 
 
 def absent_bias_entries(config) -> dict[str, tuple]:

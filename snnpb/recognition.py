@@ -58,7 +58,7 @@ from .data import RECOGNITION_STREAM, DataConfig, Dataset, generate_dataset
 from .episodes import EpisodeSettings
 from .interactions import ALL_INTERACTIONS
 from .learning import DIVERGENCE_FACTOR, PaperMomentum, check_divergence
-from .model import SNNPB, encode_motor, hold_absent_biases, pb_activity, with_bias
+from .model import SNNPB, encode_motor, hold_absent_biases, with_bias
 from .paper import RECOGNITION_EXAMPLES
 
 
@@ -74,10 +74,11 @@ class RecognitionConfig:
     alpha: float = 2.0  # learning coefficient alpha_u of Eq. (14) on the averaged error
     eta: float = 0.1  # coefficient eta_u of Eq. (13)
     curve_every: int = 10  # record the error every this many iterations (and after the last)
-    box: float | None = None  # b: every u_k clipped to [-b, b] after each step (projected rule); None: unbounded (paper)
+    box: float | None = None  # b: every u_k clipped to [-b, b] after each step (projected rule); None: unbounded
 
     def __post_init__(self):
-        if self.box is not None and not (isinstance(self.box, (int, float)) and not isinstance(self.box, bool) and self.box > 0):
+        number = isinstance(self.box, (int, float)) and not isinstance(self.box, bool)
+        if self.box is not None and not (number and self.box > 0):
             raise ValueError(f"box must be a positive number or None, got {self.box!r}")
 
     def to_dict(self) -> dict:
@@ -155,7 +156,8 @@ def momentum_descent(gradient, u0, iterations: int, alpha, eta: float, errors=No
             break
         rule.step([gradient(u)])
         if box is not None:
-            u.clamp_(-box, box) if isinstance(u, torch.Tensor) else np.clip(u, -box, box, out=u)  # u_k in [-b, b]; the momentum term is kept
+            # u_k in [-b, b]; the momentum term is kept
+            u.clamp_(-box, box) if isinstance(u, torch.Tensor) else np.clip(u, -box, box, out=u)
     return u, np.array(curve), mark
 
 
@@ -220,7 +222,8 @@ def box_minimiser(q: torch.Tensor, b: torch.Tensor, box: float, max_steps: int =
             outside = target.abs() > box
             if outside.any():  # step towards target up to the first bound met, which joins the bound set
                 d = target - u
-                t = torch.where(outside, (torch.sign(d) * box - u) / torch.where(d == 0, torch.ones_like(d), d), torch.full_like(d, 2.0))
+                to_bound = (torch.sign(d) * box - u) / torch.where(d == 0, torch.ones_like(d), d)
+                t = torch.where(outside, to_bound, torch.full_like(d, 2.0))
                 k = int(torch.argmin(t))
                 u = u + float(t[k].clamp(0, 1)) * d
                 u[k] = torch.sign(d[k]) * box
@@ -264,7 +267,8 @@ class SCRecognitionError:
 
     def __init__(self, net: SNNPB, g: torch.Tensor, h: torch.Tensor, e0: torch.Tensor):
         cfg = self.config = net.config
-        w = hold_absent_biases({"w_sc_pb": net.w_sc_pb}, cfg)["w_sc_pb"].detach().to(torch.float64).numpy()  # (N_MO J, 1+N_PB)
+        w = hold_absent_biases({"w_sc_pb": net.w_sc_pb}, cfg)["w_sc_pb"]
+        w = w.detach().to(torch.float64).numpy()  # (N_MO J, 1+N_PB)
         self.w_bias, self.w_u = w[:, 0].copy(), np.ascontiguousarray(w[:, 1:])  # (N_MO J,), (N_MO J, N_PB)
         self.g, self.h, self.e0 = (np.asarray(x, np.float64) for x in (g, h, e0))  # (C, J, J), (C, N_MO, J), (C,)
 
@@ -294,7 +298,8 @@ class SCRecognitionError:
         """(C,) the largest eigenvalue of E_c's Gauss-Newton Hessian at u = 0 (exact there for a
         linear f_sC: tanh'(0) = 1 and tanh''(0) = 0)."""
         sc = self.sc(np.zeros((n, self.w_u.shape[1])))
-        jac = np.broadcast_to(self.w_u.reshape(1, self.config.n_mo, -1, self.w_u.shape[1]), (n, *sc.shape[1:], self.w_u.shape[1]))  # (C, N_MO, J, P)
+        p = self.w_u.shape[1]
+        jac = np.broadcast_to(self.w_u.reshape(1, self.config.n_mo, -1, p), (n, *sc.shape[1:], p))  # (C, N_MO, J, P)
         if self.config.f_sc == "tanh":
             jac = jac * (1.0 - sc * sc)[..., None]
         hess = 2.0 * np.einsum("cijp,cjk,cikq->cpq", jac, self.g, jac)  # (C, P, P)
@@ -316,17 +321,28 @@ def _recognise_through_sc(net: SNNPB, dataset: Dataset, config: RecognitionConfi
     u0 = np.zeros((len(g), net.config.n_pb))
     alpha, lowered_alpha = (config.alpha, None)
     if stabilise:
-        alpha, lowered_alpha = _lowered(stable_alpha(err.start_curvature(len(g)), config.alpha, config.eta), config, interactions)
+        alphas = stable_alpha(err.start_curvature(len(g)), config.alpha, config.eta)
+        alpha, lowered_alpha = _lowered(alphas, config, interactions)
         alpha = alpha.numpy() if isinstance(alpha, torch.Tensor) else alpha
-    u, curve, mark = momentum_descent(err.gradient, u0, config.iterations, alpha, config.eta, err.errors, config.curve_every, box=config.box)
-    method = momentum_method(config.iterations) + f"; exact gradient through sC (f_sC {net.config.f_sc}, PB {net.config.pb_transfer})"
+    u, curve, mark = momentum_descent(
+        err.gradient, u0, config.iterations, alpha, config.eta, err.errors, config.curve_every, box=config.box
+    )
+    method = momentum_method(config.iterations)
+    method += f"; exact gradient through sC (f_sC {net.config.f_sc}, PB {net.config.pb_transfer})"
     if config.box is not None:
         method += f"; u bounded in [-{config.box:g}, {config.box:g}]"
     if lowered_alpha:
-        method += f"; alpha lowered to {STABLE_FRACTION:g} of the bound at u = 0 for {len(lowered_alpha)} interaction(s)"
+        method += f"; alpha lowered to {STABLE_FRACTION:g} of the bound (u = 0) for {len(lowered_alpha)} interaction(s)"
     mark = None if mark is None else torch.from_numpy(mark)
-    return Recognition(concept_vectors=torch.from_numpy(u).to(net.w_sc_pb.dtype), error=torch.from_numpy(err.errors(u)), error_before_last_tenth=mark, curve=curve,
-                       interactions=interactions, method=method, lowered_alpha=lowered_alpha)
+    return Recognition(
+        concept_vectors=torch.from_numpy(u).to(net.w_sc_pb.dtype),
+        error=torch.from_numpy(err.errors(u)),
+        error_before_last_tenth=mark,
+        curve=curve,
+        interactions=interactions,
+        method=method,
+        lowered_alpha=lowered_alpha,
+    )
 
 
 def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = RecognitionConfig(), stabilise: bool = True) -> Recognition:
@@ -348,14 +364,16 @@ def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = Recognit
 
     u0 = torch.zeros(q.shape[0], q.shape[1] - 1, dtype=torch.float64)
     alpha, lowered_alpha = _step_sizes(q, config, interactions) if stabilise else (config.alpha, None)
-    u, curve, mark = momentum_descent(gradient, u0, config.iterations, alpha, config.eta, errors, config.curve_every, box=config.box)
+    u, curve, mark = momentum_descent(
+        gradient, u0, config.iterations, alpha, config.eta, errors, config.curve_every, box=config.box
+    )
     method = momentum_method(config.iterations)
     if config.box is not None:
         method += f"; u bounded in [-{config.box:g}, {config.box:g}]"
     if lowered_alpha:
         method += f"; alpha lowered to {STABLE_FRACTION:g} of its stability bound for {len(lowered_alpha)} interaction(s)"
     if config.box is None:
-        optimum = torch.linalg.lstsq(q[:, 1:, 1:], (b[:, 1:] - q[:, 1:, 0]).unsqueeze(-1)).solution.squeeze(-1)  # (C, P)
+        optimum = torch.linalg.lstsq(q[:, 1:, 1:], (b[:, 1:] - q[:, 1:, 0]).unsqueeze(-1)).solution.squeeze(-1)
     else:
         optimum = box_minimiser(q, b, config.box)  # (C, P)
     return Recognition(

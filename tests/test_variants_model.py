@@ -10,8 +10,16 @@ from snnpb.engines import fused_build
 from snnpb.engines.blocked import BlockedGradients
 from snnpb.imitation import NetworkPolicy
 from snnpb.learning import WEIGHT_NAMES, TrainConfig, autograd_error_and_gradients, train
-from snnpb.model import (SNNPB, ModelConfig, absent_bias_entries, encode_motor, fixed_order_forward,
-                         fixed_order_second_order_weights, init_weights, with_bias)
+from snnpb.model import (
+    SNNPB,
+    ModelConfig,
+    absent_bias_entries,
+    encode_motor,
+    fixed_order_forward,
+    fixed_order_second_order_weights,
+    init_weights,
+    with_bias,
+)
 
 READINGS = {
     "no-vi-bias": {"vi_bias": False},
@@ -37,15 +45,31 @@ def problem(setup="hue-linear", s=1500, nc=4, seed=0, **reading):
 
 
 def reference(cfg, vi, mo, concept, params):
-    w = {k: torch.from_numpy(p).double() for k, p in zip(WEIGHT_NAMES, params)}
-    e, gw, gu = autograd_error_and_gradients(w, torch.from_numpy(params[3]).double(), torch.from_numpy(vi).double(),
-                                             torch.from_numpy(mo).double(), torch.from_numpy(concept), cfg.n_mo, 1.0 / len(vi), cfg)
+    w = {k: torch.from_numpy(p).double() for k, p in zip(WEIGHT_NAMES, params, strict=False)}
+    e, gw, gu = autograd_error_and_gradients(
+        w,
+        torch.from_numpy(params[3]).double(),
+        torch.from_numpy(vi).double(),
+        torch.from_numpy(mo).double(),
+        torch.from_numpy(concept),
+        cfg.n_mo,
+        1.0 / len(vi),
+        cfg,
+    )
     return e, [gw[k].numpy() for k in WEIGHT_NAMES] + [gu.numpy()]
 
 
 def test_a_default_config_is_recorded_as_before_and_old_records_load():
     cfg = ModelConfig("hue-linear")
-    assert cfg.to_dict() == {"setup": "hue-linear", "n_vi": 27, "n_h": 20, "n_vr": 12, "n_pb": 6, "n_mo": 2, "init_range": 0.1}
+    assert cfg.to_dict() == {
+        "setup": "hue-linear",
+        "n_vi": 27,
+        "n_h": 20,
+        "n_vr": 12,
+        "n_pb": 6,
+        "n_mo": 2,
+        "init_range": 0.1,
+    }
     assert ModelConfig(**cfg.to_dict()) == cfg and cfg.is_quadratic and not absent_bias_entries(cfg)
     v = ModelConfig("hue-linear", vr_bias=False, f_sc="tanh")
     assert v.to_dict()["vr_bias"] is False and v.to_dict()["f_sc"] == "tanh" and "pb_transfer" not in v.to_dict()
@@ -64,7 +88,7 @@ def test_the_blocked_engine_gives_autograds_gradients(name):
     with BlockedGradients(vi, mo, concept, nc, cfg, np.float64, 1, 0, 1) as bg:
         e, gw, gu = bg.error_and_gradients(*params64, 1.0 / len(vi))
     assert e == pytest.approx(e_ref, rel=1e-12)
-    for label, g, ref in zip([*WEIGHT_NAMES, "u"], [*gw, gu], g_ref):
+    for label, g, ref in zip([*WEIGHT_NAMES, "u"], [*gw, gu], g_ref, strict=True):
         np.testing.assert_allclose(g, ref, rtol=0, atol=1e-11 * np.abs(ref).max(), err_msg=label)
     for w_name, index in absent_bias_entries(cfg).items():
         g = gw[WEIGHT_NAMES.index(w_name)]
@@ -81,7 +105,7 @@ def test_the_fused_engine_gives_autograds_gradients(name):
     with FusedGradients(vi, mo, concept, nc, cfg, np.float32, 1) as fg:
         e, gw, gu = fg.error_and_gradients(*params, 1.0 / len(vi))
     assert e == pytest.approx(e_ref, rel=2e-5)
-    for label, g, ref in zip([*WEIGHT_NAMES, "u"], [*gw, gu], g_ref):
+    for label, g, ref in zip([*WEIGHT_NAMES, "u"], [*gw, gu], g_ref, strict=True):
         np.testing.assert_allclose(g, ref, rtol=0, atol=2e-5 * np.abs(ref).max(), err_msg=label)
     for w_name, index in absent_bias_entries(cfg).items():
         assert np.all(gw[WEIGHT_NAMES.index(w_name)][index] == 0)
@@ -91,7 +115,9 @@ def test_the_fused_engine_gives_autograds_gradients(name):
 @pytest.mark.parametrize("engine", ["blocked", "autograd"])
 def test_training_holds_an_absent_bias_at_zero(name, engine):
     cfg, vi, mo, concept, nc, _ = problem(s=600, **READINGS[name])
-    result = train(vi, mo, concept, cfg, TrainConfig(iterations=15, engine=engine, progress=False, threads=1), n_concepts=nc)
+    result = train(
+        vi, mo, concept, cfg, TrainConfig(iterations=15, engine=engine, progress=False, threads=1), n_concepts=nc
+    )
     w = result.model.weights()
     for w_name, index in absent_bias_entries(cfg).items():
         assert torch.all(w[w_name][index] == 0)
@@ -141,7 +167,9 @@ def test_an_absent_bias_is_the_network_without_it():
     assert torch.allclose(net(vi, u), base.sem_net(vi) @ sc[:, 1:].T, atol=1e-14)
     assert torch.all(init_weights(ModelConfig(vr_bias=False), 0)["w_sc_pb"][::13] == 0)
     w0, w1 = init_weights(ModelConfig(), 0), init_weights(ModelConfig(vr_bias=False, h_bias=False), 0)
-    assert torch.equal(w0["w_h_vi"], w1["w_h_vi"]) and torch.equal(w0["w_vr_h"][:, 1:], w1["w_vr_h"][:, 1:])  # the rest as drawn
+    assert torch.equal(w0["w_h_vi"], w1["w_h_vi"]) and torch.equal(
+        w0["w_vr_h"][:, 1:], w1["w_vr_h"][:, 1:]
+    )  # the rest as drawn
 
 
 def test_a_variant_checkpoint_keeps_its_reading_and_a_bad_one_is_refused(tmp_path):
@@ -149,7 +177,15 @@ def test_a_variant_checkpoint_keeps_its_reading_and_a_bad_one_is_refused(tmp_pat
 
     cfg = ModelConfig("hue-linear", vr_bias=False, f_sc="tanh")
     net, u = SNNPB(cfg, seed=3), torch.randn(2, 6)
-    meta = {"block": "1", "interactions": ["moveto-blue", "moveto-cyan"], "seed": 3, "optimiser": "x", "optimiser_settings": {}, "iterations": 0, "final_error": 0.0}
+    meta = {
+        "block": "1",
+        "interactions": ["moveto-blue", "moveto-cyan"],
+        "seed": 3,
+        "optimiser": "x",
+        "optimiser_settings": {},
+        "iterations": 0,
+        "final_error": 0.0,
+    }
     path = save_checkpoint(tmp_path / "v.pt", net, u, meta)
     again, u2, meta2, _ = load_checkpoint(path, setup="hue-linear")
     assert again.config == cfg and meta2["model_config"]["vr_bias"] is False and torch.equal(u2, u)
@@ -167,5 +203,7 @@ def test_the_policy_of_a_variant_does_not_depend_on_its_batch():
     u, vi = torch.randn(30, 6) * 2, torch.rand(30, 27)
     sc = NetworkPolicy(net, u).sc
     whole = fixed_order_forward(net, vi, sc)
-    parts = torch.cat([fixed_order_forward(net, vi[a:b], NetworkPolicy(net, u[a:b]).sc) for a, b in ((0, 1), (1, 7), (7, 30))])
+    parts = torch.cat(
+        [fixed_order_forward(net, vi[a:b], NetworkPolicy(net, u[a:b]).sc) for a, b in ((0, 1), (1, 7), (7, 30))]
+    )
     assert whole.numpy().tobytes() == parts.numpy().tobytes()

@@ -9,8 +9,16 @@ import torch
 
 from snnpb.checkpoint import load_checkpoint
 from snnpb.model import SNNPB, ModelConfig, encode_motor
-from snnpb.recognition import (RecognitionConfig, SCRecognitionError, box_minimiser, quadratic_error, quadratic_forms,
-                               recognise, recognition_dataset, sc_statistics)
+from snnpb.recognition import (
+    RecognitionConfig,
+    SCRecognitionError,
+    box_minimiser,
+    quadratic_error,
+    quadratic_forms,
+    recognise,
+    recognition_dataset,
+    sc_statistics,
+)
 
 NON_QUADRATIC = [{"f_sc": "tanh"}, {"pb_transfer": "tanh"}, {"f_sc": "tanh", "pb_transfer": "tanh", "vr_bias": False}]
 
@@ -22,7 +30,9 @@ def examples():
 
 @pytest.fixture(scope="module")
 def shipped():
-    net, _, _, _ = load_checkpoint("snnpb/pretrained/block2-hue-linear-seed0.pt", setup="hue-linear", dtype=torch.float64)
+    net, _, _, _ = load_checkpoint(
+        "snnpb/pretrained/block2-hue-linear-seed0.pt", setup="hue-linear", dtype=torch.float64
+    )
     return net
 
 
@@ -47,7 +57,9 @@ def test_the_gradient_through_sc_is_autograds(shipped, examples, reading):
     net = as_reading(shipped, **reading)
     g, h, e0, interactions = sc_statistics(net, examples)
     err = SCRecognitionError(net, g, h, e0)
-    u = (torch.randn(len(interactions), 6, generator=torch.Generator().manual_seed(0), dtype=torch.float64) * 2).requires_grad_(True)
+    u = (
+        torch.randn(len(interactions), 6, generator=torch.Generator().manual_seed(0), dtype=torch.float64) * 2
+    ).requires_grad_(True)
     ref = direct_errors(net, examples, u)
     (grad_ref,) = torch.autograd.grad(ref.sum(), u)
     u = u.detach().numpy()
@@ -64,7 +76,9 @@ def test_the_error_through_sc_is_the_quadratic_for_a_linear_network(shipped, exa
 
 
 @pytest.mark.parametrize("reading", NON_QUADRATIC[:2], ids=["tanh-sc", "tanh-pb"])
-def test_recognition_of_a_non_quadratic_network_runs_the_momentum_rule_to_a_stationary_point(shipped, examples, reading):
+def test_recognition_of_a_non_quadratic_network_runs_the_momentum_rule_to_a_stationary_point(
+    shipped, examples, reading
+):
     net = as_reading(shipped, **reading)
     rec = recognise(net, examples, RecognitionConfig())
     assert "exact gradient through sC" in rec.method and rec.exact_optimum is None
@@ -91,9 +105,11 @@ def test_the_box_minimiser_is_exact(shipped, examples):
             if free.any():
                 u[free] = torch.linalg.solve(a[c][free][:, free], g[c][free] - a[c][free][:, ~free] @ u[~free])
             if float(u.abs().max()) <= box + 1e-12:
-                e = float(quadratic_error(q[c:c + 1], b[c:c + 1], e0[c:c + 1], u[None])[0])
+                e = float(quadratic_error(q[c : c + 1], b[c : c + 1], e0[c : c + 1], u[None])[0])
                 best = e if best is None else min(best, e)
-        assert float(quadratic_error(q[c:c + 1], b[c:c + 1], e0[c:c + 1], got[c:c + 1])[0]) == pytest.approx(best, abs=1e-12)
+        assert float(quadratic_error(q[c : c + 1], b[c : c + 1], e0[c : c + 1], got[c : c + 1])[0]) == pytest.approx(
+            best, abs=1e-12
+        )
 
 
 def test_box_bounded_recognition_comes_to_the_box_minimiser(shipped, examples):
@@ -101,12 +117,18 @@ def test_box_bounded_recognition_comes_to_the_box_minimiser(shipped, examples):
     assert "bounded in [-0.5, 0.5]" in rec.method
     assert float(rec.concept_vectors.abs().max()) <= 0.5
     assert float(rec.concept_vectors.abs().max()) == 0.5  # the bound binds somewhere in Block 2
-    assert rec.converged_gap < 1e-9  # E_c within 1e-9 of the box's minimum (one example: flat valleys, so u itself only to ~1e-3)
+    assert (
+        rec.converged_gap < 1e-9
+    )  # E_c within 1e-9 of the box's minimum (one example: flat valleys, so u itself only to ~1e-3)
     assert torch.allclose(rec.concept_vectors.double(), rec.exact_optimum.double(), atol=3e-3)
     free = recognise(shipped, examples, RecognitionConfig(iterations=2000))
-    wide = recognise(shipped, examples, RecognitionConfig(iterations=2000, box=1e6))  # never reached: the paper's recognition
+    wide = recognise(
+        shipped, examples, RecognitionConfig(iterations=2000, box=1e6)
+    )  # never reached: the paper's recognition
     assert torch.equal(free.concept_vectors, wide.concept_vectors)
-    assert torch.allclose(free.exact_optimum_error, wide.exact_optimum_error, atol=1e-9)  # (flat valleys: the minimisers themselves may differ)
+    assert torch.allclose(
+        free.exact_optimum_error, wide.exact_optimum_error, atol=1e-9
+    )  # (flat valleys: the minimisers themselves may differ)
 
 
 def test_box_bounds_a_non_quadratic_network_too(shipped, examples):
