@@ -22,6 +22,8 @@ default), the fused one (`snnpb.engines.fused`, engine="fused"; "auto" takes it 
 Eq. (10)-(12) below, the reference the engines are tested against. An optional Adam optimiser
 is offered for live classroom runs; it is a deviation from the paper and says so in its
 metadata. The first-order baselines (`snnpb.baselines`) run the same loop on their own gradients.
+The structural readings of `model.ModelConfig` (absent bias units, tanh f_sC or PB transfer) train
+on every engine: an absent bias unit's weights start at 0 and get a zero gradient, so they stay 0.
 """
 
 from __future__ import annotations
