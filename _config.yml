@@ -88,6 +88,9 @@ sphinx:
     # book/_static/book.css: folded cells wrap their long lines
     html_css_files:
       - book.css
+    # book/_static/figures-full-size.js: a tap on an animation's frame opens it full size
+    html_js_files:
+      - figures-full-size.js
     # MathJax 3; relative to _static/. Its fonts and TeX extensions are fetched next to this file.
     mathjax_path: vendor/mathjax-3.2.2/es5/tex-mml-chtml.js
     # MyST-NB loads these on pages whose notebook has saved widget state (replaces its CDN default).
