@@ -203,6 +203,8 @@ def _check_checkpoint_file(path: str) -> None:
     import zipfile
 
     p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"no checkpoint at {path}")
     if p.is_file() and not zipfile.is_zipfile(p):
         what = " (this one is JSON: a result file? its checkpoint is the .pt file of the same name)" \
             if p.read_bytes()[:1] in (b"{", b"[") else ""
@@ -308,6 +310,10 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--out", default=None, help="folder for the results and networks (default: runs/what-it-takes; "
                    "the shipped grid is in snnpb/pretrained/what-it-takes)")
     _recognition_option(w, " (the variants that set their own, recognition-30 and -100, are left out)")
+    w.add_argument("--test-seed-offset", type=_seed, default=0, metavar="D",
+                   help="test the network of seed K on test seed K + D (fresh recognition examples and scenes; "
+                   "writes block<N>-seed<K>-test<K+D>.json beside the first result; run it after the first run, "
+                   "which trains the networks); 0: test seed K")
     _executor_options(w)
     _break_lock_option(w)
 
@@ -420,7 +426,7 @@ def main(argv=None) -> int:
             check_output_folder(out, "--out")
             where = {"jobs": args.jobs or 1, "executor": args.executor, "scheduler": args.scheduler,
                      "recognition_iterations": args.recognition_iterations, "break_lock": args.break_lock}
-            run_grid(chosen, args.blocks, args.seeds, scenes=args.scenes, folder=out, **where)
+            run_grid(chosen, args.blocks, args.seeds, scenes=args.scenes, folder=out, test_offset=args.test_seed_offset, **where)
             if args.hard:
                 run_hard(folder=out, **where)
         elif args.command == "recognition-budget":

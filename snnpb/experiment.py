@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import torch
 
-from .checkpoint import read_checkpoint, save_result
+from .checkpoint import checkpoint_sha256, load_checkpoint_bytes, read_checkpoint, save_result
 from .data import Dataset, generate_dataset
 from .episodes import EpisodeSettings
 from .imitation import ImitationConfig, SuccessTable, imitation_test, network_policy_for, still_policy_for
@@ -190,3 +190,27 @@ def evaluate_checkpoint(path, scenes: int = TEST_SCENES, seed: int | None = None
 def chance_table(scenes: int = TEST_SCENES, seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), jobs: int = 1) -> SuccessTable:
     """The floor of every table: the imitation test with a robot that never moves."""
     return imitation_test(still_policy_for, ImitationConfig(scenes=scenes), seed=seed, settings=settings, jobs=jobs)
+
+
+def recognition_settings(model: str = "snnpb", recognition_iterations: int | None = None) -> dict:
+    """The recognition settings `evaluate_network` uses for a model: converged by default, or
+    stopped after `recognition_iterations` of the momentum rule (a recognition budget)."""
+    if model == "snnpb":
+        config = RecognitionConfig()
+    else:
+        from .baselines import baseline_recognition_config
+
+        config = baseline_recognition_config(model)
+    return (config if recognition_iterations is None else replace(config, iterations=recognition_iterations)).to_dict()
+
+
+def evaluate_bytes(checkpoint: bytes, name: str, block_name, setup: str, model: str | None = None, **evaluation):
+    """A sweep's evaluation of a trained network from its checkpoint's bytes: loaded and checked
+    (`<name>.pt` in the messages; its block too), then `evaluate_network(**evaluation)` (restarts:
+    the baselines' recognition also from each trained concept vector). Returns (the result's
+    payload, the checkpoint's metadata, the SHA-256 of the bytes)."""
+    net, u, meta, _ = load_checkpoint_bytes(checkpoint, name, setup=setup, model=model)
+    check_trained_block(meta, len(u), f"{name}.pt")
+    starts = u if evaluation.pop("restarts", False) else None
+    payload = evaluate_network(net, block_name, recognition_starts=starts, **evaluation).to_json_dict()
+    return payload, meta, checkpoint_sha256(checkpoint)

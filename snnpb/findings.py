@@ -14,7 +14,7 @@ import numpy as np
 
 from .interactions import COLOURS, ROW_NAMES, trained_mask
 from .paper import paper_table
-from .results import seed_tables
+from .results import GRID, load_variant, seed_tables
 
 CYAN, ROW = COLOURS.index("cyan"), {name: r for r, name in enumerate(ROW_NAMES)}
 CONVERGED = 10_000  # recognition.RecognitionConfig().iterations: the shipped, converged recognition
@@ -31,7 +31,9 @@ def finding_metrics(table, block_name) -> dict:
     worst."""
     b = str(block_name)
     if b not in FINDING_BLOCKS:
-        raise ValueError(f"no findings defined for block {block_name!r}; the grid covers blocks {', '.join(FINDING_BLOCKS)}")
+        raise ValueError(
+            f"no findings defined for block {block_name!r}; the grid covers blocks {', '.join(FINDING_BLOCKS)}"
+        )
     t = 100 * np.asarray(table, dtype=float)
     trained = trained_mask(b)
     out = {"trained": float(t[trained].mean()), "untrained": float(t[~trained].mean())}
@@ -67,6 +69,36 @@ def grid_findings(table, block_name) -> dict:
     return {key: metrics[key] for key in GRID_METRICS[str(block_name)]}
 
 
+def variant_findings(variant_name: str, block_name, folder=GRID, test_offset: int = 0) -> dict | None:
+    """{metric: (mean over seeds, min over seeds, max over seeds)}; None if nothing has run.
+    With a diverged seed the metric is NaN and `diverged` counts the seeds. test_offset: the
+    networks' evaluations at test seed K + test_offset (`results.variant_files`)."""
+    per_seed = load_variant(variant_name, block_name, folder, test_offset)
+    if not per_seed:
+        return None
+    ok = [grid_findings(t, block_name) for t in per_seed.values() if t is not None]
+    out = {"seeds": len(per_seed), "diverged": sum(t is None for t in per_seed.values())}
+    for key in grid_findings(np.zeros((6, 6)), block_name):
+        values = np.array([f[key] for f in ok]) if ok else np.array([np.nan])
+        out[key] = (float(values.mean()), float(values.min()), float(values.max()))
+    return out
+
+
+def variant_mean(variant_name: str, block_name, folder=GRID):
+    """(6, 6) mean success over the seeds of one variant and block that did not diverge; None if none."""
+    tables = [t for t in load_variant(variant_name, block_name, folder).values() if t is not None]
+    return np.mean(tables, axis=0) if tables else None
+
+
+GRID_COLUMNS = (  # (block, metric, header) of the book's grid table
+    ("1", "cyan +-18", "B1 cyan +-18"),
+    ("1", "cyan +-30", "B1 cyan +-30"),
+    ("2", "moveto others", "B2 moveto others"),
+    ("3", "moveto untrained mean", "B3 moveto mean"),
+    ("3", "moveto untrained worst", "B3 moveto worst"),
+)
+
+
 def paper_findings(block_name, setup: str = "hue-linear") -> dict:
     """grid_findings of the paper's table."""
     return grid_findings(paper_table(str(block_name), setup), block_name)
@@ -94,8 +126,12 @@ CRITERIA = (  # declared before the recognition budget's sweep ran; hue-linear, 
     Criterion("Block 1 barely transfers to cyan at +-30 deg", "1", "cyan +-30", at_most=35, short="B1 cyan ±30°"),
     Criterion("Block 1 does not move to objects", "1", "moveto", at_most=5, short="B1 moveto row"),
     Criterion("Block 2 learns moveto-cyan", "2", "trained", at_least=80, short="B2 trained cell"),
-    Criterion("Block 2 transfers little to the other colours", "2", "moveto others", at_most=40, short="B2 other colours"),
-    Criterion("Block 3 recombines: untrained moveto", "3", "moveto untrained", at_least=75, short="B3 untrained moveto"),
+    Criterion(
+        "Block 2 transfers little to the other colours", "2", "moveto others", at_most=40, short="B2 other colours"
+    ),
+    Criterion(
+        "Block 3 recombines: untrained moveto", "3", "moveto untrained", at_least=75, short="B3 untrained moveto"
+    ),
     Criterion("Block 4 composes: untrained cells", "4", "untrained", at_least=80, short="B4 untrained"),
 )
 
@@ -125,6 +161,7 @@ def group_summary(results: dict, block, mask, setup: str = "hue-linear"):
 
 # --- the recognition budget's declared score (snnpb.recognition_budget): every N held against CRITERIA ---
 
+
 def criteria_table(tables: dict, budgets=None, setup: str = "hue-linear") -> list[dict]:
     """Per N of {(block, setup, N): {seed: (6, 6)}} (budgets: those to score, None: every N there is):
     every criterion's value (mean over seeds of the block's table) and whether it is met."""
@@ -142,7 +179,9 @@ def criteria_table(tables: dict, budgets=None, setup: str = "hue-linear") -> lis
     return rows
 
 
-def within_paper_noise(tables: dict, n: int, setups=("hue-linear", "rgb-linear", "hue-gaussian"), blocks=("1", "2", "3", "4")) -> int | None:
+def within_paper_noise(
+    tables: dict, n: int, setups=("hue-linear", "rgb-linear", "hue-gaussian"), blocks=("1", "2", "3", "4")
+) -> int | None:
     """The tie-break: cells within the noise of the paper's tables at budget N, over every block and
     setup that has results (reproduction.against_paper); None if none has."""
     total, any_ = 0, False
@@ -174,9 +213,12 @@ def choose(tables: dict, budgets=None) -> dict:
         raise ValueError("no budget has results for all seven criteria yet: run `python -m snnpb recognition-budget`")
     best = max(rows, key=lambda r: (r["criteria_met"], r["within_paper_noise"] or 0, r["iterations"]))
     failed = [name for name, ok in best["met"].items() if not ok]
-    why = (f"{best['criteria_met']} of {len(CRITERIA)} findings met at N = {best['iterations']} (hue-linear, mean of three seeds, "
-           f"fresh evaluation seed), {best['within_paper_noise']} cells within the paper's noise over all blocks and setups"
-           + (f"; not met: {'; '.join(failed)}" if failed else "; every finding met"))
+    why = (
+        f"{best['criteria_met']} of {len(CRITERIA)} findings met at N = {best['iterations']} "
+        "(hue-linear, mean of three seeds, fresh evaluation seed), "
+        f"{best['within_paper_noise']} cells within the paper's noise over all blocks and setups"
+        + (f"; not met: {'; '.join(failed)}" if failed else "; every finding met")
+    )
     return {"iterations": best["iterations"], "why": why, "score": best}
 
 
@@ -193,9 +235,17 @@ def criteria_rows(tables: dict, setup: str = "hue-linear", short: bool = False) 
         need = f"≥ {c.at_least:.0f}" if c.at_least is not None else f"≤ {c.at_most:.0f}"
         paper = f"{finding_metrics(paper_table(c.block, setup), c.block)[c.metric]:.0f}"
         if short:  # met: in bold
-            ours = [(f"**{r['values'][c.name]:.0f}**" if r["met"][c.name] else f"{r['values'][c.name]:.0f}") if c.name in r["values"] else "-" for r in scored]
+            ours = [
+                (f"**{r['values'][c.name]:.0f}**" if r["met"][c.name] else f"{r['values'][c.name]:.0f}")
+                if c.name in r["values"]
+                else "-"
+                for r in scored
+            ]
         else:
-            ours = [f"{r['values'][c.name]:.0f} ({'yes' if r['met'][c.name] else 'no'})" if c.name in r["values"] else "-" for r in scored]
+            ours = [
+                f"{r['values'][c.name]:.0f} ({'yes' if r['met'][c.name] else 'no'})" if c.name in r["values"] else "-"
+                for r in scored
+            ]
         rows.append(([f"{c.short} {need.replace(' ', '')}", paper] if short else [c.name, need, paper]) + ours)
     met = [f"**{r['criteria_met']}**" for r in scored]
     noise = ["-" if r["within_paper_noise"] is None else str(r["within_paper_noise"]) for r in scored]

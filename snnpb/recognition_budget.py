@@ -19,12 +19,15 @@ from . import sweep
 from .findings import CONVERGED, CRITERIA, Criterion, choose, criteria_rows, finding_metrics, score  # noqa: F401  (the book's)
 from .paper import TEST_SCENES
 from .results import BUDGET, CHOICE_FILE, PRETRAINED, cells_to_table, load_choice, network_name  # noqa: F401
+from .tasks import budget_task
 from .validate import check_cells, read_json
 
 BUDGETS = (10, 30, 100, 300, 1000, 10_000)  # recognition iterations; 10,000 is the converged default
 EVAL_SEED_OFFSET = 100  # evaluation seed = training seed + 100: examples and scenes the shipped tables never saw
 SCENES = TEST_SCENES  # imitation scenes per interaction, as the shipped tables
-FORMAT_VERSION = 2  # of the result files; a file of another version is finished work of other settings (2: records checkpoint_sha256)
+FORMAT_VERSION = (
+    2  # of the result files; another version is finished work of other settings (2: records checkpoint_sha256)
+)
 
 
 def result_path(folder, network: str, iterations: int) -> Path:
@@ -33,25 +36,58 @@ def result_path(folder, network: str, iterations: int) -> Path:
 
 def _settings(network: str, iterations: int, eval_seed: int, scenes: int, checkpoint_sha256: str) -> dict:
     """What a result file must hold to count as the one asked for (and what budget_task writes)."""
-    return {"format_version": FORMAT_VERSION, "network": network, "recognition_iterations": iterations,
-            "eval_seed": eval_seed, "scenes": scenes, "checkpoint_sha256": checkpoint_sha256}
+    return {
+        "format_version": FORMAT_VERSION,
+        "network": network,
+        "recognition_iterations": iterations,
+        "eval_seed": eval_seed,
+        "scenes": scenes,
+        "checkpoint_sha256": checkpoint_sha256,
+    }
 
 
-def budget_item(folder, pretrained, block_name, setup: str, seed: int, n: int, scenes: int, checkpoint_sha256: str,
-                eval_jobs: int = 1) -> sweep.Item:
+def budget_item(
+    folder,
+    pretrained,
+    block_name,
+    setup: str,
+    seed: int,
+    n: int,
+    scenes: int,
+    checkpoint_sha256: str,
+    eval_jobs: int = 1,
+) -> sweep.Item:
     """One shipped network and one budget N as a sweep item."""
     from . import __version__
 
     name = network_name(block_name, setup, seed)
     settings = _settings(name, n, seed + EVAL_SEED_OFFSET, scenes, checkpoint_sha256)
     spec = {**settings, "block": str(block_name), "setup": setup, "train_seed": seed, "kit_version": __version__}
-    return sweep.Item(f"{name} N={n}", Path(folder), spec, sweep.Expect(result_path(folder, name, n), settings, check=check_cells),
-                      Path(pretrained) / f"{name}.pt", budget_task, eval_jobs=eval_jobs)
+    return sweep.Item(
+        f"{name} N={n}",
+        Path(folder),
+        spec,
+        sweep.Expect(result_path(folder, name, n), settings, check=check_cells),
+        Path(pretrained) / f"{name}.pt",
+        budget_task,
+        eval_jobs=eval_jobs,
+    )
 
 
-def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1, 2), budgets=BUDGETS,
-               folder=None, scenes: int = SCENES, jobs: int = 2, pretrained=None, executor: str = "local",
-               scheduler: str | None = None, progress: bool = False, break_lock: bool = False) -> list[Path]:
+def run_budget(
+    blocks=("1", "2", "3", "4"),
+    setups=("hue-linear",),
+    seeds=(0, 1, 2),
+    budgets=BUDGETS,
+    folder=None,
+    scenes: int = SCENES,
+    jobs: int = 2,
+    pretrained=None,
+    executor: str = "local",
+    scheduler: str | None = None,
+    progress: bool = False,
+    break_lock: bool = False,
+) -> list[Path]:
     """Re-evaluate each shipped network with every recognition budget; returns the files written.
 
     executor 'local': `jobs` items at once in worker processes (jobs 1: here, the imitation test on
@@ -69,36 +105,30 @@ def run_budget(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0, 1,
         for b in blocks:
             for seed in seeds:
                 digest = checkpoint_sha256((pretrained / f"{network_name(b, setup, seed)}.pt").read_bytes())
-                items += [budget_item(folder, pretrained, b, setup, seed, n, scenes, digest, 2 if here else 1) for n in budgets]
-    ran = sweep.run(items, folder, break_lock, executor=executor, jobs=jobs, scheduler=scheduler, progress=progress,
-                    desc="recognition budget")
+                items += [
+                    budget_item(folder, pretrained, b, setup, seed, n, scenes, digest, 2 if here else 1)
+                    for n in budgets
+                ]
+    ran = sweep.run(
+        items,
+        folder,
+        break_lock,
+        executor=executor,
+        jobs=jobs,
+        scheduler=scheduler,
+        progress=progress,
+        desc="recognition budget",
+    )
     return [item.result.path for item in ran]
 
 
-def budget_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes]:
-    """One network re-evaluated with recognition stopped after spec["recognition_iterations"]
-    iterations, on the evaluation seed: {'<network>/n<N>.json': the result's bytes}. A pure
-    function of spec and the checkpoint's bytes (it runs wherever the executor puts it)."""
-    from .checkpoint import checkpoint_sha256, load_checkpoint_bytes
-    from .executors import check_kit_version, json_bytes
-    from .experiment import evaluate_network
-    from .validate import check_trained_block
-
-    check_kit_version(spec["kit_version"])
-    name, n, b, setup, seed, scenes = (spec[k] for k in ("network", "recognition_iterations", "block", "setup", "train_seed", "scenes"))
-    net, u, meta, _ = load_checkpoint_bytes(checkpoint, name, setup=setup)
-    check_trained_block(meta, len(u), f"{name}.pt")
-    evaluation = evaluate_network(net, b, scenes=scenes, seed=spec["eval_seed"], jobs=jobs,
-                                  recognition_iterations=None if n == CONVERGED else n)  # N < 10,000: "recognition_budget": true
-    payload = {**_settings(name, n, spec["eval_seed"], scenes, checkpoint_sha256(checkpoint)), "block": b, "setup": setup,
-               "train_seed": seed, **evaluation.to_json_dict(),
-               "recognition": "converged (the default)" if n == CONVERGED else f"momentum rule from u = 0, stopped after {n} iterations",
-               "command": f"python -m snnpb recognition-budget --blocks {b} --setups {setup} --seeds {seed} --budgets {n} --scenes {scenes}"}
-    return {f"{name}/n{n}.json": json_bytes(payload)}
-
-
-def load_budget_tables(folder=None, setups=("hue-linear", "rgb-linear", "hue-gaussian"), blocks=("1", "2", "3", "4"),
-                       seeds=(0, 1, 2), budgets=BUDGETS) -> dict:
+def load_budget_tables(
+    folder=None,
+    setups=("hue-linear", "rgb-linear", "hue-gaussian"),
+    blocks=("1", "2", "3", "4"),
+    seeds=(0, 1, 2),
+    budgets=BUDGETS,
+) -> dict:
     """{(block, setup, N): {seed: (6, 6) success}} of every finished result, each validated."""
     folder, out = Path(folder) if folder is not None else BUDGET, {}
     for setup in setups:
@@ -106,7 +136,11 @@ def load_budget_tables(folder=None, setups=("hue-linear", "rgb-linear", "hue-gau
             for n in budgets:
                 paths = {seed: result_path(folder, network_name(b, setup, seed), n) for seed in seeds}
                 payloads = {seed: read_json(p) for seed, p in paths.items() if p.exists()}
-                tables = {seed: cells_to_table(payload) for seed, payload in payloads.items() if check_cells(payload, paths[seed])}
+                tables = {
+                    seed: cells_to_table(payload)
+                    for seed, payload in payloads.items()
+                    if check_cells(payload, paths[seed])
+                }
                 if tables:
                     out[(b, setup, n)] = tables
     return out
@@ -118,6 +152,8 @@ def write_choice(folder=None, out=None) -> Path:
     from .atomic import write_json
 
     choice = choose(load_budget_tables(folder))
-    choice["command"] = ("python -m snnpb recognition-budget --setups hue-linear rgb-linear hue-gaussian  "
-                         "(then snnpb.recognition_budget.write_choice())")
+    choice["command"] = (
+        "python -m snnpb recognition-budget --setups hue-linear rgb-linear hue-gaussian  "
+        "(then snnpb.recognition_budget.write_choice())"
+    )
     return write_json(Path(out) if out is not None else PRETRAINED / CHOICE_FILE, choice)

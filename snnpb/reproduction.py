@@ -7,6 +7,7 @@ restarts. The readers of the tables are `snnpb.results` (re-exported here for th
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 from . import sweep
@@ -14,13 +15,37 @@ from .findings import against_paper, group_summary  # noqa: F401  (the book read
 from .folder_lock import folder_lock
 from .paper import LEARNING_ITERATIONS, TEST_SCENES
 from .results import (  # noqa: F401  (the book and the tests read them from here)
-    BLOCKS, CHECKPOINT_DEFAULTS, PRETRAINED, RESTARTS, RESULT_DEFAULTS, SEEDS, SETUPS, cells_to_table, chance_mean,
-    chance_path, chance_status, check_result, load_cell_metric, load_chance, load_results, mean_table, network_name,
-    read_network_result, read_result, recorded_engine, result_files, seed_tables, snnpb_network_names)
+    BLOCKS,
+    CHECKPOINT_DEFAULTS,
+    PRETRAINED,
+    RESTARTS,
+    RESULT_DEFAULTS,
+    SEEDS,
+    SETUPS,
+    cells_to_table,
+    chance_mean,
+    chance_path,
+    chance_status,
+    check_result,
+    load_cell_metric,
+    load_chance,
+    load_results,
+    mean_table,
+    network_name,
+    read_network_result,
+    read_result,
+    recorded_engine,
+    result_files,
+    seed_tables,
+    snnpb_network_names,
+    write_chance,
+)
 from .setups import AUTO_ENGINE, ENGINE_CHOICES
 from .summary import write_summary
-from .sweep import StaleResults, refuse_stale  # noqa: F401
-from .validate import RESULT_FORMAT, check_output_folder, check_trained_block, command_line
+from .tasks import evaluate_network_task as evaluate_task  # noqa: F401  (the workers' functions)
+from .tasks import restart_task
+from .tasks import train_network_task as train_task  # noqa: F401
+from .validate import RESULT_FORMAT, StaleResults, check_output_folder, check_trained_block, command_line, refuse_stale  # noqa: F401
 
 
 def default_iterations(model: str = "snnpb") -> int:
@@ -32,29 +57,30 @@ def default_iterations(model: str = "snnpb") -> int:
     return BASELINE_ITERATIONS[check_model(model)]
 
 
-def recognition_settings(model: str = "snnpb", recognition_iterations: int | None = None) -> dict:
-    """The recognition settings `evaluate_network` uses for a model: converged by default, or
-    stopped after `recognition_iterations` of the momentum rule (a recognition budget)."""
-    from dataclasses import replace
-
-    from .recognition import RecognitionConfig
-
-    if model == "snnpb":
-        config = RecognitionConfig()
-    else:
-        from .baselines import baseline_recognition_config
-
-        config = baseline_recognition_config(model)
-    return (config if recognition_iterations is None else replace(config, iterations=recognition_iterations)).to_dict()
-
-
-def network_spec(block_name, setup: str, seed: int, model: str, iterations: int, scenes: int,
-                 recognition_iterations: int | None = None, engine: str = "blocked") -> dict:
+def network_spec(
+    block_name,
+    setup: str,
+    seed: int,
+    model: str,
+    iterations: int,
+    scenes: int,
+    recognition_iterations: int | None = None,
+    engine: str = "blocked",
+) -> dict:
     """The settings of one network of the reproduction: all its tasks need (plain data)."""
     from . import __version__
 
-    return {"block": str(block_name), "setup": setup, "seed": seed, "model": model, "iterations": iterations, "scenes": scenes,
-            "recognition_iterations": recognition_iterations, "engine": engine, "kit_version": __version__}
+    return {
+        "block": str(block_name),
+        "setup": setup,
+        "seed": seed,
+        "model": model,
+        "iterations": iterations,
+        "scenes": scenes,
+        "recognition_iterations": recognition_iterations,
+        "engine": engine,
+        "kit_version": __version__,
+    }
 
 
 def expected_work(spec: dict, action: str = "train") -> float:
@@ -76,77 +102,57 @@ def network_item(folder, spec: dict, here: bool = False, progress: bool = False)
     """One network as a sweep item: what its result and checkpoint must record (the sNNPB's training
     engine too: a result records it when it is not the blocked engine, RESULT_DEFAULTS). here: it
     runs in this process (training on two threads, the imitation test on two processes)."""
+    from .experiment import recognition_settings
     from .learning import PAPER_OPTIMISER
 
     folder, name = Path(folder), _name(spec)
     engine = {"engine": spec["engine"]} if spec["model"] == "snnpb" else {}  # the baselines have engines of their own
     common = {"block": spec["block"], "setup": spec["setup"], "model": spec["model"], "iterations": spec["iterations"]}
-    result = {"network": name, **common, "train_seed": spec["seed"], "seed": spec["seed"], "scenes": spec["scenes"],
-              "recognition_config": recognition_settings(spec["model"], spec["recognition_iterations"]),
-              "recognition_budget": spec["recognition_iterations"] is not None, "result_format": RESULT_FORMAT, **engine}
+    result = {
+        "network": name,
+        **common,
+        "train_seed": spec["seed"],
+        "seed": spec["seed"],
+        "scenes": spec["scenes"],
+        "recognition_config": recognition_settings(spec["model"], spec["recognition_iterations"]),
+        "recognition_budget": spec["recognition_iterations"] is not None,
+        "result_format": RESULT_FORMAT,
+        **engine,
+    }
     checkpoint = {**common, "seed": spec["seed"], "optimiser": PAPER_OPTIMISER, **engine}
-    return sweep.Item(name, folder, spec, sweep.Expect(folder / f"{name}.json", result, RESULT_DEFAULTS, check=check_result),
-                      folder / f"{name}.pt", evaluate_task,
-                      sweep.Expect(folder / f"{name}.pt", checkpoint, CHECKPOINT_DEFAULTS, setup=spec["setup"], model=spec["model"]),
-                      train_task, (2 if here else 1, progress and here), 2 if here else 1, needs_checkpoint=True,
-                      work=expected_work(spec))
+    return sweep.Item(
+        name,
+        folder,
+        spec,
+        sweep.Expect(folder / f"{name}.json", result, RESULT_DEFAULTS, check=check_result),
+        folder / f"{name}.pt",
+        evaluate_task,
+        sweep.Expect(folder / f"{name}.pt", checkpoint, CHECKPOINT_DEFAULTS, setup=spec["setup"], model=spec["model"]),
+        train_task,
+        (2 if here else 1, progress and here),
+        2 if here else 1,
+        needs_checkpoint=True,
+        work=expected_work(spec),
+    )
 
 
-def plan(folder, block_name, setup: str, seed: int, model: str, iterations: int, scenes: int, recognition_iterations: int | None = None,
-         engine: str = "blocked"):
+def plan(
+    folder,
+    block_name,
+    setup: str,
+    seed: int,
+    model: str,
+    iterations: int,
+    scenes: int,
+    recognition_iterations: int | None = None,
+    engine: str = "blocked",
+):
     """(action, notes, stale) of one network in `folder` (`sweep.plan`)."""
-    return sweep.plan(network_item(folder, network_spec(block_name, setup, seed, model, iterations, scenes, recognition_iterations, engine)))
-
-
-def train_task(spec: dict, threads: int = 1, progress: bool = False) -> dict[str, bytes]:
-    """Train one network (Algorithm 1, the paper's rule) in a private temporary folder:
-    {'<name>.pt': the checkpoint's bytes}. A pure function of spec (`network_spec`)."""
-    import tempfile
-
-    from .executors import check_kit_version
-    from .experiment import train_network
-    from .learning import paper_train_config
-
-    check_kit_version(spec["kit_version"])
-    block_name, setup, seed, model, iterations = (spec[k] for k in ("block", "setup", "seed", "model", "iterations"))
-    name, engine = _name(spec), spec["engine"]
-    flag = f" --engine {engine}" if model == "snnpb" else f" --model {model}"
-    command = f"python -m snnpb train{flag} --block {block_name} --setup {setup} --seed {seed} --iterations {iterations} --out {name}.pt"
-    if model == "snnpb":
-        config = paper_train_config(setup, iterations=iterations, seed=seed, threads=threads, progress=progress, engine=engine)
-    else:
-        from .baselines import baseline_train_config
-
-        config = baseline_train_config(model, setup, iterations=iterations, seed=seed, threads=1, progress=progress)
-    with tempfile.TemporaryDirectory(prefix="snnpb-train-") as tmp:
-        ckpt = Path(tmp) / f"{name}.pt"
-        train_network(block_name, setup, seed, train_config=config, out=str(ckpt), command=command, model=model)
-        return {ckpt.name: ckpt.read_bytes()}
-
-
-def evaluate_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes]:
-    """Recognition and the imitation test of one trained network, given its checkpoint's bytes:
-    {'<name>.json': the result's bytes}. A pure function of spec and the checkpoint."""
-    from .checkpoint import checkpoint_sha256, load_checkpoint_bytes
-    from .executors import check_kit_version, json_bytes
-    from .experiment import evaluate_network
-
-    check_kit_version(spec["kit_version"])
-    block_name, setup, seed, model, scenes, n = (spec[k] for k in ("block", "setup", "seed", "model", "scenes", "recognition_iterations"))
-    name = _name(spec)
-    net, u, meta, _ = load_checkpoint_bytes(checkpoint, name, setup=setup, model=model)
-    check_trained_block(meta, len(u), f"{name}.pt")
-    payload = evaluate_network(net, block_name, scenes=scenes, seed=seed, jobs=jobs, recognition_iterations=n).to_json_dict()
-    budget = "" if n is None else f" --recognition-iterations {n}"
-    payload.update({"network": name, "block": str(block_name), "setup": setup, "train_seed": seed, "result_format": RESULT_FORMAT,
-                    "final_training_error": meta["final_error"], "iterations": meta["iterations"], "optimiser": meta["optimiser"],
-                    "checkpoint_sha256": checkpoint_sha256(checkpoint),
-                    "command": f"python -m snnpb evaluate --checkpoint {name}.pt --scenes {scenes} --seed {seed}{budget} --json {name}.json"})
-    if model != "snnpb":
-        payload.update({"model": model, "train_seconds": meta.get("seconds"), "iterations_choice": meta.get("iterations_choice")})
-    elif meta.get("engine", CHECKPOINT_DEFAULTS["engine"]) != RESULT_DEFAULTS["engine"]:  # the blocked engine's results stay as they were
-        payload["engine"] = meta["engine"]
-    return {f"{name}.json": json_bytes(payload)}
+    return sweep.plan(
+        network_item(
+            folder, network_spec(block_name, setup, seed, model, iterations, scenes, recognition_iterations, engine)
+        )
+    )
 
 
 def reproduction_engine(engine: str, folder, setups=SETUPS) -> str:
@@ -159,10 +165,22 @@ def reproduction_engine(engine: str, folder, setups=SETUPS) -> str:
     return resolve_engine(engine, *(ModelConfig(s) for s in setups), found=found, folder=folder)
 
 
-def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs: int = 1, iterations: int | None = None,
-              progress: bool = True, scenes: int = TEST_SCENES, models=("snnpb",), executor: str = "local",
-              scheduler: str | None = None, recognition_iterations: int | None = None, engine: str = AUTO_ENGINE,
-              break_lock: bool = False) -> list[str]:
+def reproduce(
+    blocks=BLOCKS,
+    setups=SETUPS,
+    seeds=SEEDS,
+    folder=PRETRAINED,
+    jobs: int = 1,
+    iterations: int | None = None,
+    progress: bool = True,
+    scenes: int = TEST_SCENES,
+    models=("snnpb",),
+    executor: str = "local",
+    scheduler: str | None = None,
+    recognition_iterations: int | None = None,
+    engine: str = AUTO_ENGINE,
+    break_lock: bool = False,
+) -> list[str]:
     """Train and evaluate every network not done yet in `folder`; one line per network run.
 
     engine: the sNNPB's training engine, 'blocked' (the shipped networks') or 'fused', recorded in
@@ -179,8 +197,11 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
     for k in seeds:
         check_seed(k, "--seeds")
     check_executor(executor, scheduler)
-    if recognition_iterations is not None and (isinstance(recognition_iterations, bool) or not isinstance(recognition_iterations, int)
-                                               or recognition_iterations < 1):
+    if recognition_iterations is not None and (
+        isinstance(recognition_iterations, bool)
+        or not isinstance(recognition_iterations, int)
+        or recognition_iterations < 1
+    ):
         raise ValueError(f"--recognition-iterations {recognition_iterations!r}: expected a positive integer")
     if engine not in ENGINE_CHOICES:
         raise ValueError(f"--engine {engine!r}: expected one of {', '.join(ENGINE_CHOICES)}")
@@ -195,15 +216,40 @@ def reproduce(blocks=BLOCKS, setups=SETUPS, seeds=SEEDS, folder=PRETRAINED, jobs
             library_for(ModelConfig(s))
     here = executor == "local" and jobs == 1
     with folder_lock(folder, break_lock):
-        items = [network_item(folder, network_spec(b, setup, k, m, iterations or default_iterations(m), scenes, recognition_iterations,
-                                                   engine), here, progress) for m in models for setup in setups for b in blocks for k in seeds]
+        items = [
+            network_item(
+                folder,
+                network_spec(
+                    b, setup, k, m, iterations or default_iterations(m), scenes, recognition_iterations, engine
+                ),
+                here,
+                progress,
+            )
+            for m in models
+            for setup in setups
+            for b in blocks
+            for k in seeds
+        ]
         sweep.clean(folder, items)
         todo = sweep.plan_all(items, folder, [s for seed in seeds for s in chance_status(folder, seed, scenes)[1]])
-        todo.sort(key=lambda t: -(t[0].work if t[1] == "train" else 1e3))  # longest first: the last networks end together
-        where = "here, one at a time" if here else f"{jobs} at a time" if executor == "local" else f"on the Dask cluster at {scheduler}"
-        print(f"{len(items) - len(todo)} of {len(items)} networks already done in {folder}; {len(todo)} to run, {where}", flush=True)
+        todo.sort(
+            key=lambda t: -(t[0].work if t[1] == "train" else 1e3)
+        )  # longest first: the last networks end together
+        where = (
+            "here, one at a time"
+            if here
+            else f"{jobs} at a time"
+            if executor == "local"
+            else f"on the Dask cluster at {scheduler}"
+        )
+        print(
+            f"{len(items) - len(todo)} of {len(items)} networks already done in {folder}; {len(todo)} to run, {where}",
+            flush=True,
+        )
         try:
-            lines = sweep.run_items(todo, executor=executor, jobs=jobs, scheduler=scheduler, progress=progress, desc="reproduce")
+            lines = sweep.run_items(
+                todo, executor=executor, jobs=jobs, scheduler=scheduler, progress=progress, desc="reproduce"
+            )
         except TasksFailed:  # the other networks finished: their tables are written before the failure is raised
             _finish(folder, seeds, scenes)
             raise
@@ -217,57 +263,39 @@ def _finish(folder, seeds, scenes: int) -> None:
     write_summary(folder)
 
 
-def write_chance(folder, seed: int, scenes: int = TEST_SCENES, report: bool = True) -> Path:
-    """chance-seed<K>.json: the still robot's table on the test scenes of seed K (skipped if done;
-    remade if unreadable; StaleResults if made with other scenes)."""
-    from .atomic import write_json
-    from .experiment import chance_table
-
-    path = chance_path(folder, seed)
-    done, stale = chance_status(folder, seed, scenes, report)
-    refuse_stale(stale, folder)
-    if not done:
-        payload = chance_table(scenes=scenes, seed=seed, jobs=2).to_json_dict()
-        payload.update({"policy": "never moves", "seed": seed, "scenes": scenes,
-                        "command": f"python -m snnpb reproduce --seeds {seed}  (writes {path.name})"})
-        write_json(path, payload)
-    return path
-
-
-def restart_task(spec: dict, checkpoint: bytes, jobs: int = 1) -> dict[str, bytes]:
-    """One trained baseline re-evaluated with recognition restarted from zero and from each of its
-    trained concept vectors (`baselines.recognise_baseline`): {'<name>.json': the result's bytes}."""
-    from .checkpoint import checkpoint_sha256, load_checkpoint_bytes
-    from .executors import json_bytes
-    from .experiment import evaluate_network
-
-    b, setup, k, m, name = (spec[key] for key in ("block", "setup", "seed", "model", "network"))
-    net, u, meta, _ = load_checkpoint_bytes(checkpoint, name, setup=setup, model=m)
-    check_trained_block(meta, len(u), f"{name}.pt")
-    payload = evaluate_network(net, b, scenes=spec["scenes"], seed=k, jobs=jobs, recognition_starts=u).to_json_dict()
-    payload.update({"network": name, "block": str(b), "setup": setup, "train_seed": k, "model": m, "result_format": RESULT_FORMAT,
-                    "checkpoint_sha256": checkpoint_sha256(checkpoint),
-                    "recognition": "restarts: from zero and from each trained concept vector (a deviation from the paper's protocol)",
-                    "command": command_line("reproduce", "--model", m, "--blocks", b, "--setups", setup, "--seeds", k,
-                                            "--recognition-restarts")})
-    return {f"{name}.json": json_bytes(payload)}
+def restart_item(folder, block_name, setup: str, seed: int, model: str, scenes: int) -> sweep.Item:
+    """One trained baseline's re-evaluation with recognition restarts as a sweep item (in <folder>/restarts)."""
+    b, name, out = str(block_name), network_name(block_name, setup, seed, model), Path(folder) / RESTARTS
+    settings = {
+        "block": b,
+        "setup": setup,
+        "model": model,
+        "train_seed": seed,
+        "scenes": scenes,
+        "result_format": RESULT_FORMAT,
+    }
+    spec = {"block": b, "setup": setup, "seed": seed, "model": model, "network": name, "scenes": scenes}
+    expect = sweep.Expect(out / f"{name}.json", settings, RESULT_DEFAULTS, check=check_result)
+    return sweep.Item(name, out, spec, expect, Path(folder) / f"{name}.pt", restart_task, eval_jobs=2)
 
 
-def evaluate_restarts(blocks=("3", "4"), setups=("hue-linear",), seeds=SEEDS, models=("nnpb", "rnnpb"),
-                      folder=PRETRAINED, scenes: int = TEST_SCENES, break_lock: bool = False) -> list[str]:
+def evaluate_restarts(
+    blocks=("3", "4"),
+    setups=("hue-linear",),
+    seeds=SEEDS,
+    models=("nnpb", "rnnpb"),
+    folder=PRETRAINED,
+    scenes: int = TEST_SCENES,
+    break_lock: bool = False,
+) -> list[str]:
     """Re-evaluate the trained baselines in `folder` that have a checkpoint with recognition
     restarts (a deviation from the paper's protocol, kept apart): <folder>/restarts/<name>.json, one
     sweep (resumable, atomic, under the lock of <folder>/restarts); the done lines."""
-    out, items = Path(folder) / RESTARTS, []
-    for m in models:
-        for b in blocks:
-            for setup in setups:
-                for k in seeds:
-                    name = network_name(b, setup, k, m)
-                    settings = {"block": str(b), "setup": setup, "model": m, "train_seed": k, "scenes": scenes, "result_format": RESULT_FORMAT}
-                    spec = {"block": str(b), "setup": setup, "seed": k, "model": m, "network": name, "scenes": scenes}
-                    items.append(sweep.Item(name, out, spec, sweep.Expect(out / f"{name}.json", settings, RESULT_DEFAULTS, check=check_result),
-                                            Path(folder) / f"{name}.pt", restart_task, eval_jobs=2))
+    out = Path(folder) / RESTARTS
+    items = [
+        restart_item(folder, b, setup, k, m, scenes)
+        for m, b, setup, k in itertools.product(models, blocks, setups, seeds)
+    ]
     with folder_lock(out, break_lock):
         todo = sweep.plan_all([item for item in items if item.source.exists()], out)
         lines = sweep.run_items(todo, progress=False, desc="restarts")

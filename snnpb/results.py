@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from .interactions import ALL_INTERACTIONS
+from .paper import TEST_SCENES
 from .setups import BASELINE_MODELS
 from .setups import VALID_SETUPS as SETUPS  # every setup, in table order
-from .validate import check_cells, check_fields, mismatches, read_json
+from .validate import check_cells, check_fields, mismatches, read_json, refuse_stale
 
 PRETRAINED = Path(__file__).parent / "pretrained"  # the shipped networks and results (read only)
 BLOCKS = ("1", "2", "3", "4")  # the paper's training blocks
@@ -36,10 +37,17 @@ def chance_path(folder, seed: int) -> Path:
 
 def network_name(block_name, setup: str, seed: int, model: str = "snnpb") -> str:
     """block<N>-<setup>-seed<K> for the sNNPB; block<N>-<model>-<setup>-seed<K> for a baseline."""
-    return f"block{block_name}-{setup}-seed{seed}" if model == "snnpb" else f"block{block_name}-{model}-{setup}-seed{seed}"
+    return (
+        f"block{block_name}-{setup}-seed{seed}" if model == "snnpb" else f"block{block_name}-{model}-{setup}-seed{seed}"
+    )
 
 
-RESULT_DEFAULTS = {"model": "snnpb", "result_format": 1, "recognition_budget": False, "engine": "blocked"}  # what a key missing from a result file means
+RESULT_DEFAULTS = {
+    "model": "snnpb",
+    "result_format": 1,
+    "recognition_budget": False,
+    "engine": "blocked",
+}  # what a key missing from a result file means
 
 
 CHECKPOINT_DEFAULTS = {"model": "snnpb", "engine": "blocked"}  # what a key missing from a checkpoint's metadata means
@@ -69,8 +77,10 @@ def cells_to_table(payload: dict, key: str = "success") -> np.ndarray:
     return table
 
 
-_RESULT_FILE = re.compile(rf"block(?P<block>{'|'.join(BLOCKS)})-(?:(?P<model>{'|'.join(BASELINE_MODELS)})-)?"
-                          rf"(?P<setup>{'|'.join(map(re.escape, SETUPS))})-seed(?P<seed>0|[1-9][0-9]*)\.json")
+_RESULT_FILE = re.compile(
+    rf"block(?P<block>{'|'.join(BLOCKS)})-(?:(?P<model>{'|'.join(BASELINE_MODELS)})-)?"
+    rf"(?P<setup>{'|'.join(map(re.escape, SETUPS))})-seed(?P<seed>0|[1-9][0-9]*)\.json"
+)
 
 
 def result_files(folder, model: str = "snnpb", seeds=SEEDS) -> dict:
@@ -183,6 +193,29 @@ def load_chance(folder=PRETRAINED, seeds=SEEDS) -> dict:
     return out
 
 
+def write_chance(folder, seed: int, scenes: int = TEST_SCENES, report: bool = True) -> Path:
+    """chance-seed<K>.json: the still robot's table on the test scenes of seed K (skipped if done;
+    remade if unreadable; StaleResults if made with other scenes)."""
+    from .atomic import write_json
+    from .experiment import chance_table  # the still robot's test
+
+    path = chance_path(folder, seed)
+    done, stale = chance_status(folder, seed, scenes, report)
+    refuse_stale(stale, folder)
+    if not done:
+        payload = chance_table(scenes=scenes, seed=seed, jobs=2).to_json_dict()
+        payload.update(
+            {
+                "policy": "never moves",
+                "seed": seed,
+                "scenes": scenes,
+                "command": f"python -m snnpb reproduce --seeds {seed}  (writes {path.name})",
+            }
+        )
+        write_json(path, payload)
+    return path
+
+
 def recorded_engine(folder, name: str) -> str | None:
     """The training engine that network `name`'s files in `folder` record (its result's, else
     its checkpoint's); None when it has no readable file there."""
@@ -202,10 +235,13 @@ def recorded_engine(folder, name: str) -> str | None:
 def snnpb_network_names(folder) -> list[str]:
     """The names of the sNNPB networks that have a file (.pt or .json) in `folder` (not the baselines')."""
     pattern = re.compile(rf"block({'|'.join(BLOCKS)})-({'|'.join(SETUPS)})-seed[0-9]+")
-    return sorted({p.stem for p in Path(folder).glob("block*") if p.suffix in (".pt", ".json") and pattern.fullmatch(p.stem)})
+    return sorted(
+        {p.stem for p in Path(folder).glob("block*") if p.suffix in (".pt", ".json") and pattern.fullmatch(p.stem)}
+    )
 
 
 # --- the what-it-takes grid (snnpb.sensitivity) -------------------------------------------------
+
 
 def check_variant_result(payload: dict, where) -> dict:
     """payload, a grid result, after validation: names its variant / block / seed, and holds
@@ -223,44 +259,91 @@ def read_variant_result(path) -> dict:
     return check_variant_result(read_json(path), path)
 
 
-def variant_files(variant_name: str, block_name, folder=GRID) -> dict:
-    """{seed: path} of one variant's results of a block: <folder>/<variant>/block<N>-seed<K>.json,
-    no other file (a copy, a note); for 'shipped', the main results of the hue-linear networks."""
+def grid_result_name(block_name, seed: int, test_offset: int = 0) -> str:
+    """A grid result's file name in its variant's folder: block<N>-seed<K>.json for the network of
+    seed K tested on test seed K (the grid's first evaluation), block<N>-seed<K>-test<K+offset>.json
+    for the same network tested on test seed K + offset (recognition examples and scenes drawn anew)."""
+    return f"block{block_name}-seed{seed}" + (f"-test{seed + test_offset}" if test_offset else "") + ".json"
+
+
+def variant_files(variant_name: str, block_name, folder=GRID, test_offset: int = 0) -> dict:
+    """{seed: path} of one variant's results of a block at test seed seed + test_offset:
+    <folder>/<variant>/`grid_result_name`, no other file (a copy, a note); for 'shipped', the main
+    results of the hue-linear networks (test_offset 0) or their recognition budget's converged
+    evaluation (test_offset 100, recognition-budget/<network>/n10000.json)."""
     if variant_name == "shipped":
-        shipped = result_files(PRETRAINED, seeds=None)
-        return {k: path for (b, s, k), path in shipped.items() if (b, s) == (str(block_name), GRID_SETUP)}
-    pattern = re.compile(rf"block{re.escape(str(block_name))}-seed(?P<seed>0|[1-9][0-9]*)\.json")
+        return _shipped_files(block_name, test_offset)
+    number = "0|[1-9][0-9]*"
+    test = rf"-test(?P<test>{number})" if test_offset else ""
+    pattern = re.compile(rf"block{re.escape(str(block_name))}-seed(?P<seed>{number}){test}\.json")
     out = {}
     for path in sorted((Path(folder) / variant_name).glob(f"block{block_name}-seed*.json")):
         m = pattern.fullmatch(path.name)
-        if m:
+        if m and (not test_offset or int(m["test"]) == int(m["seed"]) + test_offset):
             out[int(m["seed"])] = path
     return out
 
 
-def load_variant(variant_name: str, block_name, folder=GRID) -> dict:
-    """{seed: (6, 6) success} of one variant and block; the shipped results for 'shipped'.
-    A diverged network maps to None. Only the files a run names are read (`variant_files`)."""
+def _shipped_files(block_name, test_offset: int) -> dict:
+    shipped = result_files(PRETRAINED, seeds=None)
+    seeds = sorted(k for (b, s, k) in shipped if (b, s) == (str(block_name), GRID_SETUP))
+    if test_offset == 0:
+        return {k: shipped[(str(block_name), GRID_SETUP, k)] for k in seeds}
+    if test_offset != SHIPPED_TEST_OFFSET:
+        raise ValueError(f"the shipped networks have a second test seed at K + {SHIPPED_TEST_OFFSET} only, "
+                         f"not K + {test_offset}")
+    budget = PRETRAINED / "recognition-budget"
+    paths = {k: budget / network_name(block_name, GRID_SETUP, k) / "n10000.json" for k in seeds}
+    return {k: p for k, p in paths.items() if p.is_file()}
+
+
+SHIPPED_TEST_OFFSET = 100  # the shipped networks' second test seed: K + 100 (the recognition budget's converged run)
+
+
+def load_variant(variant_name: str, block_name, folder=GRID, test_offset: int = 0) -> dict:
+    """{seed: (6, 6) success} of one variant and block at test seed seed + test_offset; the shipped
+    results for 'shipped'. A diverged network maps to None. Only the files a run names are read
+    (`variant_files`)."""
     out = {}
-    for seed, path in variant_files(variant_name, block_name, folder).items():
+    for seed, path in variant_files(variant_name, block_name, folder, test_offset).items():
         if variant_name == "shipped":
-            payload = read_network_result(path)
+            payload = read_network_result(path) if test_offset == 0 else _read_shipped_budget(path, block_name, seed)
         else:
-            payload = _read_named(path, variant_name, block_name, seed)
+            payload = _read_named(path, variant_name, block_name, seed, seed + test_offset)
         out[seed] = None if "diverged" in payload else cells_to_table(payload)
     return out
 
 
-def _read_named(path: Path, variant_name: str, block_name, seed: int) -> dict:
-    """A grid result that must hold the network its path names; ValueError naming the file otherwise."""
+def _read_shipped_budget(path: Path, block_name, seed: int) -> dict:
+    """A shipped network's converged recognition-budget result, checked to be that network's at its second test seed."""
+    payload = read_json(path)
+    check_cells(payload, path)
+    claims = (str(payload.get("block")), payload.get("train_seed"), payload.get("eval_seed"))
+    if claims != (str(block_name), seed, seed + SHIPPED_TEST_OFFSET):
+        raise ValueError(f"{path} holds block {claims[0]} seed {claims[1]} at test seed {claims[2]}, "
+                         "not what its name says; move it away")
+    return payload
+
+
+def _read_named(path: Path, variant_name: str, block_name, seed: int, test_seed: int | None = None) -> dict:
+    """A grid result that must hold the network its path names (and, given, its test seed);
+    ValueError naming the file otherwise."""
     payload = read_variant_result(path)
     claims = (payload["variant"], payload["block"], payload["train_seed"])
-    if claims != (variant_name, str(block_name), seed):
-        raise ValueError(f"{path} holds the result of variant {claims[0]}, block {claims[1]}, seed {claims[2]}, "
-                         "not what its name says; move it away")
+    wrong_test = test_seed is not None and "diverged" not in payload and payload.get("seed") != test_seed
+    if claims != (variant_name, str(block_name), seed) or wrong_test:
+        raise ValueError(
+            f"{path} holds the result of variant {claims[0]}, block {claims[1]}, seed {claims[2]}"
+            f" (test seed {payload.get('seed')}), not what its name says; move it away"
+        )
     return payload
 
 
 def load_choice(path=None) -> dict:
     """The shipped recognition choice (`recognition_budget.write_choice`)."""
     return read_json(Path(path or PRETRAINED / CHOICE_FILE))
+
+
+def hard_tables(folder=GRID) -> dict:
+    """{seed: (6, 6) success} of the harder Block 4."""
+    return load_variant("block4-hard", "4-hard", folder)

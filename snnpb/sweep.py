@@ -24,20 +24,14 @@ import numpy as np
 
 from .atomic import clean_orphans
 from .folder_lock import check_writer, folder_lock
-from .validate import check_trained_block, checkpoint_sha256, made_from_another_checkpoint, mismatches
-
-
-class StaleResults(ValueError):
-    """Finished results in the output folder were made with other settings than asked for now."""
-
-
-def refuse_stale(stale: list[str], folder) -> None:
-    """Raise StaleResults naming (up to three of) `stale`, the finished files in `folder` whose
-    settings differ from those asked for now; nothing when the list is empty."""
-    if stale:
-        more = f"; and {len(stale) - 3} more" if len(stale) > 3 else ""
-        raise StaleResults(f"{len(stale)} finished file(s) in {folder} were made with other settings than asked for now "
-                           f"(use another --out, or remove them to recompute): {'; '.join(stale[:3])}{more}")
+from .validate import (  # noqa: F401  (StaleResults and refuse_stale: a sweep's refusal)
+    StaleResults,
+    check_trained_block,
+    checkpoint_sha256,
+    made_from_another_checkpoint,
+    mismatches,
+    refuse_stale,
+)
 
 
 @dataclass(frozen=True)
@@ -100,7 +94,9 @@ class Item:
     source: Path  # the checkpoint its result is made from
     evaluate: Callable  # module-level: evaluate(spec, checkpoint bytes, jobs) -> {result's name: bytes}
     checkpoint: Expect | None = None  # the checkpoint it trains (at `source`); None: it only evaluates
-    train: Callable | None = None  # module-level: train(spec, *train_args) -> {checkpoint's name (or result's: diverged): bytes}
+    train: Callable | None = (
+        None  # module-level: train(spec, *train_args) -> {checkpoint's name (or result's: diverged): bytes}
+    )
     train_args: tuple = ()  # the training's threads, progress, ...
     eval_jobs: int = 1  # processes of its imitation test
     needs_checkpoint: bool = False  # a result whose checkpoint is gone is not done (a reproduction's network)
@@ -173,7 +169,13 @@ def evaluation(item: Item):
 
     data = item.source.read_bytes()
     made_from = checkpoint_sha256(data)
-    return Task(item.name, item.evaluate, (item.spec, data, item.eval_jobs), lambda files: take(item, files, made_from), "evaluate")
+    return Task(
+        item.name,
+        item.evaluate,
+        (item.spec, data, item.eval_jobs),
+        lambda files: take(item, files, made_from),
+        "evaluate",
+    )
 
 
 def take_training(item: Item, files: dict):
@@ -216,15 +218,23 @@ def _write(item: Item, expect: Expect, files: dict, also: dict | None = None) ->
         except (ValueError, FileNotFoundError):  # nothing worth keeping, as in `plan`
             found = None
         if found is not None and expect.mismatches(found):
-            raise StaleResults(f"{path} was made meanwhile with other settings than asked for now "
-                               f"({', '.join(expect.mismatches(found))}): not overwritten")
+            raise StaleResults(
+                f"{path} was made meanwhile with other settings than asked for now "
+                f"({', '.join(expect.mismatches(found))}): not overwritten"
+            )
     path.parent.mkdir(parents=True, exist_ok=True)
     write_bytes(path, data)
     return payload
 
 
-def run_items(todo: list[tuple[Item, str]], executor: str = "local", jobs: int = 1, scheduler: str | None = None,
-              progress: bool = True, desc: str = "sweep") -> list[str]:
+def run_items(
+    todo: list[tuple[Item, str]],
+    executor: str = "local",
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    desc: str = "sweep",
+) -> list[str]:
     """Run the items of `todo` (`plan_all`) on the executor; their done lines. Raises
     executors.TasksFailed at the end if some failed (the others are written)."""
     from .executors import run_tasks

@@ -189,6 +189,21 @@ def made_from_another_checkpoint(payload: dict, checkpoint) -> list[str]:
     return [] if made_from == now else [f"checkpoint_sha256 {made_from[:12]}... (the checkpoint now: {now[:12]}...)"]
 
 
+class StaleResults(ValueError):
+    """Finished results in the output folder were made with other settings than asked for now."""
+
+
+def refuse_stale(stale: list[str], folder) -> None:
+    """Raise StaleResults naming (up to three of) `stale`, the finished files in `folder` whose
+    settings differ from those asked for now; nothing when the list is empty."""
+    if stale:
+        more = f"; and {len(stale) - 3} more" if len(stale) > 3 else ""
+        raise StaleResults(
+            f"{len(stale)} finished file(s) in {folder} were made with other settings than asked for now "
+            f"(use another --out, or remove them to recompute): {'; '.join(stale[:3])}{more}"
+        )
+
+
 def finished(path, expect: dict, check=check_cells, checkpoint=None, again: str = "making it again") -> bool:
     """Whether a resumed run may keep the result at `path`: True if it holds a valid result made
     with `expect` (and, given `checkpoint`, from that checkpoint file as it is now); False if it is

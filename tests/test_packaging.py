@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "snnpb"
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 # import name -> distribution that provides it, where the two differ
-PROVIDED_BY = {"IPython": "ipykernel"}  # IPython comes with the kernel
+PROVIDED_BY = {"IPython": "ipykernel", "PIL": "pillow", "yaml": "pyyaml"}  # import name -> distribution (IPython comes with the kernel)
 # what a Binder session must not install: the test tools, the book builder, the browser driver
 NOT_FOR_BINDER = {"pytest", "nbval", "hypothesis", "playwright", "jupyter-book", "sphinxcontrib-bibtex",
                   "sphinx", "setuptools"}

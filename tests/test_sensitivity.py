@@ -68,13 +68,13 @@ def test_variants_change_what_they_say():
         S.variant("shipped")  # read from snnpb/pretrained, never run
 
 
-def _write_result(folder, variant, block, seed, success=None, diverged=False):
-    payload = {"variant": variant, "block": block, "train_seed": seed}
+def _write_result(folder, variant, block, seed, success=None, diverged=False, test_offset=0, test_seed=None):
+    payload = {"variant": variant, "block": block, "train_seed": seed, "seed": seed + test_offset if test_seed is None else test_seed}
     if diverged:
         payload["diverged"] = "training diverged at iteration 3"
     else:
         payload["cells"] = {it.label: {"success": success} for it in ALL_INTERACTIONS}
-    path = S.result_path(variant, block, seed, folder)
+    path = S.result_path(variant, block, seed, folder, test_offset)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(payload))
 
@@ -93,9 +93,35 @@ def test_variant_findings_summarise_seeds_and_count_divergence(tmp_path):
     assert rows[0]["block1"]["seeds"] == 2 and rows[1]["block1"] is None
 
 
+def test_a_second_test_seed_is_read_apart_from_the_first(tmp_path):
+    _write_result(tmp_path, "tanh-pb", "1", 0, success=0.2)
+    _write_result(tmp_path, "tanh-pb", "1", 0, success=0.6, test_offset=100)
+    _write_result(tmp_path, "tanh-pb", "1", 1, success=0.4, test_offset=7)  # another offset: not the second test seed
+    assert S.result_path("tanh-pb", "1", 0, tmp_path, 100).name == "block1-seed0-test100.json"
+    first, second = S.load_variant("tanh-pb", "1", tmp_path), S.load_variant("tanh-pb", "1", tmp_path, test_offset=100)
+    assert sorted(first) == [0] and sorted(second) == [0]
+    assert first[0].mean() == pytest.approx(0.2) and second[0].mean() == pytest.approx(0.6)
+    assert S.variant_findings("tanh-pb", "1", tmp_path, test_offset=100)["cyan +-30"][0] == pytest.approx(60.0)
+    _write_result(tmp_path, "tanh-pb", "1", 0, success=0.6, test_offset=100, test_seed=3)  # tested on another seed
+    with pytest.raises(ValueError, match="test seed 3"):
+        S.load_variant("tanh-pb", "1", tmp_path, test_offset=100)
+    item = S.grid_item(S.variant("tanh-pb"), "1", 2, 280, tmp_path, test_offset=100)
+    assert item.spec["test_seed"] == 102 and item.result.path.name == "block1-seed2-test102.json"
+    assert item.checkpoint.path == S.grid_item(S.variant("tanh-pb"), "1", 2, 280, tmp_path).checkpoint.path  # one network
+    assert "--test-seed-offset 100" in item.spec["command"]
+
+
+def test_shipped_networks_second_test_seed_is_their_converged_budget_run():
+    first, second = S.load_variant("shipped", "1"), S.load_variant("shipped", "1", test_offset=100)
+    assert sorted(second) == sorted(first) and len(first) >= 3
+    assert not np.array_equal(first[0], second[0])  # other examples and scenes
+    with pytest.raises(ValueError, match=r"K \+ 100 only"):
+        S.load_variant("shipped", "1", test_offset=5)
+
+
 def test_shipped_findings_come_from_the_pretrained_tables():
     f = S.variant_findings("shipped", "1")
-    assert f["seeds"] == 3
+    assert f["seeds"] == 10
     lo, hi = f["trained"][1], f["trained"][2]
     assert 0 <= lo <= f["trained"][0] <= hi <= 100
 

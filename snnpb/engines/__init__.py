@@ -27,8 +27,10 @@ def resolve_engine(engine: str, *configs: ModelConfig, found: set[str] | None = 
         return engine
     found = set(found or ()) - {None}
     if len(found) > 1:
-        raise ValueError(f"--engine auto: {folder} holds networks of both training engines ({' and '.join(sorted(found))}): "
-                         "name the one to go on with (--engine blocked or --engine fused)")
+        raise ValueError(
+            f"--engine auto: {folder} holds networks of both training engines ({' and '.join(sorted(found))}): "
+            "name the one to go on with (--engine blocked or --engine fused)"
+        )
     if found:
         chosen, why = found.pop(), f"the engine of the networks already in {folder}"
     else:
@@ -37,16 +39,30 @@ def resolve_engine(engine: str, *configs: ModelConfig, found: set[str] | None = 
         reason = next(filter(None, (available(c) for c in configs or (ModelConfig(),))), None)
         chosen = "fused" if reason is None else "blocked"
         if reason is not None:
-            print("note: engine 'auto' trains with the blocked engine (slower, other last bits), since the fused engine "
-                  f"cannot be built here: {reason}", file=sys.stderr, flush=True)
-        why = "this machine can build it" if chosen == "fused" else "the fused engine cannot be built here, see the note"
+            print(
+                "note: engine 'auto' trains with the blocked engine (slower, other last bits), since the fused engine "
+                f"cannot be built here: {reason}",
+                file=sys.stderr,
+                flush=True,
+            )
+        why = (
+            "this machine can build it" if chosen == "fused" else "the fused engine cannot be built here, see the note"
+        )
     if folder is not None:
         print(f"training engine: {chosen} (--engine auto: {why})", flush=True)
     return chosen
 
 
-def gradient_engine(vi, mo_target, concept_index, n_concepts: int, model_config: ModelConfig, dtype, cfg,
-                    fused_target_flags: tuple[str, ...] | None = None):
+def gradient_engine(
+    vi,
+    mo_target,
+    concept_index,
+    n_concepts: int,
+    model_config: ModelConfig,
+    dtype,
+    cfg,
+    fused_target_flags: tuple[str, ...] | None = None,
+):
     """The engine object of cfg.engine ("blocked" or "fused", a `learning.TrainConfig`) over these
     samples (numpy arrays), with cfg's threads, block size and (blocked) blocks per call.
     fused_target_flags: the instruction set the fused engine is compiled for (None: this

@@ -191,22 +191,12 @@ class BlockedGradients(BlockLayout):
     block: thin products that BLAS's small-matrix kernels handle without packing), tanh is numpy's
     (SIMD) and tanh' is torch's fused tanh_backward. The blocks are shared out among `threads`
     worker threads (numpy and torch release the GIL inside each call), each with its own scratch
-    buffers for `blocks_per_pass` blocks at a time (0: calibrated, see the module docstring).
+    buffers for `blocks_per_pass` blocks at a time (0: calibrated, `calibrated_blocks_per_pass`).
 
     Results do not depend on the threads or the blocks per pass: every block writes its own
     partial gradient and its own squared-residual sum, and these are added in block order.
 
-    Speed (benchmarks/bench_train.py prints it beside an SGEMM roofline of the same FLOPs): on a
-    2-core AVX-512 Xeon one Block 4 iteration takes about 2.8-3x the CPU time of a large SGEMM of
-    the same FLOPs on one thread, and about 4x its wall time on two (5.4 ms, 8 blocks per call;
-    6x plain autograd). The products run at 50-75% of the large SGEMM's rate, tanh and tanh' take
-    a quarter of the time, and the input blocks (11.6 MB for Block 4's hue retina) stream from
-    memory once per iteration. Two threads help only with many blocks per call: each numpy call
-    holds the GIL for a few microseconds, so short calls queue. The matrix products alone, each
-    timed by itself with numpy's BLAS or torch's, whichever is faster, take about 2x the
-    roofline's time (benchmarks/profile_engine.py prints this bound): no engine made of library
-    calls comes closer. `fused.FusedGradients` does (one compiled loop, 1.4-1.8x the
-    roofline), with another summation order and tanh, that is, other bits than the shipped networks have.
+    Its speed, measured: book/choices.md, The two training engines.
     """
 
     def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,

@@ -6,7 +6,7 @@ The samples and the rows of [1; VI] are put in `sparse_order`'s order (from the 
 the pass can leave out products of inputs that are 0 in a whole vector of samples (each would add
 an exact zero). Within a block the order of every sum is fixed by the C source, never by the
 threads: one seed gives the same checkpoint on one machine whatever `threads` is. The two engines
-agree to float32 rounding per iteration, not bit for bit (book/choices.md, Learning).
+agree to float32 rounding per iteration, not bit for bit (book/choices.md, The two training engines).
 """
 
 from __future__ import annotations
@@ -53,32 +53,69 @@ class FusedGradients(BlockLayout):
     0, which the pass skips. float32 only; the block size must be a multiple of 16 (the kit's
     choice, `blocked.choose_block_size`, always is). target_flags: see `fused_build.build_library`."""
 
-    def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
-                 dtype=np.float32, threads: int = 0, block_size: int = 0, target_flags: tuple[str, ...] = NATIVE):
+    def __init__(
+        self,
+        vi,
+        mo_target,
+        concept_index,
+        n_concepts: int,
+        config: ModelConfig,
+        dtype=np.float32,
+        threads: int = 0,
+        block_size: int = 0,
+        target_flags: tuple[str, ...] = NATIVE,
+    ):
         if np.dtype(dtype) != np.float32:
-            raise ValueError(f"the fused engine computes in float32, not {np.dtype(dtype).name}: use engine='blocked' for float64")
+            raise ValueError(
+                f"the fused engine computes in float32, not {np.dtype(dtype).name}: use engine='blocked' for float64"
+            )
         if block_size and int(block_size) % BLOCK_MULTIPLE:
-            raise ValueError(f"the fused engine needs a block size that is a multiple of {BLOCK_MULTIPLE}, got {block_size}")
+            raise ValueError(
+                f"the fused engine needs a block size that is a multiple of {BLOCK_MULTIPLE}, got {block_size}"
+            )
         self._lib = library_for(config, target_flags)  # before the layout: fail fast without a compiler
-        vi, mo_target, concept_index = np.asarray(vi, np.float32), np.asarray(mo_target, np.float32), np.asarray(concept_index)
+        vi, mo_target, concept_index = (
+            np.asarray(vi, np.float32),
+            np.asarray(mo_target, np.float32),
+            np.asarray(concept_index),
+        )
         self.input_rows, samples = sparse_order(vi, concept_index)
-        super().__init__(vi[samples][:, self.input_rows], mo_target[samples], concept_index[samples], n_concepts, config,
-                         dtype, threads, block_size)
-        self._w_columns = np.concatenate([[0], 1 + self.input_rows])  # layout row k of [1; VI] is column _w_columns[k] of w_h_vi
+        super().__init__(
+            vi[samples][:, self.input_rows],
+            mo_target[samples],
+            concept_index[samples],
+            n_concepts,
+            config,
+            dtype,
+            threads,
+            block_size,
+        )
+        self._w_columns = np.concatenate(
+            [[0], 1 + self.input_rows]
+        )  # layout row k of [1; VI] is column _w_columns[k] of w_h_vi
         self._columns_back = np.argsort(self._w_columns)  # and column j is layout row _columns_back[j]
         n_vectors = self.n_blocks * self.block_size // self._lib.vector_width
-        self.row_bits = np.zeros(n_vectors, np.uint64)  # (P * C / L,) per vector of L samples: its rows of [1; VI] with a non-zero
+        self.row_bits = np.zeros(
+            n_vectors, np.uint64
+        )  # (P * C / L,) per vector of L samples: its rows of [1; VI] with a non-zero
         self._lib.snnpb_row_bits(n_vectors, self.block_size, _pointer(self.x), self.row_bits.ctypes.data)
         self._n_scratch = int(self._lib.snnpb_scratch_floats())
         self._scratch = np.zeros((self.threads, self._n_scratch), np.float32)  # (threads, n_scratch) one row per thread
-        self._arrays = [self.row_bits.ctypes.data] + [_pointer(a) for a in (self.x, self.t, self.mask, self.sc_blocks, self.sc_t_blocks)]
+        self._arrays = [self.row_bits.ctypes.data] + [
+            _pointer(a) for a in (self.x, self.t, self.mask, self.sc_blocks, self.sc_t_blocks)
+        ]
         self._scratch_pointer = _pointer(self._scratch)
         self._concept32 = self.concept.astype(np.int32)  # (P,) each block's concept, for the sums per concept
-        self._sums = (np.zeros(self.g_h_vi.shape[1:], np.float32), np.zeros(self.g_vr_h.shape[1:], np.float32),
-                      np.zeros((self.n_concepts, *self.g_sc.shape[1:]), np.float32))  # what _block_sums returns, made by the pass
+        self._sums = (
+            np.zeros(self.g_h_vi.shape[1:], np.float32),
+            np.zeros(self.g_vr_h.shape[1:], np.float32),
+            np.zeros((self.n_concepts, *self.g_sc.shape[1:]), np.float32),
+        )  # what _block_sums returns, made by the pass
         self._partials = [_pointer(a) for a in (self.g_h_vi, self.g_vr_h, self.g_sc, self.e_blocks)]
         self._sum_args = [self._concept32.ctypes.data, self.n_concepts] + [_pointer(a) for a in self._sums]
-        self.threads_used = 0  # threads the last pass ran on (fewer than `threads` only if the system would not start more)
+        self.threads_used = (
+            0  # threads the last pass ran on (fewer than `threads` only if the system would not start more)
+        )
 
     def error_and_gradients(self, w_h_vi, w_vr_h, w_sc_pb, u, scale: float):
         """As `BlockLayout.error_and_gradients`, in the original order of the inputs: the layout
@@ -96,6 +133,14 @@ class FusedGradients(BlockLayout):
     def _run_workers(self, args):
         """The fused pass over every block, on `threads` threads."""
         keep = [np.ascontiguousarray(w, dtype=np.float32) for w in args]  # w_h_vi, w_vr_h, w_vr_h_t
-        self.threads_used = self._lib.snnpb_pass(self.threads, self.n_blocks, self.block_size, *self._arrays,
-                                                 *[_pointer(w) for w in keep], self._scratch_pointer, self._n_scratch,
-                                                 *self._partials, *self._sum_args)
+        self.threads_used = self._lib.snnpb_pass(
+            self.threads,
+            self.n_blocks,
+            self.block_size,
+            *self._arrays,
+            *[_pointer(w) for w in keep],
+            self._scratch_pointer,
+            self._n_scratch,
+            *self._partials,
+            *self._sum_args,
+        )

@@ -7,7 +7,7 @@ sizes, the compiler and the macros it predefines for -march=native here (so host
 other instructions never share one), named by its sha256, with a record beside it (size, sha256,
 instruction sets) checked before loading; a damaged one is compiled again once, with a note.
 Without a compiler the engine raises `FusedUnavailable` in one line and never falls back by itself.
-Why and how it was tested: book/choices.md, Learning, "The fused engine".
+Why it exists, what was measured and how it was tested: book/choices.md, The two training engines.
 """
 
 from __future__ import annotations
@@ -36,9 +36,13 @@ SOURCE = Path(__file__).with_name("fused_pass.c")
 BLOCK_MULTIPLE = 16  # the block size must be a multiple of the vector width L of fused_pass.c (4, 8 or 16)
 FLAGS = ("-O3", "-ffp-contract=fast", "-shared", "-fPIC", "-pthread")  # always
 NATIVE = ("-march=native",)  # the machine's vector instructions; dropped if the compiler refuses it
-TARGETS = {"native": NATIVE, "avx2": ("-march=haswell",), "sse2": ("-march=x86-64",)}  # instruction sets by name (x86-64): the tests and benchmarks also build older ones
+TARGETS = {
+    "native": NATIVE,
+    "avx2": ("-march=haswell",),
+    "sse2": ("-march=x86-64",),
+}  # instruction sets by name (x86-64): the tests and benchmarks also build older ones
 COMPILERS = ("cc", "gcc", "clang")  # tried in this order when $CC is not set
-KEEP_DAYS = 90  # compiled libraries older than this are deleted when another is compiled (one still in use is compiled again: seconds)
+KEEP_DAYS = 90  # libraries older than this are deleted when another is compiled (one in use is compiled again: seconds)
 
 
 class FusedUnavailable(OSError):
@@ -55,9 +59,11 @@ def find_compiler() -> list[str]:
         path = shutil.which(name)
         if path:
             return [path]
-    raise FusedUnavailable("the fused engine needs a C compiler (cc, gcc or clang; or set $CC), and none was found: "
-                           "install one (Debian/Ubuntu: apt install gcc; macOS: xcode-select --install) "
-                           "or train with engine='blocked'")
+    raise FusedUnavailable(
+        "the fused engine needs a C compiler (cc, gcc or clang; or set $CC), and none was found: "
+        "install one (Debian/Ubuntu: apt install gcc; macOS: xcode-select --install) "
+        "or train with engine='blocked'"
+    )
 
 
 def _sizes(config: ModelConfig) -> tuple[int, int, int, int]:
@@ -88,15 +94,44 @@ RECORD = ".json"  # beside each library: its record (checksum, size, the instruc
 SYMBOLS = ("snnpb_sizes", "snnpb_pass", "snnpb_row_bits", "snnpb_tanh", "snnpb_scratch_floats")  # what the kit calls
 TRIAL_TIMEOUT_S = 60  # a new library's test run in a child process (it takes milliseconds)
 CPU_FLAGS = {  # the compiler's predefined macro of an instruction set (x86) -> its name in /proc/cpuinfo
-    "__SSE__": "sse", "__SSE2__": "sse2", "__SSE3__": "pni", "__SSSE3__": "ssse3", "__SSE4_1__": "sse4_1",
-    "__SSE4_2__": "sse4_2", "__SSE4A__": "sse4a", "__AVX__": "avx", "__AVX2__": "avx2", "__FMA__": "fma",
-    "__FMA4__": "fma4", "__XOP__": "xop", "__F16C__": "f16c", "__BMI__": "bmi1", "__BMI2__": "bmi2", "__LZCNT__": "abm",
-    "__POPCNT__": "popcnt", "__MOVBE__": "movbe", "__ADX__": "adx", "__AES__": "aes", "__PCLMUL__": "pclmulqdq",
-    "__SHA__": "sha_ni", "__VAES__": "vaes", "__VPCLMULQDQ__": "vpclmulqdq", "__GFNI__": "gfni",
-    "__AVX512F__": "avx512f", "__AVX512CD__": "avx512cd", "__AVX512BW__": "avx512bw", "__AVX512DQ__": "avx512dq",
-    "__AVX512VL__": "avx512vl", "__AVX512IFMA__": "avx512ifma", "__AVX512VBMI__": "avx512vbmi",
-    "__AVX512VBMI2__": "avx512_vbmi2", "__AVX512VNNI__": "avx512_vnni", "__AVX512BITALG__": "avx512_bitalg",
-    "__AVX512VPOPCNTDQ__": "avx512_vpopcntdq", "__AVX512BF16__": "avx512_bf16", "__AVX512FP16__": "avx512_fp16",
+    "__SSE__": "sse",
+    "__SSE2__": "sse2",
+    "__SSE3__": "pni",
+    "__SSSE3__": "ssse3",
+    "__SSE4_1__": "sse4_1",
+    "__SSE4_2__": "sse4_2",
+    "__SSE4A__": "sse4a",
+    "__AVX__": "avx",
+    "__AVX2__": "avx2",
+    "__FMA__": "fma",
+    "__FMA4__": "fma4",
+    "__XOP__": "xop",
+    "__F16C__": "f16c",
+    "__BMI__": "bmi1",
+    "__BMI2__": "bmi2",
+    "__LZCNT__": "abm",
+    "__POPCNT__": "popcnt",
+    "__MOVBE__": "movbe",
+    "__ADX__": "adx",
+    "__AES__": "aes",
+    "__PCLMUL__": "pclmulqdq",
+    "__SHA__": "sha_ni",
+    "__VAES__": "vaes",
+    "__VPCLMULQDQ__": "vpclmulqdq",
+    "__GFNI__": "gfni",
+    "__AVX512F__": "avx512f",
+    "__AVX512CD__": "avx512cd",
+    "__AVX512BW__": "avx512bw",
+    "__AVX512DQ__": "avx512dq",
+    "__AVX512VL__": "avx512vl",
+    "__AVX512IFMA__": "avx512ifma",
+    "__AVX512VBMI__": "avx512vbmi",
+    "__AVX512VBMI2__": "avx512_vbmi2",
+    "__AVX512VNNI__": "avx512_vnni",
+    "__AVX512BITALG__": "avx512_bitalg",
+    "__AVX512VPOPCNTDQ__": "avx512_vpopcntdq",
+    "__AVX512BF16__": "avx512_bf16",
+    "__AVX512FP16__": "avx512_fp16",
     "__AVXVNNI__": "avx_vnni",
 }
 SIGNALS = {"SIGILL": "an instruction this CPU does not have", "SIGBUS": "the file is cut short"}
@@ -209,8 +244,9 @@ def _predefined_macros(cc: tuple[str, ...], flags: tuple[str, ...]) -> str | Non
     """The compiler's predefined macros for these flags, sorted lines of `-dM -E`: for -march=native
     the instruction sets, CPU family and tuning it resolves to here. None if it refuses the flags."""
     try:
-        out = subprocess.run([*cc, *flags, "-dM", "-E", "-x", "c", os.devnull], capture_output=True, text=True,
-                             timeout=60)
+        out = subprocess.run(
+            [*cc, *flags, "-dM", "-E", "-x", "c", os.devnull], capture_output=True, text=True, timeout=60
+        )
     except (OSError, subprocess.SubprocessError) as e:
         raise FusedUnavailable(f"the C compiler {shlex.join(cc)!r} does not run: {e}") from None
     return "\n".join(sorted(out.stdout.splitlines())) if out.returncode == 0 else None
@@ -317,8 +353,9 @@ def _check_contents(library: Path, entry: dict, record: Path) -> None:
         raise DamagedLibrary(f"{library} {problem}")
     size = library.stat().st_size
     if size != entry["size"]:
-        raise DamagedLibrary(f"{library} is {size} bytes, not the {entry['size']} it had when it was built "
-                             "(cut short or overwritten)")
+        raise DamagedLibrary(
+            f"{library} is {size} bytes, not the {entry['size']} it had when it was built (cut short or overwritten)"
+        )
     if _sha256(library) != entry["sha256"]:
         raise DamagedLibrary(f"{library} is not the library the kit built (its sha256 differs from {record.name}'s)")
 
@@ -349,15 +386,20 @@ def _key(sizes: tuple[int, int, int, int], cc: list[str], target_flags: tuple[st
     """The cache key: the source, the sizes, the flags asked for, the compiler (command and version)
     and what it predefines for those flags here (`_predefined_macros`): hosts whose CPUs run other
     instructions get other keys, whatever their CPUs are called."""
-    parts = [SOURCE.read_bytes(), repr((sizes, FLAGS, tuple(target_flags), cc)).encode(),
-             _compiler_version(cc).encode(), macros.encode()]
+    parts = [
+        SOURCE.read_bytes(),
+        repr((sizes, FLAGS, tuple(target_flags), cc)).encode(),
+        _compiler_version(cc).encode(),
+        macros.encode(),
+    ]
     return hashlib.sha256(b"\0".join(parts)).hexdigest()[:16]
 
 
 def _compile(cc: list[str], flags: tuple[str, ...], defines: list[str], target: Path) -> subprocess.CompletedProcess:
     try:
-        return subprocess.run([*cc, *flags, *defines, str(SOURCE), "-o", str(target)], capture_output=True, text=True,
-                              timeout=300)
+        return subprocess.run(
+            [*cc, *flags, *defines, str(SOURCE), "-o", str(target)], capture_output=True, text=True, timeout=300
+        )
     except (OSError, subprocess.SubprocessError) as e:
         raise FusedUnavailable(f"the C compiler {shlex.join(cc)!r} does not run: {e}") from None
 
@@ -403,8 +445,10 @@ def _check_built(tmp: Path, cc: list[str], macros: str, sizes: tuple[int, int, i
     if problem:
         lacking = _lacking(_instructions(macros))
         because = f"; it was compiled for {', '.join(lacking)}, which this CPU lacks" if lacking else ""
-        raise FusedUnavailable(f"the fused engine compiled with {what!r} cannot be used: {problem}{because}; "
-                               f"nothing was kept in {tmp.parent}")
+        raise FusedUnavailable(
+            f"the fused engine compiled with {what!r} cannot be used: {problem}{because}; "
+            f"nothing was kept in {tmp.parent}"
+        )
 
 
 def _keep(tmp: Path, record: Path, cc: list[str], flags: tuple[str, ...], macros: str) -> Path:
@@ -414,18 +458,26 @@ def _keep(tmp: Path, record: Path, cc: list[str], flags: tuple[str, ...], macros
     library = record.with_name(f"{record.stem}-{sha[:12]}.so")
     os.chmod(tmp, 0o755)
     os.replace(tmp, library)
-    entry = {"library": library.name, "sha256": sha, "size": len(data), "instructions": _instructions(macros),
-             "compiler": _compiler_version(cc), "command": shlex.join([*cc, *flags]), "host": platform.node(),
-             "built": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    entry = {
+        "library": library.name,
+        "sha256": sha,
+        "size": len(data),
+        "instructions": _instructions(macros),
+        "compiler": _compiler_version(cc),
+        "command": shlex.join([*cc, *flags]),
+        "host": platform.node(),
+        "built": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
     _write_atomically(record, json.dumps(entry, indent=1) + "\n")
     return library
 
 
-def _compile_library(cc: list[str], flags: tuple[str, ...], macros: str, sizes: tuple[int, int, int, int],
-                     record: Path) -> Path:
+def _compile_library(
+    cc: list[str], flags: tuple[str, ...], macros: str, sizes: tuple[int, int, int, int], record: Path
+) -> Path:
     """Compile, check and keep the library of record (see `build_library`)."""
     prune_libraries(record.parent)
-    defines = [f"-D{name}={value}" for name, value in zip(("NX", "NH", "NVR", "NMO"), sizes)]
+    defines = [f"-D{name}={value}" for name, value in zip(("NX", "NH", "NVR", "NMO"), sizes, strict=True)]
     tmp = record.with_name(f".{record.stem}.so.{os.getpid()}.tmp")
     try:
         out = _compile(cc, flags, defines, tmp)
@@ -433,16 +485,19 @@ def _compile_library(cc: list[str], flags: tuple[str, ...], macros: str, sizes: 
             flags, macros = FLAGS, _predefined_macros(tuple(cc), FLAGS) or ""
             out = _compile(cc, flags, defines, tmp)
         if out.returncode != 0:
-            raise FusedUnavailable(f"compiling the fused engine with {shlex.join(cc)!r} failed (GCC or Clang needed):\n"
-                                   f"{out.stderr.strip()[-2000:]}")
+            raise FusedUnavailable(
+                f"compiling the fused engine with {shlex.join(cc)!r} failed (GCC or Clang needed):\n"
+                f"{out.stderr.strip()[-2000:]}"
+            )
         _check_built(tmp, cc, macros, sizes)
         return _keep(tmp, record, cc, flags, macros)
     finally:
         tmp.unlink(missing_ok=True)
 
 
-def build_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...] = NATIVE,
-                  use_cache: bool = True) -> Path:
+def build_library(
+    sizes: tuple[int, int, int, int], target_flags: tuple[str, ...] = NATIVE, use_cache: bool = True
+) -> Path:
     """The compiled fused pass for these sizes: from the cache where its record checks out
     (`cached_library`; a damaged one is compiled again, with a note saying what was wrong), else
     compiled now, run once in a child process, and kept with its record (atomically, so two
@@ -493,8 +548,14 @@ def _open_library(path: Path, sizes: tuple[int, int, int, int]) -> ctypes.CDLL:
     lib.vector_width = compiled[4]  # L: floats per vector, samples per word of snnpb_row_bits
     lib.snnpb_scratch_floats.restype = ctypes.c_long
     lib.snnpb_pass.restype = ctypes.c_int
-    lib.snnpb_pass.argtypes = ([ctypes.c_int] * 3 + [ctypes.c_void_p] * 10 + [ctypes.c_long] + [ctypes.c_void_p] * 5
-                               + [ctypes.c_int] + [ctypes.c_void_p] * 3)
+    lib.snnpb_pass.argtypes = (
+        [ctypes.c_int] * 3
+        + [ctypes.c_void_p] * 10
+        + [ctypes.c_long]
+        + [ctypes.c_void_p] * 5
+        + [ctypes.c_int]
+        + [ctypes.c_void_p] * 3
+    )
     lib.snnpb_row_bits.restype = None
     lib.snnpb_row_bits.argtypes = [ctypes.c_long, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
     lib.snnpb_tanh.restype = None
@@ -519,10 +580,10 @@ def library_for(config: ModelConfig, target_flags: tuple[str, ...] = NATIVE) -> 
     return load_library(_sizes(config), tuple(target_flags))
 
 
-def available(config: ModelConfig = ModelConfig()) -> str | None:
+def available(config: ModelConfig | None = None) -> str | None:
     """None when the fused engine can be built here for these layer sizes, else why not."""
     try:
-        library_for(config)
+        library_for(config or ModelConfig())
     except (FusedUnavailable, OSError) as e:
         return str(e)
     return None
