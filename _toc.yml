@@ -39,6 +39,7 @@ parts:
           - file: book/15_4_hard_block4
           - file: book/15_5_block4_leads
           - file: book/15_6_recognition_budget
+          - file: book/15_7_what_makes_transfer_local
           - file: book/15_9_grid
   - caption: For the course
     chapters:

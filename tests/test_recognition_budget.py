@@ -164,7 +164,7 @@ def test_every_shipped_budget_result_records_the_shipped_checkpoint_it_was_made_
     from snnpb.reproduction import PRETRAINED
 
     files = sorted((PRETRAINED / "recognition-budget").glob("*/n*.json"))
-    assert len(files) == 4 * 3 * 3 * len(rb.BUDGETS)  # blocks x setups x seeds x budgets
+    assert len(files) == 4 * 3 * 3 * len(rb.BUDGETS) + 2 * 3 * 7  # blocks x setups x seeds x budgets; Blocks 1-2's seeds 3-9 converged only
     digests = {}
     for f in files:
         name = f.parent.name

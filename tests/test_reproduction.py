@@ -111,7 +111,7 @@ def test_shipped_results_were_made_by_the_current_evaluation():
     from snnpb.reproduction import PRETRAINED
 
     results = sorted(PRETRAINED.glob("block*-seed*.json")) + sorted((PRETRAINED / "restarts").glob("*.json"))
-    assert len(results) == 36 + 14 + 40 + 12  # main runs, seeds 3-9 of Blocks 3-4, the baselines, their restarts
+    assert len(results) == 36 + 14 + 42 + 40 + 12  # main runs, seeds 3-9 of Blocks 3-4 (hue-linear) and of Blocks 1-2, the baselines, their restarts
     old = [p.name for p in results if "recognition_method" not in json.loads(p.read_text())]
     assert not old, old
     made_from = {p: json.loads(p.read_text()).get("checkpoint_sha256") for p in results}  # and from the shipped network

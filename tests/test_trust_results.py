@@ -157,7 +157,8 @@ def test_4_a_file_holding_another_networks_result_is_refused_naming_both(folder)
 
 def test_4_the_shipped_folders_still_read_as_they_did():
     every = load_results(seeds=None)
-    assert sorted(every[("4", "hue-linear")]) == list(range(10)) and sorted(every[("1", "hue-linear")]) == [0, 1, 2]
+    assert sorted(every[("4", "hue-linear")]) == list(range(10)) and sorted(every[("1", "hue-linear")]) == list(range(10))
+    assert sorted(load_results()[("1", "hue-linear")]) == [0, 1, 2]  # the book's tables: seeds 0-2
     assert sorted(load_results(seeds=None, model="rnnpb")[("3", "hue-linear")]) == list(range(10))
     restarts = load_results(R.PRETRAINED / R.RESTARTS, model="nnpb")
     assert set(restarts) == {("3", "hue-linear"), ("4", "hue-linear")}
