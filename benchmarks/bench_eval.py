@@ -22,10 +22,10 @@ import time
 from standin import describe_limits
 
 from snnpb.checkpoint import load_checkpoint
-from snnpb.reproduction import PRETRAINED
 from snnpb.imitation import ImitationConfig, imitation_test, network_policy_for
 from snnpb.model import SNNPB, VALID_SETUPS, ModelConfig
 from snnpb.recognition import recognise, recognition_dataset
+from snnpb.reproduction import PRETRAINED
 
 
 def time_evaluation(net, scenes: int, jobs: int) -> dict:
@@ -33,20 +33,39 @@ def time_evaluation(net, scenes: int, jobs: int) -> dict:
     examples = recognition_dataset(seed=0, jobs=jobs)  # 36 x 12 fresh teacher sequences
     rec = recognise(net, examples)
     t1 = time.perf_counter()
-    table = imitation_test(network_policy_for(net, rec.concept_vectors), ImitationConfig(scenes=scenes), seed=0, jobs=jobs)
+    table = imitation_test(
+        network_policy_for(net, rec.concept_vectors), ImitationConfig(scenes=scenes), seed=0, jobs=jobs
+    )
     t2 = time.perf_counter()
-    return {"setup": net.config.setup, "seconds": t2 - t0, "recognition_seconds": t1 - t0, "imitation_seconds": t2 - t1,
-            "recognition_steps": len(examples), "mean_success": float(table.success.mean())}
+    return {
+        "setup": net.config.setup,
+        "seconds": t2 - t0,
+        "recognition_seconds": t1 - t0,
+        "imitation_seconds": t2 - t1,
+        "recognition_steps": len(examples),
+        "mean_success": float(table.success.mean()),
+    }
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--checkpoint", nargs="+", help="networks to time (default: the shipped Block 4 seed 0 network of each setup)")
-    p.add_argument("--fresh", action="store_true", help="freshly initialised networks instead (an untrained network drives differently)")
+    p.add_argument(
+        "--checkpoint", nargs="+", help="networks to time (default: the shipped Block 4 seed 0 network of each setup)"
+    )
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="freshly initialised networks instead (an untrained network drives differently)",
+    )
     p.add_argument("--setup", nargs="+", choices=VALID_SETUPS, help="default: all three (or the checkpoint's)")
     p.add_argument("--scenes", type=int, default=280)
     p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--repeat", type=int, default=1, help="evaluations per setup, interleaved; the median is reported (a VM's timings scatter by 10%%)")
+    p.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="evaluations per setup, interleaved; the median is reported (a VM's timings scatter by 10%%)",
+    )
     p.add_argument("--json")
     a = p.parse_args()
     setups = a.setup or VALID_SETUPS
@@ -56,7 +75,9 @@ def main():
         paths = a.checkpoint or [PRETRAINED / f"block4-{s}-seed0.pt" for s in setups]
         nets = [load_checkpoint(path)[0] for path in paths]
     steps = 36 * a.scenes * ImitationConfig().steps
-    print(f"{a.jobs} processes, {steps / 1e6:.2f} M robot-steps per imitation test; load average {os.getloadavg()[0]:.2f}")
+    print(
+        f"{a.jobs} processes, {steps / 1e6:.2f} M robot-steps per imitation test; load average {os.getloadavg()[0]:.2f}"
+    )
     print(f"{'setup':14s}{'recognition':>13s}{'imitation':>11s}{'full':>9s}   (target <= 10 s on 2 cores)")
     runs = {id(net): [] for net in nets}
     for _ in range(max(1, a.repeat)):  # interleaved, so a busy spell hurts every setup alike
@@ -68,8 +89,11 @@ def main():
         r = dict(rs[len(rs) // 2], repeats=[round(x["seconds"], 3) for x in runs[id(net)]])  # the median run
         results.append(r)
         spread = f"   (of {len(rs)}: {rs[0]['seconds']:.2f}-{rs[-1]['seconds']:.2f} s)" if len(rs) > 1 else ""
-        print(f"{r['setup']:14s}{r['recognition_seconds']:11.2f} s{r['imitation_seconds']:9.2f} s{r['seconds']:7.2f} s"
-              f"   mean success {100 * r['mean_success']:.1f}% (a sanity figure){spread}", flush=True)
+        print(
+            f"{r['setup']:14s}{r['recognition_seconds']:11.2f} s{r['imitation_seconds']:9.2f} s{r['seconds']:7.2f} s"
+            f"   mean success {100 * r['mean_success']:.1f}% (a sanity figure){spread}",
+            flush=True,
+        )
     seconds = {r["setup"]: r["seconds"] for r in results}
     if "hue-gaussian" in seconds and "hue-linear" in seconds:  # the Gaussian decoding's cost, in the same run
         print(f"hue-gaussian / hue-linear = {seconds['hue-gaussian'] / seconds['hue-linear']:.3f}   (target <= 1.15)")

@@ -54,13 +54,14 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from standin import describe_limits, instruction_limits  # noqa: E402  (beside this script)
+
 from snnpb.engines.fused_build import TARGETS  # noqa: E402
 from snnpb.interactions import block  # noqa: E402
 from snnpb.learning import WEIGHT_NAMES, PaperMomentum, TrainConfig, autograd_error, error_scale, gradient_engine  # noqa: E402
-from snnpb.threads import blas_threads, single_threaded_libraries  # noqa: E402
 from snnpb.model import VALID_SETUPS, ModelConfig, encode_motor, init_weights  # noqa: E402
 from snnpb.setups import ENGINES  # noqa: E402
-from standin import describe_limits, instruction_limits  # noqa: E402  (beside this script)
+from snnpb.threads import blas_threads, single_threaded_libraries  # noqa: E402
 
 
 def synthetic_retina(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -109,10 +110,21 @@ def make_data(samples: int, seed: int = 0, setup: str = "hue-linear"):
 class Fast:
     """What snnpb.learning.train does per iteration (engine 'blocked' or 'fused', paper optimiser)."""
 
-    def __init__(self, vi, target, concept, n_concepts, cfg: ModelConfig, tc: TrainConfig, engine: str = "blocked",
-                 fused_flags: tuple[str, ...] | None = None):
+    def __init__(
+        self,
+        vi,
+        target,
+        concept,
+        n_concepts,
+        cfg: ModelConfig,
+        tc: TrainConfig,
+        engine: str = "blocked",
+        fused_flags: tuple[str, ...] | None = None,
+    ):
         tc = dataclasses.replace(tc, engine=engine)
-        self.engine = gradient_engine(vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32, tc, fused_flags)
+        self.engine = gradient_engine(
+            vi.numpy(), target.numpy(), concept.numpy(), n_concepts, cfg, np.float32, tc, fused_flags
+        )
         w = init_weights(cfg, 0)
         self.params = [w[k].numpy().copy() for k in WEIGHT_NAMES] + [np.zeros((n_concepts, cfg.n_pb), np.float32)]
         self.opt = PaperMomentum(self.params, [tc.alpha_w] * 3 + [tc.alpha_u], [tc.eta_w] * 3 + [tc.eta_u])
@@ -177,7 +189,7 @@ class Sgemm:
         rng = np.random.default_rng(1)
         self.a, self.b = (rng.standard_normal((n, n)).astype(np.float32) for _ in range(2))
         self.c = np.empty((n, n), np.float32)
-        self.flops = 2 * n ** 3
+        self.flops = 2 * n**3
 
     def rates(self, threads: int, repeats: int = 3) -> tuple[list[float], list[float]]:
         """(wall rates with BLAS on `threads` threads, CPU-time rates with BLAS on one thread)."""
@@ -195,26 +207,43 @@ class Sgemm:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", choices=("block4", "synthetic"), default="block4",
-                    help="Block 4's training set (default) or synthetic data shaped like it")
+    ap.add_argument(
+        "--data",
+        choices=("block4", "synthetic"),
+        default="block4",
+        help="Block 4's training set (default) or synthetic data shaped like it",
+    )
     ap.add_argument("--samples", type=int, default=100_000, help="samples of the synthetic data")
     ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds of fast and baseline")
     ap.add_argument("--fast-steps", type=int, default=100, help="timed fast iterations per round")
     ap.add_argument("--baseline-steps", type=int, default=10, help="timed baseline iterations per round")
     ap.add_argument("--threads", type=int, default=0, help="worker threads of the fast engine (0: min(2, CPUs))")
-    ap.add_argument("--blocks-per-pass", type=int, default=0, help="blocks per numpy call (0: calibrated, cached per machine)")
+    ap.add_argument(
+        "--blocks-per-pass", type=int, default=0, help="blocks per numpy call (0: calibrated, cached per machine)"
+    )
     ap.add_argument("--setup", default="hue-linear", choices=VALID_SETUPS)
-    ap.add_argument("--engines", nargs="+", default=list(ENGINES), choices=ENGINES,
-                    help="training engines to time (fused: skipped where it cannot be built)")
-    ap.add_argument("--fused-target", choices=sorted(TARGETS), default="native",
-                    help="instruction set the fused engine is compiled for (native: this machine's)")
+    ap.add_argument(
+        "--engines",
+        nargs="+",
+        default=list(ENGINES),
+        choices=ENGINES,
+        help="training engines to time (fused: skipped where it cannot be built)",
+    )
+    ap.add_argument(
+        "--fused-target",
+        choices=sorted(TARGETS),
+        default="native",
+        help="instruction set the fused engine is compiled for (native: this machine's)",
+    )
     ap.add_argument("--json", type=Path, help="write the numbers to this file")
     args = ap.parse_args(argv)
 
     torch.set_num_threads(2)  # the baseline uses the machine's two cores through ATen/MKL
     cfg = ModelConfig(args.setup)
     tc = TrainConfig(threads=args.threads, blocks_per_pass=args.blocks_per_pass)
-    vi, target, concept, n_concepts = block4_data(args.setup) if args.data == "block4" else make_data(args.samples, setup=args.setup)
+    vi, target, concept, n_concepts = (
+        block4_data(args.setup) if args.data == "block4" else make_data(args.samples, setup=args.setup)
+    )
     engines = {}
     for name in args.engines:
         if name == "fused":
@@ -245,8 +274,12 @@ def main(argv=None):
         w, c = sgemm.rates(threads)
         rate_wall, rate_cpu = rate_wall + w, rate_cpu + c
         for name, k in start.items():  # this round's medians over this round's roofline
-            paired[name].append((statistics.median(wall_ms[name][k:]) / (flops / max(w) * 1e3),
-                                 statistics.median(cpu_ms[name][k:]) / (flops / max(c) * 1e3)))
+            paired[name].append(
+                (
+                    statistics.median(wall_ms[name][k:]) / (flops / max(w) * 1e3),
+                    statistics.median(cpu_ms[name][k:]) / (flops / max(c) * 1e3),
+                )
+            )
         base_ms += time_steps(base, args.baseline_steps, base_cpu)
     for fast in engines.values():
         fast.engine.close()
@@ -255,19 +288,27 @@ def main(argv=None):
         others = (busy_jiffies() - busy0) / hz - (sum(os.times()[:2]) - own0)
         share = max(0.0, others) / ((time.perf_counter() - wall0) * (os.cpu_count() or 1))
         if share > 0.05:
-            print(f"WARNING: other processes used {100 * share:.0f}% of the CPUs during the measurement; "
-                  "the numbers are pessimistic")
+            print(
+                f"WARNING: other processes used {100 * share:.0f}% of the CPUs during the measurement; "
+                "the numbers are pessimistic"
+            )
     med = statistics.median
     first = next(iter(engines.values())).engine
     roof, roof_cpu = flops / max(rate_wall) * 1e3, flops / max(rate_cpu) * 1e3  # ms, at the fastest SGEMM: a limit
     b, bc = med(base_ms), med(base_cpu)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"{args.data} data: samples {first.n_samples} ({first.padded_samples} padded, blocks of {first.block_size}, {threads} thread(s)), "
-          f"{n_concepts} concepts, {args.setup}; {flops / 1e6:.0f} MFLOP per iteration; load average {load:.1f} on {os.cpu_count()} CPUs")
-    print(f"SGEMM roofline, same FLOPs:    {roof:7.2f} ms wall ({threads} thread(s), {max(rate_wall) / 1e9:.0f} GFLOP/s), "
-          f"{roof_cpu:6.2f} ms CPU (1 thread, {max(rate_cpu) / 1e9:.0f} GFLOP/s){describe_limits()}")
-    print(f"baseline (plain autograd):     {b:7.2f} ms/iteration wall, {bc:6.2f} ms CPU  (median of {len(base_ms)}; "
-          f"min {min(base_ms):.2f})")
+    print(
+        f"{args.data} data: samples {first.n_samples} ({first.padded_samples} padded, blocks of {first.block_size}, {threads} thread(s)), "
+        f"{n_concepts} concepts, {args.setup}; {flops / 1e6:.0f} MFLOP per iteration; load average {load:.1f} on {os.cpu_count()} CPUs"
+    )
+    print(
+        f"SGEMM roofline, same FLOPs:    {roof:7.2f} ms wall ({threads} thread(s), {max(rate_wall) / 1e9:.0f} GFLOP/s), "
+        f"{roof_cpu:6.2f} ms CPU (1 thread, {max(rate_cpu) / 1e9:.0f} GFLOP/s){describe_limits()}"
+    )
+    print(
+        f"baseline (plain autograd):     {b:7.2f} ms/iteration wall, {bc:6.2f} ms CPU  (median of {len(base_ms)}; "
+        f"min {min(base_ms):.2f})"
+    )
     results = {}
     for name, fast in engines.items():
         f, fc = med(wall_ms[name]), med(cpu_ms[name])
@@ -275,23 +316,53 @@ def main(argv=None):
         if name == "fused" and args.fused_target != "native":
             extra = f", built for {args.fused_target} ({' '.join(TARGETS[args.fused_target])})"
         print(f"{name} engine (Algorithm 1){extra}:")
-        print(f"  {f:7.2f} ms/iteration wall, {fc:6.2f} ms CPU  (median of {len(wall_ms[name])}; min {min(wall_ms[name]):.2f}) "
-              f"-> 30,000 iterations in {f * 30:.0f} s")
-        print(f"  / roofline: {f / roof:5.2f} x wall, {fc / roof_cpu:5.2f} x CPU time;  speed-up over autograd: "
-              f"{b / f:5.2f} x wall, {bc / fc:5.2f} x CPU time")
+        print(
+            f"  {f:7.2f} ms/iteration wall, {fc:6.2f} ms CPU  (median of {len(wall_ms[name])}; min {min(wall_ms[name]):.2f}) "
+            f"-> 30,000 iterations in {f * 30:.0f} s"
+        )
+        print(
+            f"  / roofline: {f / roof:5.2f} x wall, {fc / roof_cpu:5.2f} x CPU time;  speed-up over autograd: "
+            f"{b / f:5.2f} x wall, {bc / fc:5.2f} x CPU time"
+        )
         pw, pc = med([r[0] for r in paired[name]]), med([r[1] for r in paired[name]])
-        print(f"  / the roofline of the same round (median of {len(paired[name])} rounds): {pw:5.2f} x wall, {pc:5.2f} x CPU time")
-        results[name] = {"ms_per_iteration": f, "cpu_ms_per_iteration": fc, "roofline_ratio": f / roof,
-                         "roofline_ratio_cpu": fc / roof_cpu, "roofline_ratio_paired": pw, "roofline_ratio_cpu_paired": pc,
-                         "speedup": b / f, "speedup_cpu": bc / fc, "threads": fast.engine.threads}
+        print(
+            f"  / the roofline of the same round (median of {len(paired[name])} rounds): {pw:5.2f} x wall, {pc:5.2f} x CPU time"
+        )
+        results[name] = {
+            "ms_per_iteration": f,
+            "cpu_ms_per_iteration": fc,
+            "roofline_ratio": f / roof,
+            "roofline_ratio_cpu": fc / roof_cpu,
+            "roofline_ratio_paired": pw,
+            "roofline_ratio_cpu_paired": pc,
+            "speedup": b / f,
+            "speedup_cpu": bc / fc,
+            "threads": fast.engine.threads,
+        }
         if name == "blocked":
             results[name]["blocks_per_pass"] = fast.engine.blocks_per_pass
     if args.json:
-        args.json.write_text(json.dumps({
-            "engines": results, "baseline_ms_per_iteration": b, "baseline_cpu_ms_per_iteration": bc,
-            "roofline_ms": roof, "roofline_cpu_ms": roof_cpu, "flops_per_iteration": flops, "block_size": first.block_size,
-            "data": args.data, "samples": first.n_samples, "setup": args.setup, "load_average": load, "fused_target": args.fused_target,
-            "instruction_limits": instruction_limits()}, indent=2) + "\n")
+        args.json.write_text(
+            json.dumps(
+                {
+                    "engines": results,
+                    "baseline_ms_per_iteration": b,
+                    "baseline_cpu_ms_per_iteration": bc,
+                    "roofline_ms": roof,
+                    "roofline_cpu_ms": roof_cpu,
+                    "flops_per_iteration": flops,
+                    "block_size": first.block_size,
+                    "data": args.data,
+                    "samples": first.n_samples,
+                    "setup": args.setup,
+                    "load_average": load,
+                    "fused_target": args.fused_target,
+                    "instruction_limits": instruction_limits(),
+                },
+                indent=2,
+            )
+            + "\n"
+        )
 
 
 if __name__ == "__main__":

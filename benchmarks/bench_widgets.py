@@ -40,6 +40,7 @@ WIDGETS = ("explorer", "blender", "editor", "composer")
 
 def changes(ex, bl, ed, co):
     """[(widget name, what changes, a function that makes the change)], the fixed list."""
+
     def slider(k, frac):
         s = ex.sliders[k]
         return lambda: setattr(s, "value", s.value + frac * (s.max - s.min))
@@ -78,24 +79,38 @@ def changes(ex, bl, ed, co):
 
 def measure(repeat: int) -> dict:
     import snnpb
-    from snnpb.book import concept_views as V
-    from snnpb.book import widgets as W
-
     from snnpb import arithmetic
     from snnpb.analysis.network import AnalysedNetwork
+    from snnpb.book import concept_views as V
+    from snnpb.book import widgets as W
     from snnpb.reproduction import PRETRAINED
 
     space = V.ConceptSpace.load()
     model4, concepts4, _ = arithmetic.trained_concepts(PRETRAINED / "block4-hue-linear-seed0.pt")  # as chapter 14
-    net4 = AnalysedNetwork(model=model4, concepts=concepts4, block="4", name="block4-hue-linear-seed0 (trained vectors)")
+    net4 = AnalysedNetwork(
+        model=model4, concepts=concepts4, block="4", name="block4-hue-linear-seed0 (trained vectors)"
+    )
     rows = []
     for _ in range(repeat):
         ex = W.PBExplorer(space, concept="moveto-green", scene="green left, cyan right")
         bl = W.ConceptBlender(space, a="orientto-cyan+0", b="orientto-green+0", w=0.5, scene="green left, cyan right")
-        ed = W.SceneEditor(space, kind="moveto", target_colour="green", target_xy=(70.0, 30.0),
-                           dummy_colour="cyan", dummy_xy=(65.0, -35.0))
-        co = W.Composer(net4, concepts4, base="orientto-cyan+0", plus="moveto-green", minus="moveto-cyan",
-                        compare="orientto-green+0", scene="green left, cyan right")
+        ed = W.SceneEditor(
+            space,
+            kind="moveto",
+            target_colour="green",
+            target_xy=(70.0, 30.0),
+            dummy_colour="cyan",
+            dummy_xy=(65.0, -35.0),
+        )
+        co = W.Composer(
+            net4,
+            concepts4,
+            base="orientto-cyan+0",
+            plus="moveto-green",
+            minus="moveto-cyan",
+            compare="orientto-green+0",
+            scene="green left, cyan right",
+        )
         widgets = {"explorer": ex, "blender": bl, "editor": ed, "composer": co.view}
         for name, what, change in changes(ex, bl, ed, co):
             w = widgets[name]
@@ -111,12 +126,16 @@ def measure(repeat: int) -> dict:
     # CPU time of this process per change: what the wall time would be on an idle machine (a busy
     # one adds the time spent waiting for a core), so a shared machine's result can be read too
     per_widget_cpu = {n: round(statistics.median(r["cpu_s"] for r in rows if r["widget"] == n), 4) for n in WIDGETS}
-    return {"median_redraw_s": round(statistics.median(walls), 4),
-            "worst_widget_median_s": max(per_widget.values()),
-            "median_cpu_s": round(statistics.median(r["cpu_s"] for r in rows), 4),
-            "max_redraw_s": round(max(walls), 4),
-            "per_widget_median_s": per_widget, "per_widget_cpu_median_s": per_widget_cpu,
-            "changes": rows, "package": os.path.dirname(snnpb.__file__)}
+    return {
+        "median_redraw_s": round(statistics.median(walls), 4),
+        "worst_widget_median_s": max(per_widget.values()),
+        "median_cpu_s": round(statistics.median(r["cpu_s"] for r in rows), 4),
+        "max_redraw_s": round(max(walls), 4),
+        "per_widget_median_s": per_widget,
+        "per_widget_cpu_median_s": per_widget_cpu,
+        "changes": rows,
+        "package": os.path.dirname(snnpb.__file__),
+    }
 
 
 def main(argv=None) -> int:
@@ -133,20 +152,42 @@ def main(argv=None) -> int:
     result.update(target_s=TARGET_S, cores=os.cpu_count(), python=platform.python_version())
     if args.baseline:
         env = {**os.environ, "PYTHONPATH": os.path.abspath(args.baseline)}
-        out = subprocess.run([sys.executable, os.path.abspath(__file__), "--_raw", "--repeat", str(args.repeat)],
-                             env=env, cwd=os.path.abspath(args.baseline), capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            [sys.executable, os.path.abspath(__file__), "--_raw", "--repeat", str(args.repeat)],
+            env=env,
+            cwd=os.path.abspath(args.baseline),
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         base = json.loads(out.stdout.strip().splitlines()[-1])
-        result["baseline"] = {k: base.get(k) for k in ("median_redraw_s", "worst_widget_median_s", "median_cpu_s",
-                                                       "max_redraw_s", "per_widget_median_s", "package")}
+        result["baseline"] = {
+            k: base.get(k)
+            for k in (
+                "median_redraw_s",
+                "worst_widget_median_s",
+                "median_cpu_s",
+                "max_redraw_s",
+                "per_widget_median_s",
+                "package",
+            )
+        }
     result["load_average"] = [round(x, 2) for x in os.getloadavg()]  # after the runs: 1, 5, 15 min
     per = ", ".join(f"{n} {v:.3f} s" for n, v in result["per_widget_median_s"].items())
     cpu = ", ".join(f"{n} {v:.3f} s" for n, v in result["per_widget_cpu_median_s"].items())
-    line = f"median redraw per widget: {per}; worst widget median {result['worst_widget_median_s']:.3f} s " \
-           f"(all changes: median {result['median_redraw_s']:.3f} s, CPU {result['median_cpu_s']:.3f} s); " \
-           f"CPU per widget (the wall time on an idle machine): {cpu}"
+    line = (
+        f"median redraw per widget: {per}; worst widget median {result['worst_widget_median_s']:.3f} s "
+        f"(all changes: median {result['median_redraw_s']:.3f} s, CPU {result['median_cpu_s']:.3f} s); "
+        f"CPU per widget (the wall time on an idle machine): {cpu}"
+    )
     if "baseline" in result:
-        line += f"; baseline {result['baseline']['median_redraw_s']:.3f} s (CPU {result['baseline']['median_cpu_s']:.3f} s)"
-    print(line + f"; load {result['load_average']} on {result['cores']} cores; target: worst widget median <= {TARGET_S} s")
+        line += (
+            f"; baseline {result['baseline']['median_redraw_s']:.3f} s (CPU {result['baseline']['median_cpu_s']:.3f} s)"
+        )
+    print(
+        line
+        + f"; load {result['load_average']} on {result['cores']} cores; target: worst widget median <= {TARGET_S} s"
+    )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=1)

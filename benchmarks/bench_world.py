@@ -42,10 +42,14 @@ def batched(scenes: int, jobs: int, config: ImitationConfig):
     return time.perf_counter() - t0, table
 
 
-def per_episode_loop(scenes_per_interaction: int, config: ImitationConfig, settings: EpisodeSettings = EpisodeSettings()):
+def per_episode_loop(
+    scenes_per_interaction: int, config: ImitationConfig, settings: EpisodeSettings = EpisodeSettings()
+):
     """One arena at a time, everything else as in the batched run. Returns (seconds, steps, success (36, k))."""
     success = np.zeros((36, scenes_per_interaction), dtype=bool)
-    scene_sets = [imitation_scenes(it, config.scenes, 0, settings) for it in ALL_INTERACTIONS]  # as the batched run draws them
+    scene_sets = [
+        imitation_scenes(it, config.scenes, 0, settings) for it in ALL_INTERACTIONS
+    ]  # as the batched run draws them
     steps = 0
     t0 = time.perf_counter()
     for it, all_scenes in zip(ALL_INTERACTIONS, scene_sets):
@@ -56,7 +60,9 @@ def per_episode_loop(scenes_per_interaction: int, config: ImitationConfig, setti
             r, theta = relative_polar(arenas.pose, scene.positions)
             streak = best = 0
             for _ in range(config.steps):
-                see_polar(r, theta, scene.hues, scene.present, settings.world, settings.retina)  # what a network would read
+                see_polar(
+                    r, theta, scene.hues, scene.present, settings.world, settings.retina
+                )  # what a network would read
                 speeds = teacher_speeds(r[:, 0], theta[:, 0], is_moveto, offset)
                 arenas.step(speeds)
                 r, theta = relative_polar(arenas.pose, scene.positions)
@@ -72,17 +78,25 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--jobs", type=int, default=2, help="processes for the batched run (default 2)")
     p.add_argument("--scenes", type=int, default=280, help="scenes per interaction in the batched run (default 280)")
-    p.add_argument("--baseline-scenes", type=int, default=4, help="scenes per interaction in the per-episode baseline (default 4)")
+    p.add_argument(
+        "--baseline-scenes", type=int, default=4, help="scenes per interaction in the per-episode baseline (default 4)"
+    )
     p.add_argument("--json", dest="json_path", help="write the numbers here as JSON")
     args = p.parse_args(argv)
     config = ImitationConfig(scenes=args.scenes)
     robot_steps = 36 * args.scenes * config.steps
 
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, python {platform.python_version()}")
-    print(f"batched: 36 interactions x {args.scenes} scenes x {config.steps} steps = {robot_steps / 1e6:.2f} M robot-steps, jobs={args.jobs}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, python {platform.python_version()}"
+    )
+    print(
+        f"batched: 36 interactions x {args.scenes} scenes x {config.steps} steps = {robot_steps / 1e6:.2f} M robot-steps, jobs={args.jobs}"
+    )
     seconds, table = batched(args.scenes, args.jobs, config)
     rate = robot_steps / seconds
-    print(f"  {seconds:.2f} s, {rate / 1e6:.3f} M robot-steps/s  (target: <= {TARGET_SECONDS:.0f} s on 2 cores: {'met' if seconds <= TARGET_SECONDS else 'MISSED'})")
+    print(
+        f"  {seconds:.2f} s, {rate / 1e6:.3f} M robot-steps/s  (target: <= {TARGET_SECONDS:.0f} s on 2 cores: {'met' if seconds <= TARGET_SECONDS else 'MISSED'})"
+    )
     print(f"  teacher success: min {np.nanmin(table.success):.3f}, mean {np.nanmean(table.success):.4f}")
 
     k = min(args.baseline_scenes, args.scenes)
@@ -91,10 +105,14 @@ def main(argv=None) -> int:
     base_rate = base_steps / base_seconds
     ratio = rate / base_rate
     same = np.array_equal(base_success, table.episodes["success"][:, :k].astype(bool))
-    print(f"  {base_seconds:.2f} s for {base_steps} robot-steps, {base_rate:,.0f} robot-steps/s "
-          f"(all {robot_steps / 1e6:.2f} M would take {robot_steps / base_rate / 60:.1f} min)")
+    print(
+        f"  {base_seconds:.2f} s for {base_steps} robot-steps, {base_rate:,.0f} robot-steps/s "
+        f"(all {robot_steps / 1e6:.2f} M would take {robot_steps / base_rate / 60:.1f} min)"
+    )
     print(f"  same outcomes as the batched run: {'yes' if same else 'NO'}")
-    print(f"ratio batched / per-episode: {ratio:.1f}x  (target: >= {TARGET_RATIO:.0f}x: {'met' if ratio >= TARGET_RATIO else 'MISSED'})")
+    print(
+        f"ratio batched / per-episode: {ratio:.1f}x  (target: >= {TARGET_RATIO:.0f}x: {'met' if ratio >= TARGET_RATIO else 'MISSED'})"
+    )
     print(f"  per process: {rate / max(1, args.jobs) / base_rate:.1f}x")
 
     result = {

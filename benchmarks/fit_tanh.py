@@ -16,8 +16,15 @@ from __future__ import annotations
 import numpy as np
 
 CLAMP = 7.90531110763549805
-EIGEN_P = [4.89352455891786e-03, 6.37261928875436e-04, 1.48572235717979e-05, 5.12229709037114e-08,
-           -8.60467152213735e-11, 2.00018790482477e-13, -2.76076847742355e-16]  # x^1, x^3, ... x^13
+EIGEN_P = [
+    4.89352455891786e-03,
+    6.37261928875436e-04,
+    1.48572235717979e-05,
+    5.12229709037114e-08,
+    -8.60467152213735e-11,
+    2.00018790482477e-13,
+    -2.76076847742355e-16,
+]  # x^1, x^3, ... x^13
 EIGEN_Q = [4.89352518554385e-03, 2.26843463243900e-03, 1.18534705686654e-04, 1.19825839466702e-06]  # x^0 ... x^6
 
 
@@ -28,7 +35,9 @@ def fit(m: int = 5, n: int = 5, rounds: int = 400) -> tuple[np.ndarray, np.ndarr
     w, q = np.ones_like(x), np.ones_like(x)
     best = (None, None, np.inf)
     for _ in range(rounds):
-        a = np.concatenate([np.stack([x * x2 ** i for i in range(m)], 1), -np.stack([f * x2 ** j for j in range(1, n)], 1)], 1)
+        a = np.concatenate(
+            [np.stack([x * x2**i for i in range(m)], 1), -np.stack([f * x2**j for j in range(1, n)], 1)], 1
+        )
         s = np.sqrt(w) / (f * q)
         sol = np.linalg.lstsq(a * s[:, None], f * s, rcond=None)[0]
         p, d = sol[:m], np.concatenate([[1.0], sol[m:]])

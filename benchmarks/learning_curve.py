@@ -39,15 +39,19 @@ def snapshots(n_per_concept: int, seed: int = 0):
         theta = rng.uniform(-np.radians(52), np.radians(52), (n, 2))  # bearings inside the 120 deg view
         others = [c for c in COLOURS if c != it.colour]
         dummy = rng.integers(0, 5, n)
-        hues = np.stack([np.full(n, np.radians(HUES_DEG[it.colour])),
-                         np.radians([HUES_DEG[others[d]] for d in dummy])], axis=1)
+        hues = np.stack(
+            [np.full(n, np.radians(HUES_DEG[it.colour])), np.radians([HUES_DEG[others[d]] for d in dummy])], axis=1
+        )
         present = np.stack([np.ones(n, bool), rng.random(n) < 5 / 6], axis=1)
         vi.append(see_polar(r, theta, hues, present).encode("hue"))
         speeds.append(teacher_speeds(r[:, 0], theta[:, 0], np.full(n, it.is_moveto), np.full(n, it.offset)))
         concept.append(np.full(n, i))
-    return (torch.tensor(np.concatenate(vi), dtype=torch.float32),
-            torch.tensor(np.concatenate(speeds), dtype=torch.float32),
-            torch.tensor(np.concatenate(concept)), [it.label for it in its])
+    return (
+        torch.tensor(np.concatenate(vi), dtype=torch.float32),
+        torch.tensor(np.concatenate(speeds), dtype=torch.float32),
+        torch.tensor(np.concatenate(concept)),
+        [it.label for it in its],
+    )
 
 
 def main(argv=None):
@@ -61,8 +65,16 @@ def main(argv=None):
     args = ap.parse_args(argv)
     vi, speeds, concept, labels = snapshots(args.samples_per_concept, args.seed)
     cfg = ModelConfig("hue-linear")
-    tc = TrainConfig(iterations=args.iterations, alpha_w=args.alpha, alpha_u=args.alpha, eta_w=args.eta,
-                     eta_u=args.eta, seed=args.seed, record_every=100, progress=False)
+    tc = TrainConfig(
+        iterations=args.iterations,
+        alpha_w=args.alpha,
+        alpha_u=args.alpha,
+        eta_w=args.eta,
+        eta_u=args.eta,
+        seed=args.seed,
+        record_every=100,
+        progress=False,
+    )
     var = float(((speeds - speeds.mean(0)) ** 2).sum(1).mean())
     t0 = time.perf_counter()
     res = train(vi, encode_motor(speeds, cfg.setup), concept, cfg, tc, labels=labels)
@@ -74,8 +86,18 @@ def main(argv=None):
         if t in marks or t == res.curve_iterations[-1]:
             print(f"  T = {t:6d}   E = {e:.6f}   ({e / var:.3f} of the variance)")
     if args.json:
-        args.json.write_text(json.dumps({"iteration": res.curve_iterations.tolist(), "error": res.curve_error.tolist(),
-                                         "variance": var, "seconds": secs, "metadata": res.metadata}, indent=1))
+        args.json.write_text(
+            json.dumps(
+                {
+                    "iteration": res.curve_iterations.tolist(),
+                    "error": res.curve_error.tolist(),
+                    "variance": var,
+                    "seconds": secs,
+                    "metadata": res.metadata,
+                },
+                indent=1,
+            )
+        )
 
 
 if __name__ == "__main__":

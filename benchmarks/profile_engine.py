@@ -36,49 +36,98 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_train import Sgemm, make_data  # noqa: E402
+
 from snnpb.engines.blocked import BlockedGradients  # noqa: E402
 from snnpb.model import VALID_SETUPS, ModelConfig  # noqa: E402
 from snnpb.threads import single_threaded_libraries  # noqa: E402
 
 PRODUCTS = ["mm h", "mm vr", "mm mo", "e", "g_sc", "mm d_vr", "g_vr_h", "mm d_h", "g_h_vi"]  # the matrix products
-NAMES = ["mm h", "tanh h", "mm vr", "tanh vr", "mm mo", "sub", "pad", "e", "g_sc", "mm d_vr", "tanh' vr", "g_vr_h", "mm d_h",
-         "tanh' h", "g_h_vi"]
+NAMES = [
+    "mm h",
+    "tanh h",
+    "mm vr",
+    "tanh vr",
+    "mm mo",
+    "sub",
+    "pad",
+    "e",
+    "g_sc",
+    "mm d_vr",
+    "tanh' vr",
+    "g_vr_h",
+    "mm d_h",
+    "tanh' h",
+    "g_h_vi",
+]
 
 
 def pass_calls(v, w_h_vi, w_vr_h, w_vr_h_t):
     """The calls of `_Worker.run` for one pass `v`, in order, as zero-argument functions."""
     tb = torch.ops.aten.tanh_backward.grad_input
     h, vr, hb, vrb, r, d_vr, d_h = v["h"], v["vr"], v["hb"], v["vrb"], v["r"], v["d_vr"], v["d_h"]
-    return [lambda: np.matmul(w_h_vi, v["x"], out=h), lambda: np.tanh(h, out=h),
-            lambda: np.matmul(w_vr_h, hb, out=vr), lambda: np.tanh(vr, out=vr),
-            lambda: np.matmul(v["sc"], vrb, out=r), lambda: np.subtract(r, v["t"], out=r),
-            lambda: [np.multiply(rj, mj, out=rj) for rj, mj in v["pad"]],
-            lambda: np.matmul(v["r_row"], v["r_col"], out=v["e"]),
-            lambda: np.matmul(r, vrb.transpose(0, 2, 1), out=v["g_sc"]),
-            lambda: np.matmul(v["sc_t"], r, out=d_vr), lambda: tb(v["t_d_vr"], v["t_vr"], grad_input=v["t_d_vr"]),
-            lambda: np.matmul(d_vr, hb.transpose(0, 2, 1), out=v["g_vr_h"]), lambda: np.matmul(w_vr_h_t, d_vr, out=d_h),
-            lambda: tb(v["t_d_h"], v["t_h"], grad_input=v["t_d_h"]),
-            lambda: np.matmul(d_h, v["x"].transpose(0, 2, 1), out=v["g_h_vi"])]
+    return [
+        lambda: np.matmul(w_h_vi, v["x"], out=h),
+        lambda: np.tanh(h, out=h),
+        lambda: np.matmul(w_vr_h, hb, out=vr),
+        lambda: np.tanh(vr, out=vr),
+        lambda: np.matmul(v["sc"], vrb, out=r),
+        lambda: np.subtract(r, v["t"], out=r),
+        lambda: [np.multiply(rj, mj, out=rj) for rj, mj in v["pad"]],
+        lambda: np.matmul(v["r_row"], v["r_col"], out=v["e"]),
+        lambda: np.matmul(r, vrb.transpose(0, 2, 1), out=v["g_sc"]),
+        lambda: np.matmul(v["sc_t"], r, out=d_vr),
+        lambda: tb(v["t_d_vr"], v["t_vr"], grad_input=v["t_d_vr"]),
+        lambda: np.matmul(d_vr, hb.transpose(0, 2, 1), out=v["g_vr_h"]),
+        lambda: np.matmul(w_vr_h_t, d_vr, out=d_h),
+        lambda: tb(v["t_d_h"], v["t_h"], grad_input=v["t_d_h"]),
+        lambda: np.matmul(d_h, v["x"].transpose(0, 2, 1), out=v["g_h_vi"]),
+    ]
 
 
 def torch_products(v, w_h_vi, w_vr_h, w_vr_h_t):
     """The same matrix products as `pass_calls` (by name), with torch.matmul on the same arrays,
     into scratch outputs of their own (the engine's buffers are left alone)."""
-    t = {k: torch.from_numpy(np.ascontiguousarray(a)) for k, a in
-         dict(x=v["x"], hb=v["hb"], vrb=v["vrb"], r=v["r"], d_vr=v["d_vr"], d_h=v["d_h"], sc=v["sc"], sc_t=v["sc_t"],
-              w1=w_h_vi, w2=w_vr_h, w2t=w_vr_h_t).items()}
-    shapes = dict(h=v["h"].shape, vr=v["vr"].shape, r=v["r"].shape, e=v["e"].shape, g_sc=v["g_sc"].shape,
-                  d_vr=v["d_vr"].shape, g_vr_h=v["g_vr_h"].shape, d_h=v["d_h"].shape, g_h_vi=v["g_h_vi"].shape)
+    t = {
+        k: torch.from_numpy(np.ascontiguousarray(a))
+        for k, a in dict(
+            x=v["x"],
+            hb=v["hb"],
+            vrb=v["vrb"],
+            r=v["r"],
+            d_vr=v["d_vr"],
+            d_h=v["d_h"],
+            sc=v["sc"],
+            sc_t=v["sc_t"],
+            w1=w_h_vi,
+            w2=w_vr_h,
+            w2t=w_vr_h_t,
+        ).items()
+    }
+    shapes = dict(
+        h=v["h"].shape,
+        vr=v["vr"].shape,
+        r=v["r"].shape,
+        e=v["e"].shape,
+        g_sc=v["g_sc"].shape,
+        d_vr=v["d_vr"].shape,
+        g_vr_h=v["g_vr_h"].shape,
+        d_h=v["d_h"].shape,
+        g_h_vi=v["g_h_vi"].shape,
+    )
     o = {k: torch.empty(s) for k, s in shapes.items()}
     r_row, r_col = t["r"].reshape(len(t["r"]), 1, -1), t["r"].reshape(len(t["r"]), -1, 1)
     mm = torch.matmul
-    return {"mm h": lambda: mm(t["w1"], t["x"], out=o["h"]), "mm vr": lambda: mm(t["w2"], t["hb"], out=o["vr"]),
-            "mm mo": lambda: mm(t["sc"], t["vrb"], out=o["r"]), "e": lambda: mm(r_row, r_col, out=o["e"]),
-            "g_sc": lambda: mm(t["r"], t["vrb"].transpose(1, 2), out=o["g_sc"]),
-            "mm d_vr": lambda: mm(t["sc_t"], t["r"], out=o["d_vr"]),
-            "g_vr_h": lambda: mm(t["d_vr"], t["hb"].transpose(1, 2), out=o["g_vr_h"]),
-            "mm d_h": lambda: mm(t["w2t"], t["d_vr"], out=o["d_h"]),
-            "g_h_vi": lambda: mm(t["d_h"], t["x"].transpose(1, 2), out=o["g_h_vi"])}
+    return {
+        "mm h": lambda: mm(t["w1"], t["x"], out=o["h"]),
+        "mm vr": lambda: mm(t["w2"], t["hb"], out=o["vr"]),
+        "mm mo": lambda: mm(t["sc"], t["vrb"], out=o["r"]),
+        "e": lambda: mm(r_row, r_col, out=o["e"]),
+        "g_sc": lambda: mm(t["r"], t["vrb"].transpose(1, 2), out=o["g_sc"]),
+        "mm d_vr": lambda: mm(t["sc_t"], t["r"], out=o["d_vr"]),
+        "g_vr_h": lambda: mm(t["d_vr"], t["hb"].transpose(1, 2), out=o["g_vr_h"]),
+        "mm d_h": lambda: mm(t["w2t"], t["d_vr"], out=o["d_h"]),
+        "g_h_vi": lambda: mm(t["d_h"], t["x"].transpose(1, 2), out=o["g_h_vi"]),
+    }
 
 
 def time_calls(calls, names, iterations: int) -> dict:
@@ -98,7 +147,9 @@ def compiled_pass(engine, w_h_vi, w_vr_h, mode: str):
     """(zero-argument function, its outputs) for the engine's whole pass over all blocks as one
     torch function compiled with torch.compile(mode=mode), forward and hand-written backward as in
     `_Worker.run` (batched over the blocks, not one pass of k blocks at a time)."""
-    x, t, mask = (torch.from_numpy(a) for a in (engine.x, engine.t, engine.mask))  # (P, 1+N_VI, C), (P, N_MO, C), (P, 1, C)
+    x, t, mask = (
+        torch.from_numpy(a) for a in (engine.x, engine.t, engine.mask)
+    )  # (P, 1+N_VI, C), (P, N_MO, C), (P, 1, C)
     sc = torch.from_numpy(engine.sc_blocks)  # (P, N_MO, 1+N_VR)
     w1, w2 = torch.from_numpy(w_h_vi), torch.from_numpy(w_vr_h)
     ones = torch.ones(x.shape[0], 1, x.shape[2])  # (P, 1, C) bias row
@@ -176,7 +227,9 @@ def main():
     with single_threaded_libraries(), np.errstate(all="ignore"):
         spent = time_calls(calls, NAMES, a.iterations)
         check_against_engine(engine, weights)
-        spent_torch = time_calls([torch_products(v, *weights) for v in engine._workers[0].passes], PRODUCTS, a.iterations)
+        spent_torch = time_calls(
+            [torch_products(v, *weights) for v in engine._workers[0].passes], PRODUCTS, a.iterations
+        )
         compiled = time_compiled(engine, weights, a.compiled, a.iterations) if a.compiled else None
         _, cpu_rates = Sgemm().rates(1)
     roofline = engine.flops_per_iteration / max(cpu_rates) * 1e3
@@ -184,18 +237,28 @@ def main():
     total = ms(sum(spent.values()))
     products = ms(sum(spent[k] for k in PRODUCTS))
     best = ms(sum(min(spent[k], spent_torch[k]) for k in PRODUCTS))
-    print(f"{a.setup}: blocks of {engine.block_size}, {engine.n_blocks} blocks, {engine.blocks_per_pass} per call, "
-          f"{engine.flops_per_iteration / 1e6:.0f} MFLOP per iteration")
-    print(f"sum of the calls {total:.2f} ms CPU per iteration; one-thread SGEMM roofline {roofline:.2f} ms -> {total / roofline:.2f}x")
+    print(
+        f"{a.setup}: blocks of {engine.block_size}, {engine.n_blocks} blocks, {engine.blocks_per_pass} per call, "
+        f"{engine.flops_per_iteration / 1e6:.0f} MFLOP per iteration"
+    )
+    print(
+        f"sum of the calls {total:.2f} ms CPU per iteration; one-thread SGEMM roofline {roofline:.2f} ms -> {total / roofline:.2f}x"
+    )
     for name in NAMES:
         also = f"   torch {ms(spent_torch[name]):6.2f} ms" if name in PRODUCTS else ""
         print(f"  {name:9s} {ms(spent[name]):6.2f} ms{also}")
-    print(f"matrix products alone: {products:.2f} ms -> {products / roofline:.2f}x the roofline (numpy, as the engine calls them); "
-          f"the faster of numpy and torch for each: {best:.2f} ms -> {best / roofline:.2f}x")
+    print(
+        f"matrix products alone: {products:.2f} ms -> {products / roofline:.2f}x the roofline (numpy, as the engine calls them); "
+        f"the faster of numpy and torch for each: {best:.2f} ms -> {best / roofline:.2f}x"
+    )
     print(f"element-wise calls: {total - products:.2f} ms -> {(total - products) / roofline:.2f}x the roofline")
     if compiled:
         ms_compiled, how = compiled
-        timing = f"{ms_compiled:.2f} ms ({how}) -> {ms_compiled / roofline:.2f}x the roofline" if ms_compiled is not None else how
+        timing = (
+            f"{ms_compiled:.2f} ms ({how}) -> {ms_compiled / roofline:.2f}x the roofline"
+            if ms_compiled is not None
+            else how
+        )
         print(f"the whole pass by torch.compile(mode={a.compiled!r}): {timing}")
 
 

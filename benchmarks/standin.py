@@ -17,7 +17,11 @@ from __future__ import annotations
 
 import os
 
-AVX2_ENVIRONMENT = {"OPENBLAS_CORETYPE": "Haswell", "ATEN_CPU_CAPABILITY": "avx2", "MKL_ENABLE_INSTRUCTIONS": "AVX2"}  # the variables above
+AVX2_ENVIRONMENT = {
+    "OPENBLAS_CORETYPE": "Haswell",
+    "ATEN_CPU_CAPABILITY": "avx2",
+    "MKL_ENABLE_INSTRUCTIONS": "AVX2",
+}  # the variables above
 
 
 def instruction_limits() -> dict[str, str]:

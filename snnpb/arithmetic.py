@@ -32,8 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .interactions import ALL_INTERACTIONS, COLOURS, Interaction, as_interaction, trained_mask
 from .paper import TEST_SCENES
-from .interactions import ALL_INTERACTIONS, ALL_LABELS, COLOURS, Interaction, as_interaction, trained_mask
 
 CARRIERS = ("any", "moveto", "orientto")  # which roles X may carry a colour step (see synthesise)
 ARITHMETIC = "arithmetic"  # subfolder of the shipped results
@@ -130,8 +130,14 @@ def _suffix(carriers: str, step_scale: float) -> str:
     return ("" if carriers == "any" else f"-{carriers}") + ("" if step_scale == 1.0 else f"-x{step_scale:g}")
 
 
-def arithmetic_test(checkpoint, scenes: int = TEST_SCENES, seed: int | None = None, carriers: str = "any", jobs: int = 1,
-                    step_scale: float = 1.0) -> dict:
+def arithmetic_test(
+    checkpoint,
+    scenes: int = TEST_SCENES,
+    seed: int | None = None,
+    carriers: str = "any",
+    jobs: int = 1,
+    step_scale: float = 1.0,
+) -> dict:
     """Imitation test (book/choices.md, Imitation test) of the untrained interactions of a network's block with
     synthesised concept vectors. Returns a JSON-ready dict (cells, terms, vectors)."""
     import torch
@@ -142,13 +148,26 @@ def arithmetic_test(checkpoint, scenes: int = TEST_SCENES, seed: int | None = No
     net, concepts, meta = trained_concepts(checkpoint)
     seed = int(meta["seed"]) if seed is None else seed
     vectors, tested, terms = synthesised_vectors(concepts, meta["block"], carriers, step_scale)
-    table = imitation_test(network_policy_for(net, torch.as_tensor(np.nan_to_num(vectors), dtype=torch.float32)),
-                           ImitationConfig(scenes=scenes), seed=seed, interactions=tested, jobs=jobs)
+    table = imitation_test(
+        network_policy_for(net, torch.as_tensor(np.nan_to_num(vectors), dtype=torch.float32)),
+        ImitationConfig(scenes=scenes),
+        seed=seed,
+        interactions=tested,
+        jobs=jobs,
+    )
     return {
         "cells": {lab: {"success": round(table.cell(lab), 4), "terms": [str(p) for p in terms[lab]]} for lab in tested},
-        "synthesised_vectors": {lab: [round(float(x), 6) for x in vectors[as_interaction(lab).index]] for lab in tested},
-        "block": str(meta["block"]), "setup": meta["setup"], "model": meta.get("model", "snnpb"), "train_seed": int(meta["seed"]),
-        "seed": seed, "scenes": scenes, "carriers": carriers, "step_scale": step_scale,
+        "synthesised_vectors": {
+            lab: [round(float(x), 6) for x in vectors[as_interaction(lab).index]] for lab in tested
+        },
+        "block": str(meta["block"]),
+        "setup": meta["setup"],
+        "model": meta.get("model", "snnpb"),
+        "train_seed": int(meta["seed"]),
+        "seed": seed,
+        "scenes": scenes,
+        "carriers": carriers,
+        "step_scale": step_scale,
         "checkpoint_sha256": checkpoint_sha256(Path(checkpoint).read_bytes()),
     }
 
@@ -158,8 +177,17 @@ def _check_arithmetic(payload: dict, path) -> None:
         raise ValueError(f"{path}: no cells")
 
 
-def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2), folder=None, scenes: int = TEST_SCENES,
-                   carriers: str = "any", model: str = "snnpb", jobs: int = 2, step_scale: float = 1.0) -> list[str]:
+def run_arithmetic(
+    blocks=("3", "4"),
+    setup: str = "hue-linear",
+    seeds=(0, 1, 2),
+    folder=None,
+    scenes: int = TEST_SCENES,
+    carriers: str = "any",
+    model: str = "snnpb",
+    jobs: int = 2,
+    step_scale: float = 1.0,
+) -> list[str]:
     """arithmetic_test for each shipped network; writes <folder>/arithmetic/<name>.json (atomic;
     resumable: a finished file made with these settings from the network there now is kept, see
     `validate.finished`). Returns one line per network run."""
@@ -182,20 +210,33 @@ def run_arithmetic(blocks=("3", "4"), setup: str = "hue-linear", seeds=(0, 1, 2)
             t0 = time.perf_counter()
             payload = arithmetic_test(ckpt, scenes=scenes, carriers=carriers, jobs=jobs, step_scale=step_scale)
             payload["network"] = name
-            payload["command"] = f"snnpb.arithmetic.run_arithmetic(blocks=({b!r},), seeds=({k},), carriers={carriers!r}, step_scale={step_scale!r})"
+            payload["command"] = (
+                f"snnpb.arithmetic.run_arithmetic(blocks=({b!r},), seeds=({k},), carriers={carriers!r}, step_scale={step_scale!r})"
+            )
             write_json(path, payload)
             lines.append(f"{path.name}: {len(payload['cells'])} cells in {time.perf_counter() - t0:.0f} s")
     return lines
 
 
-def load_arithmetic(block, setup: str = "hue-linear", folder=None, carriers: str = "any", model: str = "snnpb", seeds=(0, 1, 2),
-                    step_scale: float = 1.0) -> dict:
+def load_arithmetic(
+    block,
+    setup: str = "hue-linear",
+    folder=None,
+    carriers: str = "any",
+    model: str = "snnpb",
+    seeds=(0, 1, 2),
+    step_scale: float = 1.0,
+) -> dict:
     """{seed: (6, 6) success with synthesised vectors}, NaN where a cell was not tested."""
     from .results import PRETRAINED, network_name
 
     out = {}
     for k in seeds:
-        path = Path(folder or PRETRAINED) / ARITHMETIC / f"{network_name(block, setup, k, model)}{_suffix(carriers, step_scale)}.json"
+        path = (
+            Path(folder or PRETRAINED)
+            / ARITHMETIC
+            / f"{network_name(block, setup, k, model)}{_suffix(carriers, step_scale)}.json"
+        )
         if not path.exists():
             continue
         payload = json.loads(path.read_text())
@@ -207,18 +248,21 @@ def load_arithmetic(block, setup: str = "hue-linear", folder=None, carriers: str
     return out
 
 
-def compare_with_recognition(block, carriers: str = "any", setup: str = "hue-linear", folder=None, seeds=(0, 1, 2),
-                             step_scale: float = 1.0) -> dict:
+def compare_with_recognition(
+    block, carriers: str = "any", setup: str = "hue-linear", folder=None, seeds=(0, 1, 2), step_scale: float = 1.0
+) -> dict:
     """The untrained cells a block's synthesis covers, three ways, per network: synthesised
     vectors, recognised vectors (the shipped evaluation, same test scenes) and the still robot.
     Returns {"mask": (6, 6), "synthesised"/"recognised": intervals.GroupSummary, "chance": float,
     "paired": (mean, lo, hi) of synthesised minus recognised over networks}."""
     from . import intervals
-    from .results import PRETRAINED, chance_mean, load_chance, load_results, seed_tables
+    from .results import PRETRAINED, chance_mean, load_chance, load_results
 
     synth = load_arithmetic(block, setup, folder, carriers, seeds=seeds, step_scale=step_scale)
     if not synth:
-        raise FileNotFoundError(f"no arithmetic results for Block {block} ({carriers}); run snnpb.arithmetic.run_arithmetic")
+        raise FileNotFoundError(
+            f"no arithmetic results for Block {block} ({carriers}); run snnpb.arithmetic.run_arithmetic"
+        )
     ks = sorted(synth)
     s_tab = np.stack([synth[k] for k in ks])  # (n, 6, 6), NaN where not tested
     r_all = load_results(folder or PRETRAINED, seeds=ks)[(str(block), setup)]
@@ -227,8 +271,15 @@ def compare_with_recognition(block, carriers: str = "any", setup: str = "hue-lin
     s_sum, r_sum = intervals.summarise_group(np.nan_to_num(s_tab), mask), intervals.summarise_group(r_tab, mask)
     paired = intervals.t_interval(s_sum.per_network - r_sum.per_network)
     floor = chance_mean(load_chance(folder or PRETRAINED, seeds=ks))
-    return {"mask": mask, "synthesised": s_sum, "recognised": r_sum, "chance": float(floor[mask].mean()),
-            "paired": tuple(float(x) for x in paired), "tables": s_tab, "recognised_tables": r_tab}
+    return {
+        "mask": mask,
+        "synthesised": s_sum,
+        "recognised": r_sum,
+        "chance": float(floor[mask].mean()),
+        "paired": tuple(float(x) for x in paired),
+        "tables": s_tab,
+        "recognised_tables": r_tab,
+    }
 
 
 def colour_step_agreement(concepts: dict, trained=None) -> dict:
@@ -243,8 +294,11 @@ def colour_step_agreement(concepts: dict, trained=None) -> dict:
     ratio = {"orientto/orientto": [], "moveto/orientto": []}
     for i, sigma in enumerate(COLOURS):
         for tau in COLOURS[i + 1 :]:
-            steps = {x: np.asarray(concepts[_label(x, tau)]) - np.asarray(concepts[_label(x, sigma)])
-                     for x in roles if _label(x, tau) in have and _label(x, sigma) in have}
+            steps = {
+                x: np.asarray(concepts[_label(x, tau)]) - np.asarray(concepts[_label(x, sigma)])
+                for x in roles
+                if _label(x, tau) in have and _label(x, sigma) in have
+            }
             keys = list(steps)
             for a in range(len(keys)):
                 for b in range(a + 1, len(keys)):
@@ -260,7 +314,9 @@ def colour_step_agreement(concepts: dict, trained=None) -> dict:
 # snnpb.book.concept_views.composition_figure, snnpb.book.widgets.Composer)
 
 
-def compose(concepts: dict, base: str, plus: str | None = None, minus: str | None = None, weight: float = 1.0) -> np.ndarray:
+def compose(
+    concepts: dict, base: str, plus: str | None = None, minus: str | None = None, weight: float = 1.0
+) -> np.ndarray:
     """u(base) + weight * (u(plus) - u(minus)): a parallelogram, or a walk part of the way along it."""
     u = np.asarray(concepts[base], float).copy()
     if plus and minus:

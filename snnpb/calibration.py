@@ -27,7 +27,9 @@ class Calibration:
     min_object_distance: float = 50.0  # objects' centres at least this far from the robot's centre
     min_object_gap: float = 10.0  # free space between the two cylinders' surfaces
     corridor: float = 40.0  # dummy centre at least this far from the robot-target segment (book/choices.md, World)
-    rest_threshold: float = 0.02  # episode ends when |vL| and |vR| < this [cm/step] (book/choices.md, Teacher and episodes)
+    rest_threshold: float = (
+        0.02  # episode ends when |vL| and |vR| < this [cm/step] (book/choices.md, Teacher and episodes)
+    )
     max_episode_steps: int = 400  # cap on a teacher episode's length, in case it never settles
 
 

@@ -22,7 +22,6 @@ says what is wrong.
 
 from __future__ import annotations
 
-import hashlib
 import io
 import os
 import shlex
@@ -34,13 +33,24 @@ import torch
 
 from . import __version__
 from .atomic import atomic_open
-from .validate import check_checkpoint, checkpoint_sha256, made_from_another_checkpoint  # noqa: F401  (public here too)
 from .model import SNNPB, ModelConfig, check_setup
+from .validate import check_checkpoint, checkpoint_sha256, made_from_another_checkpoint  # noqa: F401  (public here too)
 
 FORMAT = "snnpb-checkpoint"
 FORMAT_VERSION = 1
-REQUIRED_METADATA = ("setup", "model_config", "block", "interactions", "seed", "optimiser",
-                     "optimiser_settings", "iterations", "final_error", "version", "command")
+REQUIRED_METADATA = (
+    "setup",
+    "model_config",
+    "block",
+    "interactions",
+    "seed",
+    "optimiser",
+    "optimiser_settings",
+    "iterations",
+    "final_error",
+    "version",
+    "command",
+)
 
 
 def _plain(x, where: str = "metadata"):
@@ -65,8 +75,9 @@ def default_command() -> str:
     return shlex.join([os.path.basename(sys.executable)] + sys.argv)
 
 
-def save_checkpoint(path, model: SNNPB, concept_vectors: torch.Tensor, metadata: dict,
-                    curve_iterations=None, curve_error=None) -> Path:
+def save_checkpoint(
+    path, model: SNNPB, concept_vectors: torch.Tensor, metadata: dict, curve_iterations=None, curve_error=None
+) -> Path:
     """Write W, U, the learning curve and metadata to `path` atomically. Returns the path.
 
     metadata must name at least: block, interactions (labels of U's rows), seed, optimiser,
@@ -117,8 +128,9 @@ def save_result(path, result, block, interactions=None, command: str | None = No
     meta.setdefault("interactions", [])
     if command is not None:
         meta["command"] = command
-    return save_checkpoint(path, result.model, result.concept_vectors, meta,
-                           result.curve_iterations, result.curve_error)
+    return save_checkpoint(
+        path, result.model, result.concept_vectors, meta, result.curve_iterations, result.curve_error
+    )
 
 
 def load_checkpoint(path, setup: str | None = None, dtype: torch.dtype = torch.float32, model: str | None = None):
@@ -154,21 +166,26 @@ def _read(path) -> bytes:
     return path.read_bytes()
 
 
-def _load(data: bytes, path: Path, setup: str | None = None, dtype: torch.dtype = torch.float32,
-          model: str | None = None):
+def _load(
+    data: bytes, path: Path, setup: str | None = None, dtype: torch.dtype = torch.float32, model: str | None = None
+):
     """The checks and the network of `load_checkpoint`, from the file's bytes; `path` names it in the messages."""
     if setup is not None:
         check_setup(setup)
     try:
         contents = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except Exception as e:  # truncated zip, garbage, pickled code: all refused the same way
-        raise ValueError(f"{path} is not a readable snnpb checkpoint (truncated or corrupt?): "
-                         f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}") from None
+        raise ValueError(
+            f"{path} is not a readable snnpb checkpoint (truncated or corrupt?): "
+            f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"
+        ) from None
     if not isinstance(contents, dict) or contents.get("format") != FORMAT:
         raise ValueError(f"{path} is not an snnpb checkpoint (no format marker {FORMAT!r})")
     if contents.get("format_version") != FORMAT_VERSION:
-        raise ValueError(f"{path} has checkpoint format version {contents.get('format_version')!r}; "
-                         f"this snnpb reads version {FORMAT_VERSION}")
+        raise ValueError(
+            f"{path} has checkpoint format version {contents.get('format_version')!r}; "
+            f"this snnpb reads version {FORMAT_VERSION}"
+        )
     missing = [k for k in ("weights", "concept_vectors", "curve", "metadata") if k not in contents]
     if missing:
         raise ValueError(f"{path} lacks {', '.join(missing)}")
@@ -201,7 +218,9 @@ def _network_from(path, contents: dict, meta: dict, kind: str, dtype):
     except (TypeError, ValueError) as e:
         raise ValueError(f"{path}: bad model_config {meta['model_config']!r}: {e}") from None
     if getattr(cfg, "model", "snnpb") != kind or cfg.setup != meta["setup"]:
-        raise ValueError(f"{path}: model_config ({getattr(cfg, 'model', 'snnpb')}, {cfg.setup}) disagrees with metadata ({kind}, {meta['setup']})")
+        raise ValueError(
+            f"{path}: model_config ({getattr(cfg, 'model', 'snnpb')}, {cfg.setup}) disagrees with metadata ({kind}, {meta['setup']})"
+        )
     weights = contents["weights"]
     if not isinstance(weights, dict):
         raise ValueError(f"{path}: weights is not a dict")
@@ -209,7 +228,9 @@ def _network_from(path, contents: dict, meta: dict, kind: str, dtype):
         if name not in weights:
             raise ValueError(f"{path}: weights lack {name!r}")
         if not isinstance(weights[name], torch.Tensor) or tuple(weights[name].shape) != shape:
-            raise ValueError(f"{path}: weight {name!r} should be a {shape} tensor for " + what.format(model=kind, setup=cfg.setup))
+            raise ValueError(
+                f"{path}: weight {name!r} should be a {shape} tensor for " + what.format(model=kind, setup=cfg.setup)
+            )
     u = contents["concept_vectors"]
     if not isinstance(u, torch.Tensor) or u.dim() != 2 or u.shape[1] != cfg.n_pb:
         raise ValueError(f"{path}: concept_vectors should be an (n_concepts, {cfg.n_pb}) tensor")

@@ -43,26 +43,36 @@ class DataConfig:
     """How many sequences of each kind an interaction gets."""
 
     target_only: int = TARGET_ONLY_SEQUENCES  # sequences with the target alone (paper: 20)
-    per_dummy_colour: int = SEQUENCES_PER_DUMMY_COLOUR  # sequences with a dummy, per each of the five other colours (paper: 20)
+    per_dummy_colour: int = (
+        SEQUENCES_PER_DUMMY_COLOUR  # sequences with a dummy, per each of the five other colours (paper: 20)
+    )
 
     @property
     def sequences_per_interaction(self) -> int:
         return self.target_only + 5 * self.per_dummy_colour
 
 
-def balanced_scenes(interaction: Interaction, config: DataConfig, seed: int, stream: int, settings: EpisodeSettings) -> tuple[Scene, np.ndarray]:
+def balanced_scenes(
+    interaction: Interaction, config: DataConfig, seed: int, stream: int, settings: EpisodeSettings
+) -> tuple[Scene, np.ndarray]:
     """The balanced scenes for one interaction (book/choices.md, Datasets): target alone, then 20 per other colour.
 
     Returns the scene and the dummy colour index per sequence (-1: none)."""
     others = [c for c in COLOURS if c != interaction.colour]
-    dummy_colour = np.array([-1] * config.target_only + [COLOURS.index(c) for c in others for _ in range(config.per_dummy_colour)])
+    dummy_colour = np.array(
+        [-1] * config.target_only + [COLOURS.index(c) for c in others for _ in range(config.per_dummy_colour)]
+    )
     dummy_hue = np.array([np.nan if d < 0 else colour_hue(COLOURS[d]) for d in dummy_colour])
     rng = np.random.default_rng([seed, stream, interaction.index])
-    scene = sample_scenes(rng, np.full(len(dummy_colour), interaction.hue), dummy_hue, settings.calibration, settings.world)
+    scene = sample_scenes(
+        rng, np.full(len(dummy_colour), interaction.hue), dummy_hue, settings.calibration, settings.world
+    )
     return scene, dummy_colour
 
 
-def random_scenes(interaction: Interaction | str, n: int, seed: int, stream: int, settings: EpisodeSettings = EpisodeSettings()) -> tuple[Scene, np.ndarray]:
+def random_scenes(
+    interaction: Interaction | str, n: int, seed: int, stream: int, settings: EpisodeSettings = EpisodeSettings()
+) -> tuple[Scene, np.ndarray]:
     """n scenes as in training but drawn at random: 1 in 6 with the target alone, else a dummy
     of one of the five other colours. Deterministic in (seed, stream, interaction). Returns the
     scene and the dummy colour index per scene (-1: none)."""
@@ -152,12 +162,16 @@ class Dataset:
         except json.JSONDecodeError as e:
             raise ValueError(f"{path}: dataset metadata is corrupt ({e})") from None
         if metadata.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: dataset format {metadata.get('format_version')!r}, this kit reads {FORMAT_VERSION}; regenerate it")
+            raise ValueError(
+                f"{path}: dataset format {metadata.get('format_version')!r}, this kit reads {FORMAT_VERSION}; regenerate it"
+            )
         data = cls(**contents, metadata=metadata)
         data.check(path)
         for key, want in (expect or {}).items():
             if metadata.get(key) != want:
-                raise ValueError(f"{path}: dataset was made with {key}={metadata.get(key)!r}, expected {want!r}; regenerate it")
+                raise ValueError(
+                    f"{path}: dataset was made with {key}={metadata.get(key)!r}, expected {want!r}; regenerate it"
+                )
         return data
 
     def check(self, path: str = "dataset") -> None:
@@ -167,13 +181,22 @@ class Dataset:
         per_sequence = ("sequence_start", "sequence_length", "sequence_interaction", "sequence_dummy")
         if any(len(getattr(self, n)) != s for n in per_step) or any(len(getattr(self, n)) != q for n in per_sequence):
             raise ValueError(f"{path}: dataset arrays disagree in length")
-        if self.sequence_length.sum() != s or not np.array_equal(self.sequence_start, np.concatenate([[0], np.cumsum(self.sequence_length)[:-1]]) if q else self.sequence_start):
+        if self.sequence_length.sum() != s or not np.array_equal(
+            self.sequence_start,
+            np.concatenate([[0], np.cumsum(self.sequence_length)[:-1]]) if q else self.sequence_start,
+        ):
             raise ValueError(f"{path}: dataset sequence table does not match its steps")
         if not (np.isfinite(self.fraction).all() and np.isfinite(self.speeds).all()):
             raise ValueError(f"{path}: dataset holds non-finite values")
 
 
-def teacher_sequences(scene: Scene, interactions: Sequence[Interaction], settings: EpisodeSettings, jobs: int = 1, progress: str | None = None):
+def teacher_sequences(
+    scene: Scene,
+    interactions: Sequence[Interaction],
+    settings: EpisodeSettings,
+    jobs: int = 1,
+    progress: str | None = None,
+):
     """Run the teacher in every scene until it comes to rest; returns the episodes' Record.
 
     interactions[e] is the interaction of scene row e."""
@@ -183,7 +206,9 @@ def teacher_sequences(scene: Scene, interactions: Sequence[Interaction], setting
     def stop(obs, speeds):
         return at_rest(speeds, obs.target_distance, teacher.is_moveto[obs.episodes], calibration)
 
-    record, _ = run_episodes(scene, teacher, calibration.max_episode_steps, settings, stop=stop, record=True, jobs=jobs, progress=progress)
+    record, _ = run_episodes(
+        scene, teacher, calibration.max_episode_steps, settings, stop=stop, record=True, jobs=jobs, progress=progress
+    )
     return record
 
 
@@ -201,13 +226,17 @@ def generate_dataset(
     random_layout=True `config.sequences_per_interaction` random scenes (recognition, book/choices.md, Recognition)."""
     its = sorted({as_interaction(i) for i in interactions}, key=lambda i: i.index)
     if random_layout:  # each interaction's scenes are seeded on their own: sampled in parallel
-        made = map_in_processes(random_scenes, [(it, config.sequences_per_interaction, seed, stream, settings) for it in its], jobs)
+        made = map_in_processes(
+            random_scenes, [(it, config.sequences_per_interaction, seed, stream, settings) for it in its], jobs
+        )
     else:
         made = map_in_processes(balanced_scenes, [(it, config, seed, stream, settings) for it in its], jobs)
     scenes, dummies = [s for s, _ in made], [d for _, d in made]
     per_episode = [it for it, s in zip(its, scenes) for _ in range(len(s))]
     record = teacher_sequences(Scene.concatenate(scenes), per_episode, settings, jobs=jobs, progress=progress)
-    return _dataset_from_record(record, per_episode, np.concatenate(dummies), _metadata(its, seed, stream, config, settings, random_layout))
+    return _dataset_from_record(
+        record, per_episode, np.concatenate(dummies), _metadata(its, seed, stream, config, settings, random_layout)
+    )
 
 
 def _dataset_from_record(record, per_episode, dummies, metadata) -> Dataset:
@@ -253,7 +282,12 @@ def settings_signature(settings: EpisodeSettings) -> dict:
     return json.loads(json.dumps(dataclasses.asdict(settings)))
 
 
-def mean_lengths(settings: EpisodeSettings = EpisodeSettings(), config: DataConfig = DataConfig(target_only=5, per_dummy_colour=5), seed: int = 0, jobs: int = 1) -> dict:
+def mean_lengths(
+    settings: EpisodeSettings = EpisodeSettings(),
+    config: DataConfig = DataConfig(target_only=5, per_dummy_colour=5),
+    seed: int = 0,
+    jobs: int = 1,
+) -> dict:
     """Mean teacher episode length per type over all 36 interactions (for calibration, book/choices.md, Teacher and episodes)."""
     from .interactions import ALL_INTERACTIONS
 
@@ -261,7 +295,13 @@ def mean_lengths(settings: EpisodeSettings = EpisodeSettings(), config: DataConf
     return {"moveto": dataset.mean_length("moveto"), "orientto": dataset.mean_length("orientto")}
 
 
-def dummy_clearance(interactions: Sequence[Interaction | str], settings: EpisodeSettings = EpisodeSettings(), config: DataConfig = DataConfig(target_only=0), seed: int = 0, jobs: int = 1) -> np.ndarray:
+def dummy_clearance(
+    interactions: Sequence[Interaction | str],
+    settings: EpisodeSettings = EpisodeSettings(),
+    config: DataConfig = DataConfig(target_only=0),
+    seed: int = 0,
+    jobs: int = 1,
+) -> np.ndarray:
     """(Q,) smallest gap [cm] between the robot's and the dummy's surfaces over each teacher
     sequence with a dummy (negative or ~0: the teacher ran into it). Shows why the world (book/choices.md, World) keeps
     the dummy out of a corridor around the robot-target path."""

@@ -18,12 +18,21 @@ import threading
 import numpy as np
 import torch
 
-GAUSS_CENTRES = (-0.6, -0.3, 0.0, 0.3, 0.6)  # x at which each wheel's five densities are read (book/choices.md, Network)
+GAUSS_CENTRES = (
+    -0.6,
+    -0.3,
+    0.0,
+    0.3,
+    0.6,
+)  # x at which each wheel's five densities are read (book/choices.md, Network)
 GAUSS_SIGMA = 0.3  # standard deviation of the normal density f (book/choices.md, Network)
 DECODE_GRID = 2001  # grid points on [-1, 1] for Gaussian decoding (spacing 0.001)
 DECODE_STRIDE = 20  # the coarse search reads every 20th grid point (101 points)
 DECODE_GROUP = 3  # codes whose windows start within this many coarse steps share one window (fewer, wider ones)
-DECODE_SPANS = (8, 32)  # wider open coarse spans, searched in windows of grid points by tier; wider still: the full search
+DECODE_SPANS = (
+    8,
+    32,
+)  # wider open coarse spans, searched in windows of grid points by tier; wider still: the full search
 
 
 def gaussian_code(v: torch.Tensor) -> torch.Tensor:
@@ -44,8 +53,11 @@ def decode_grid(dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if key not in _GRID_CACHE:
         v = torch.linspace(-1.0, 1.0, DECODE_GRID, dtype=torch.float64)
         g = gaussian_code(v)  # (K, 5)
-        _GRID_CACHE[key] = (v.numpy().astype(key), np.ascontiguousarray(g.T.numpy().astype(key)),
-                            (g * g).sum(-1).numpy().astype(key))
+        _GRID_CACHE[key] = (
+            v.numpy().astype(key),
+            np.ascontiguousarray(g.T.numpy().astype(key)),
+            (g * g).sum(-1).numpy().astype(key),
+        )
     return _GRID_CACHE[key]
 
 
@@ -182,7 +194,14 @@ def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
 
 
 MID_STRIDE = 4  # the second search reads every 4th grid point over the coarse intervals beside the open span
-MID_SPANS = (0, 1, 2, 5, 20, 100)  # open coarse spans (in coarse steps) the second search takes, by tier; 100: the whole grid
+MID_SPANS = (
+    0,
+    1,
+    2,
+    5,
+    20,
+    100,
+)  # open coarse spans (in coarse steps) the second search takes, by tier; 100: the whole grid
 # (an untrained network's near-zero codes leave every coarse point open, yet every 4th point rules out most of the grid)
 FINE_SPANS = (0, 1, 3, 6)  # open spans of the second search (in its steps) searched point by point, by tier
 
@@ -392,6 +411,7 @@ def _decode_with_gradient(flat: torch.Tensor) -> torch.Tensor:
     k = (d2.detach().argmin(1)).clamp(1, DECODE_GRID - 2)  # (n,)
     lo, mid, hi = (d2.gather(1, (k + o)[:, None])[:, 0] for o in (-1, 0, 1))
     curv = lo - 2.0 * mid + hi
-    shift = torch.where(curv > 0, 0.5 * (lo - hi) / torch.where(curv > 0, curv, torch.ones_like(curv)),
-                        torch.zeros_like(curv)).clamp(-1.0, 1.0)
+    shift = torch.where(
+        curv > 0, 0.5 * (lo - hi) / torch.where(curv > 0, curv, torch.ones_like(curv)), torch.zeros_like(curv)
+    ).clamp(-1.0, 1.0)
     return (grid_v[k] + shift * (2.0 / (DECODE_GRID - 1))).clamp(-1.0, 1.0)

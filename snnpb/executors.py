@@ -71,7 +71,9 @@ class Task:
     network: str  # the network's name, for the bar and the messages
     function: Callable[..., dict]  # module-level function of the kit: (*args) -> {file name: bytes}
     args: tuple  # plain data (settings, checkpoint bytes): what travels to the worker
-    then: Callable[[dict], "Task | str"] = field(repr=False)  # here: check and write the files; the next task or the done line
+    then: Callable[[dict], "Task | str"] = field(
+        repr=False
+    )  # here: check and write the files; the next task or the done line
     stage: str = "run"  # what the step does ("train", "evaluate"): task keys and messages
 
 
@@ -86,12 +88,15 @@ class TasksFailed(RuntimeError):
 
 # --- what the tasks share ------------------------------------------------------------------------
 
+
 def check_kit_version(version: str) -> None:
     """Tasks call this first: a worker with another version of the kit would make other numbers."""
     from . import __version__
 
     if version != __version__:
-        raise RuntimeError(f"this worker runs snnpb {__version__}, the client {version}: install the same version on every machine")
+        raise RuntimeError(
+            f"this worker runs snnpb {__version__}, the client {version}: install the same version on every machine"
+        )
 
 
 def json_bytes(payload: dict) -> bytes:
@@ -121,6 +126,7 @@ def write_bytes(path, data: bytes) -> Path:
 
 # --- the local pool's workers ----------------------------------------------------------------
 
+
 def die_with_parent(parent: int) -> None:
     """Pool initializer: end this worker when the process that started it dies (Linux: the
     kernel's parent-death signal; elsewhere, and as a backstop, a thread that polls the parent)."""
@@ -149,10 +155,13 @@ def process_pool(jobs: int):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn"), initializer=die_with_parent, initargs=(os.getpid(),))
+    return ProcessPoolExecutor(
+        jobs, mp_context=mp.get_context("spawn"), initializer=die_with_parent, initargs=(os.getpid(),)
+    )
 
 
 # --- progress ----------------------------------------------------------------------------------
+
 
 class _Progress:
     """The bar over networks and the record of what ended how."""
@@ -165,7 +174,9 @@ class _Progress:
         self.show()
 
     def show(self, refresh: bool = True) -> None:
-        self.bar.set_postfix_str(f"done {len(self.lines)}, running {self.running}, failed {len(self.failures)}", refresh=refresh)
+        self.bar.set_postfix_str(
+            f"done {len(self.lines)}, running {self.running}, failed {len(self.failures)}", refresh=refresh
+        )
 
     def _ended(self) -> None:
         self.running = max(0, self.running - 1)
@@ -193,7 +204,10 @@ class _Progress:
         error = f"{type(result).__name__}: {result}" if str(result) else type(result).__name__
         self.failures[task.network] = f"{task.stage} failed: {error}"
         self._ended()
-        self.say(f"[{len(self.lines) + len(self.failures)}/{self.total}] {task.network}: {task.stage} failed: {error}", err=True)
+        self.say(
+            f"[{len(self.lines) + len(self.failures)}/{self.total}] {task.network}: {task.stage} failed: {error}",
+            err=True,
+        )
         return None
 
     def close(self) -> None:
@@ -204,6 +218,7 @@ class _Progress:
 
 # --- the executors ---------------------------------------------------------------------------
 
+
 def check_executor(executor: str, scheduler: str | None = None, jobs: int | None = None) -> None:
     """Refuse (ValueError, naming the option) an executor that cannot run as asked, before any work."""
     if executor not in EXECUTORS:
@@ -212,17 +227,27 @@ def check_executor(executor: str, scheduler: str | None = None, jobs: int | None
         raise ValueError("--scheduler is for --executor dask")
     if executor == "dask":
         if not scheduler:
-            raise ValueError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786; see the README, Clusters)")
+            raise ValueError(
+                "--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786; see the README, Clusters)"
+            )
         if jobs is not None:
-            raise ValueError("--jobs is for --executor local; on a cluster, the workers started decide how many networks run at once")
+            raise ValueError(
+                "--jobs is for --executor local; on a cluster, the workers started decide how many networks run at once"
+            )
         try:
             import distributed  # noqa: F401
         except ImportError:
             raise ValueError(f"--executor dask needs Dask's distributed package: {INSTALL_HINT}") from None
 
 
-def run_tasks(tasks: list[Task], executor: str = "local", jobs: int = 1, scheduler: str | None = None, progress: bool = True,
-              desc: str = "networks") -> list[str]:
+def run_tasks(
+    tasks: list[Task],
+    executor: str = "local",
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    desc: str = "networks",
+) -> list[str]:
     """Run every network's tasks to the end; returns the done line of each finished network.
 
     Raises TasksFailed at the end if any network failed (the others are finished and written)."""
@@ -299,7 +324,9 @@ def _ending(pool):
     try:
         yield pool
     except BaseException:
-        for process in list((getattr(pool, "_processes", None) or {}).values()):  # the executor's own record of its workers
+        for process in list(
+            (getattr(pool, "_processes", None) or {}).values()
+        ):  # the executor's own record of its workers
             process.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
@@ -334,8 +361,11 @@ class _NoWorkers:
         now = time.monotonic()
         self.since = now if self.since is None else self.since
         if not self.said and now - self.since >= NO_WORKERS_SECONDS:
-            bar.say(f"dask scheduler {self.scheduler}: no workers for {now - self.since:.0f} s; "
-                    f"{waiting} task(s) wait for one (start workers with: dask worker {self.scheduler})", err=True)
+            bar.say(
+                f"dask scheduler {self.scheduler}: no workers for {now - self.since:.0f} s; "
+                f"{waiting} task(s) wait for one (start workers with: dask worker {self.scheduler})",
+                err=True,
+            )
             self.said = True
 
 
@@ -348,12 +378,16 @@ def _run_dask(tasks, bar: _Progress, scheduler: str) -> None:
         raise ValueError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({e})") from None
     with client:
         workers = client.scheduler_info().get("workers", {})
-        bar.say(f"dask scheduler {scheduler}: {len(workers)} worker(s), {sum(w.get('nthreads', 0) for w in workers.values())} thread(s) now")
+        bar.say(
+            f"dask scheduler {scheduler}: {len(workers)} worker(s), {sum(w.get('nthreads', 0) for w in workers.values())} thread(s) now"
+        )
         pending = {}
 
         def submit(task: Task, priority: int) -> None:
             key = f"{task.network}-{task.stage}-{uuid.uuid4().hex[:8]}"
-            pending[client.submit(task.function, *task.args, key=key, retries=RETRIES, pure=False, priority=priority)] = task
+            pending[
+                client.submit(task.function, *task.args, key=key, retries=RETRIES, pure=False, priority=priority)
+            ] = task
 
         for task in tasks:
             submit(task, 0)

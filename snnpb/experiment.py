@@ -71,7 +71,9 @@ def train_network(
         train_config = train_config or baseline_train_config(model, setup)
     if train_config.seed != seed:
         train_config = replace(train_config, seed=seed)
-    if model == "snnpb" and train_config.engine == "fused":  # before the data are made: say at once if it cannot be built
+    if (
+        model == "snnpb" and train_config.engine == "fused"
+    ):  # before the data are made: say at once if it cannot be built
         from .engines.fused_build import library_for
 
         library_for(model_config)
@@ -82,9 +84,24 @@ def train_network(
     else:
         from .baselines import train_baseline
 
-        result = train_baseline(vi, target, concept, dataset.sequence_length, model_config, train_config,
-                                n_concepts=len(interactions), labels=labels)
-    result.metadata.update({"block": str(block_name), "data_seed": seed, "data_steps": len(dataset), "mean_length": {"moveto": dataset.mean_length("moveto"), "orientto": dataset.mean_length("orientto")}})
+        result = train_baseline(
+            vi,
+            target,
+            concept,
+            dataset.sequence_length,
+            model_config,
+            train_config,
+            n_concepts=len(interactions),
+            labels=labels,
+        )
+    result.metadata.update(
+        {
+            "block": str(block_name),
+            "data_seed": seed,
+            "data_steps": len(dataset),
+            "mean_length": {"moveto": dataset.mean_length("moveto"), "orientto": dataset.mean_length("orientto")},
+        }
+    )
     if out is not None:
         save_result(out, result, block_name, labels, command=command)
     return result
@@ -107,9 +124,16 @@ class Evaluation:
                 cell["touching_at_end"] = round(float(np.mean(ep["final_touching"][it.index])), 4)
                 cell["median_final_distance_cm"] = round(float(np.median(ep["final_distance"][it.index])), 2)
             else:
-                cell["median_abs_bearing_error_deg"] = round(float(np.degrees(np.median(np.abs(ep["final_bearing_error"][it.index])))), 2)
-        payload["concept_vectors"] = {it.label: [round(float(x), 6) for x in self.recognition.concept_vectors[k]] for k, it in enumerate(self.recognition.interactions)}
-        payload["recognition_error"] = {it.label: float(self.recognition.error[k]) for k, it in enumerate(self.recognition.interactions)}
+                cell["median_abs_bearing_error_deg"] = round(
+                    float(np.degrees(np.median(np.abs(ep["final_bearing_error"][it.index])))), 2
+                )
+        payload["concept_vectors"] = {
+            it.label: [round(float(x), 6) for x in self.recognition.concept_vectors[k]]
+            for k, it in enumerate(self.recognition.interactions)
+        }
+        payload["recognition_error"] = {
+            it.label: float(self.recognition.error[k]) for k, it in enumerate(self.recognition.interactions)
+        }
         payload.update(self.metadata)
         return payload
 
@@ -154,13 +178,28 @@ def evaluate_network(
         rec = recognise_baseline(net, examples, recognition_config, starts=recognition_starts)
     else:
         if recognition_starts is not None:
-            raise ValueError("recognition_starts is for the baselines; the sNNPB's recognition is exact (a quadratic in u)")
+            raise ValueError(
+                "recognition_starts is for the baselines; the sNNPB's recognition is exact (a quadratic in u)"
+            )
         rec = recognise(net, examples, recognition_config)
-    table = imitation_test(network_policy_for(net, rec.concept_vectors), ImitationConfig(scenes=scenes), seed=seed, settings=settings, jobs=jobs, progress="imitation test" if progress else None)
+    table = imitation_test(
+        network_policy_for(net, rec.concept_vectors),
+        ImitationConfig(scenes=scenes),
+        seed=seed,
+        settings=settings,
+        jobs=jobs,
+        progress="imitation test" if progress else None,
+    )
     if block_name is not None:
         table.trained = trained_mask(block_name)
-    meta = {"seed": seed, "scenes": scenes, "recognition_config": recognition_config.to_dict(), "recognition_converged_gap": rec.converged_gap,
-            "recognition_method": rec.method, "recognition_budget": recognition_iterations is not None}
+    meta = {
+        "seed": seed,
+        "scenes": scenes,
+        "recognition_config": recognition_config.to_dict(),
+        "recognition_converged_gap": rec.converged_gap,
+        "recognition_method": rec.method,
+        "recognition_budget": recognition_iterations is not None,
+    }
     if rec.lowered_alpha:  # interactions whose alpha was over the rule's stability bound (recognition.stable_alpha)
         meta["recognition_lowered_alpha"] = rec.lowered_alpha
     if baseline:  # no exact optimum: how much E_c still fell over the last 10% of the iterations
@@ -172,22 +211,46 @@ def evaluate_network(
     return Evaluation(table=table, recognition=rec, metadata=meta)
 
 
-def evaluate_checkpoint(path, scenes: int = TEST_SCENES, seed: int | None = None, setup: str | None = None, jobs: int = 1, progress: bool = False,
-                        model: str | None = None, recognition_iterations: int | None = None) -> Evaluation:
+def evaluate_checkpoint(
+    path,
+    scenes: int = TEST_SCENES,
+    seed: int | None = None,
+    setup: str | None = None,
+    jobs: int = 1,
+    progress: bool = False,
+    model: str | None = None,
+    recognition_iterations: int | None = None,
+) -> Evaluation:
     """evaluate_network for a saved network (any model); seed defaults to its training seed;
     recognition_iterations as for evaluate_network (None: converged recognition). The file is
     read once: checked (its block too) before any work, and its SHA-256 is that of the bytes evaluated."""
     net, u, meta, _, digest = read_checkpoint(path, setup=setup, model=model)
     check_trained_block(meta, len(u), path)
     seed = int(meta["seed"]) if seed is None else seed
-    evaluation = evaluate_network(net, meta["block"], scenes=scenes, seed=seed, jobs=jobs, progress=progress,
-                                  recognition_iterations=recognition_iterations)
-    evaluation.metadata.update({"checkpoint": str(path), "checkpoint_sha256": digest,
-                                "block": meta["block"], "setup": meta["setup"], "train_seed": meta["seed"]})
+    evaluation = evaluate_network(
+        net,
+        meta["block"],
+        scenes=scenes,
+        seed=seed,
+        jobs=jobs,
+        progress=progress,
+        recognition_iterations=recognition_iterations,
+    )
+    evaluation.metadata.update(
+        {
+            "checkpoint": str(path),
+            "checkpoint_sha256": digest,
+            "block": meta["block"],
+            "setup": meta["setup"],
+            "train_seed": meta["seed"],
+        }
+    )
     return evaluation
 
 
-def chance_table(scenes: int = TEST_SCENES, seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), jobs: int = 1) -> SuccessTable:
+def chance_table(
+    scenes: int = TEST_SCENES, seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), jobs: int = 1
+) -> SuccessTable:
     """The floor of every table: the imitation test with a robot that never moves."""
     return imitation_test(still_policy_for, ImitationConfig(scenes=scenes), seed=seed, settings=settings, jobs=jobs)
 

@@ -103,8 +103,15 @@ def _command() -> str:
 
 def _new_record() -> dict:
     pid = os.getpid()
-    return {"host": socket.gethostname(), "pid": pid, "machine": machine_tag(), "process_start": _process_start(pid),
-            "started": time.strftime("%Y-%m-%d %H:%M:%S %z"), "command": _command(), "token": uuid.uuid4().hex}
+    return {
+        "host": socket.gethostname(),
+        "pid": pid,
+        "machine": machine_tag(),
+        "process_start": _process_start(pid),
+        "started": time.strftime("%Y-%m-%d %H:%M:%S %z"),
+        "command": _command(),
+        "token": uuid.uuid4().hex,
+    }
 
 
 def read_lock(path) -> dict | None:
@@ -150,8 +157,9 @@ def describe(held: dict | None) -> str:
     """The run a lock record names, in words."""
     if held is None:
         return "a run whose lock file cannot be read"
-    return (f"pid {held.get('pid')} on {held.get('host')}, started {held.get('started')}"
-            + (f" ({held['command']})" if held.get("command") else ""))
+    return f"pid {held.get('pid')} on {held.get('host')}, started {held.get('started')}" + (
+        f" ({held['command']})" if held.get("command") else ""
+    )
 
 
 def _why_stale(held: dict | None, path: Path, break_lock: bool) -> str | None:
@@ -170,9 +178,11 @@ def _in_use(folder: Path, path: Path, held: dict | None) -> FolderInUse:
     if held is not None and held.get("machine") == machine_tag():
         advice = f"It runs on this machine: wait for it to end, stop it (kill {held.get('pid')}), or use another --out"
     else:
-        advice = ("Wait for it to end, or choose another --out; if that run has ended (its machine or container went "
-                  f"down), run again with --break-lock (a lock untouched for {STALE_SECONDS / 3600:.0f} hours is "
-                  "taken over without it)")
+        advice = (
+            "Wait for it to end, or choose another --out; if that run has ended (its machine or container went "
+            f"down), run again with --break-lock (a lock untouched for {STALE_SECONDS / 3600:.0f} hours is "
+            "taken over without it)"
+        )
     return FolderInUse(f"{folder} is in use by another sweep: {describe(held)}; its lock is {path}. {advice}")
 
 
@@ -235,8 +245,10 @@ def check_writer(folder) -> None:
     lock = _HELD.get(_key(folder))
     if lock is not None:
         if not lock.still_held():
-            raise FolderInUse(f"the lock {path} of this run was taken by another ({describe(read_lock(path))}): "
-                              "stopping before writing beside it")
+            raise FolderInUse(
+                f"the lock {path} of this run was taken by another ({describe(read_lock(path))}): "
+                "stopping before writing beside it"
+            )
         return
     if path.exists():
         raise FolderInUse(f"{folder} is in use by another sweep ({describe(read_lock(path))}): not writing there")

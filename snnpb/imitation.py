@@ -15,9 +15,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .data import random_scenes
 from .episodes import EpisodeSettings, Monitor, Policy, TeacherPolicy, map_in_processes, run_episodes
 from .interactions import ALL_INTERACTIONS, COLOURS, ROW_NAMES, Interaction, as_interaction
-from .data import random_scenes
 from .paper import HOLD_STEPS, MOVETO_RADIUS_CM, ORIENTTO_TOLERANCE_DEG, TEST_SCENES, TEST_STEPS
 from .world import Scene, wrap_angle
 
@@ -70,7 +70,9 @@ class SuccessMonitor(Monitor):
         }
 
 
-def imitation_scenes(interaction: Interaction | str, n: int, seed: int, settings: EpisodeSettings = EpisodeSettings()) -> Scene:
+def imitation_scenes(
+    interaction: Interaction | str, n: int, seed: int, settings: EpisodeSettings = EpisodeSettings()
+) -> Scene:
     """n fresh test scenes for one interaction, distributed as in training (book/choices.md, Imitation test)."""
     return random_scenes(interaction, n, seed, SCENE_STREAM, settings)[0]
 
@@ -91,7 +93,10 @@ class SuccessTable:
         cells = {}
         for it in ALL_INTERACTIONS:
             value = float(self.success[it.row, it.column])
-            cells[it.label] = {"success": None if np.isnan(value) else round(value, 4), "trained": bool(self.trained[it.row, it.column])}
+            cells[it.label] = {
+                "success": None if np.isnan(value) else round(value, 4),
+                "trained": bool(self.trained[it.row, it.column]),
+            }
         return {"cells": cells}
 
     def format(self, title: str = "") -> str:
@@ -125,7 +130,16 @@ def imitation_test(
     per_episode = [i for i in its for _ in range(n)]
     teacher = TeacherPolicy.for_interactions(per_episode)  # the interaction of each episode
     monitor = lambda episodes: SuccessMonitor(episodes, teacher.is_moveto, teacher.offset, config)
-    _, scores = run_episodes(scene, policy_for(per_episode), config.steps, settings, record=False, monitor=monitor, jobs=jobs, progress=progress)
+    _, scores = run_episodes(
+        scene,
+        policy_for(per_episode),
+        config.steps,
+        settings,
+        record=False,
+        monitor=monitor,
+        jobs=jobs,
+        progress=progress,
+    )
     success = np.full((6, 6), np.nan)
     episodes = {k: np.full((36, n), np.nan if v.dtype.kind == "f" else 0, dtype=v.dtype) for k, v in scores.items()}
     for k, it in enumerate(its):
@@ -183,7 +197,9 @@ def network_policy_for(net, concept_vectors) -> Callable[[Sequence[Interaction]]
     import torch
 
     u = torch.as_tensor(concept_vectors)
-    make = getattr(net, "make_policy", None) or (lambda concepts: NetworkPolicy(net, concepts))  # baselines bring their own
+    make = getattr(net, "make_policy", None) or (
+        lambda concepts: NetworkPolicy(net, concepts)
+    )  # baselines bring their own
 
     def policy_for(episode_interactions):
         return make(u[torch.tensor([i.index for i in episode_interactions])])

@@ -103,7 +103,7 @@ def welch_difference(a, b, axis: int = 0, confidence: float = CONFIDENCE):
     va, vb = a.var(axis, ddof=1) / na, b.var(axis, ddof=1) / nb
     se = np.sqrt(va + vb)
     with np.errstate(invalid="ignore", divide="ignore"):
-        df = (va + vb) ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1))
+        df = (va + vb) ** 2 / (va**2 / (na - 1) + vb**2 / (nb - 1))
     df = np.where(np.isfinite(df), df, na + nb - 2)  # both spreads zero: any df, the interval is 0 wide
     half = stats.t.ppf(0.5 + confidence / 2, df) * se
     d = a.mean(axis) - b.mean(axis)
@@ -140,8 +140,9 @@ def compare_tables(a, b, scenes: int = SCENES, confidence: float = CONFIDENCE) -
     return Comparison(d, lo, hi, "newcombe, scenes pooled")
 
 
-def compare_to_reference(tables, reference, scenes: int = SCENES, reference_scenes: int = SCENES,
-                         confidence: float = CONFIDENCE) -> Comparison:
+def compare_to_reference(
+    tables, reference, scenes: int = SCENES, reference_scenes: int = SCENES, confidence: float = CONFIDENCE
+) -> Comparison:
     """Our seed tables (n, ...) against one published table (...): the difference of our mean
     and the reference, with an interval whose variance adds our seed spread (s^2 / n) and the
     reference's binomial scene noise (p (1 - p) / reference_scenes), on n - 1 degrees of freedom.

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
 
@@ -39,7 +38,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .engines import gradient_engine, resolve_engine
-from .model import SNNPB, ModelConfig, initial_concept_vectors, init_weights, second_order_weights, sem_net, with_bias
+from .model import SNNPB, ModelConfig, init_weights, initial_concept_vectors, second_order_weights, sem_net, with_bias
 from .paper import LEARNING_ITERATIONS
 from .setups import AUTO_ENGINE, ENGINE_CHOICES, ENGINES
 from .threads import single_threaded_libraries
@@ -58,12 +57,16 @@ class Diverged(FloatingPointError):
 TrainingDiverged = Diverged  # the name callers of `train` catch
 
 
-def check_divergence(error: float, initial: float, iteration: int, of: int, factor: float, what: str, hint: str) -> None:
+def check_divergence(
+    error: float, initial: float, iteration: int, of: int, factor: float, what: str, hint: str
+) -> None:
     """Raise Diverged when `error` is NaN/inf or above `factor` times the `initial` error.
     The one divergence check of Algorithm 1 and of recognition."""
     if not math.isfinite(error) or error > factor * max(initial, 1e-300):
-        raise Diverged(f"{what} diverged at iteration {iteration} of {of}: error E = {error!r} "
-                       f"(initial {initial:.6g}, limit {factor:g} x initial); {hint}")
+        raise Diverged(
+            f"{what} diverged at iteration {iteration} of {of}: error E = {error!r} "
+            f"(initial {initial:.6g}, limit {factor:g} x initial); {hint}"
+        )
 
 
 @dataclass(frozen=True)
@@ -166,8 +169,16 @@ def error_scale(n_samples: int, normalisation: str) -> float:
     return 1.0 / n_samples if normalisation == "mean" else 1.0
 
 
-def autograd_error(weights: dict, u: torch.Tensor, vi: torch.Tensor, mo_target: torch.Tensor,
-                   concept_index: torch.Tensor, n_mo: int, scale: float, config: ModelConfig | None = None) -> torch.Tensor:
+def autograd_error(
+    weights: dict,
+    u: torch.Tensor,
+    vi: torch.Tensor,
+    mo_target: torch.Tensor,
+    concept_index: torch.Tensor,
+    n_mo: int,
+    scale: float,
+    config: ModelConfig | None = None,
+) -> torch.Tensor:
     """E of Eq. (10)-(12) (times `scale`) by plain tensor ops: sC gathered per sample. config: the
     network's structural readings (ModelConfig; None: the default ones)."""
     vr = sem_net(vi, weights["w_h_vi"], weights["w_vr_h"], config=config)  # (S, N_VR)
@@ -176,8 +187,16 @@ def autograd_error(weights: dict, u: torch.Tensor, vi: torch.Tensor, mo_target: 
     return scale * ((mo - mo_target) ** 2).sum()
 
 
-def autograd_error_and_gradients(weights: dict, u: torch.Tensor, vi: torch.Tensor, mo_target: torch.Tensor,
-                                 concept_index: torch.Tensor, n_mo: int, scale: float, config: ModelConfig | None = None):
+def autograd_error_and_gradients(
+    weights: dict,
+    u: torch.Tensor,
+    vi: torch.Tensor,
+    mo_target: torch.Tensor,
+    concept_index: torch.Tensor,
+    n_mo: int,
+    scale: float,
+    config: ModelConfig | None = None,
+):
     """(E, {name: dE/dW}, dE/dU) by loss.backward(). Inputs are not modified. The entries of absent
     bias units (config) get a zero gradient."""
     w = {k: v.detach().clone().requires_grad_(True) for k, v in weights.items()}
@@ -198,7 +217,9 @@ class PaperMomentum:
 
     def __init__(self, params: list, alphas: list[float], etas: list[float]):
         self.params, self.alphas, self.etas = params, alphas, etas
-        self.deltas = [torch.zeros_like(p) if isinstance(p, torch.Tensor) else np.zeros_like(p) for p in params]  # Delta X^0 = 0
+        self.deltas = [
+            torch.zeros_like(p) if isinstance(p, torch.Tensor) else np.zeros_like(p) for p in params
+        ]  # Delta X^0 = 0
 
     def step(self, grads: list):
         for x, dx, g, alpha, eta in zip(self.params, self.deltas, grads, self.alphas, self.etas):
@@ -221,7 +242,7 @@ class Adam:
 
     def step(self, grads: list):
         self.t += 1
-        c1, c2 = 1.0 - self.b1 ** self.t, 1.0 - self.b2 ** self.t
+        c1, c2 = 1.0 - self.b1**self.t, 1.0 - self.b2**self.t
         for x, m, v, g in zip(self.params, self.m, self.v, grads):
             m *= self.b1
             m += (1.0 - self.b1) * g
@@ -253,7 +274,9 @@ def algorithm1(gradients, params: list, cfg: TrainConfig, what: str = "training"
     hint = f"optimiser {cfg.optimiser} {cfg.optimiser_settings}: try smaller learning rates"
     rec_t, rec_e, e0 = [], [], None
     t_start = time.perf_counter()
-    with tqdm(total=cfg.iterations, disable=not cfg.progress, desc=f"Algorithm 1 ({label or cfg.optimiser})", leave=False) as bar:
+    with tqdm(
+        total=cfg.iterations, disable=not cfg.progress, desc=f"Algorithm 1 ({label or cfg.optimiser})", leave=False
+    ) as bar:
         for it in range(cfg.iterations + 1):
             e, grads = gradients()
             e0 = e if e0 is None else e0
@@ -269,8 +292,19 @@ def algorithm1(gradients, params: list, cfg: TrainConfig, what: str = "training"
     return np.asarray(rec_t, np.int64), np.asarray(rec_e, np.float64), e0, time.perf_counter() - t_start
 
 
-def training_metadata(cfg: TrainConfig, network_config, scale: float, samples: int, n_concepts: int, labels,
-                      curve_error, initial_error: float, seconds: float, engine: str, **extra) -> dict:
+def training_metadata(
+    cfg: TrainConfig,
+    network_config,
+    scale: float,
+    samples: int,
+    n_concepts: int,
+    labels,
+    curve_error,
+    initial_error: float,
+    seconds: float,
+    engine: str,
+    **extra,
+) -> dict:
     """The record of one run of Algorithm 1, for the sNNPB and the baselines alike (their extra
     entries in `extra`)."""
     return {
@@ -302,10 +336,14 @@ def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts)
     if vi.dim() != 2 or vi.shape[1] != config.n_vi:
         raise ValueError(f"vi must have shape (S, {config.n_vi}) for setup {config.setup!r}, got {tuple(vi.shape)}")
     if tuple(mo_target.shape) != (s, config.n_mo):
-        raise ValueError(f"mo_target must have shape ({s}, {config.n_mo}) (motor-encoded, setup "
-                         f"{config.setup!r}), got {tuple(mo_target.shape)}")
+        raise ValueError(
+            f"mo_target must have shape ({s}, {config.n_mo}) (motor-encoded, setup "
+            f"{config.setup!r}), got {tuple(mo_target.shape)}"
+        )
     if tuple(concept_index.shape) != (s,) or concept_index.is_floating_point():
-        raise ValueError(f"concept_index must be ({s},) integers, got {tuple(concept_index.shape)} {concept_index.dtype}")
+        raise ValueError(
+            f"concept_index must be ({s},) integers, got {tuple(concept_index.shape)} {concept_index.dtype}"
+        )
     if s == 0:
         raise ValueError("no training samples")
     if not (torch.isfinite(vi).all() and torch.isfinite(mo_target).all()):
@@ -317,10 +355,17 @@ def _check_inputs(vi, mo_target, concept_index, config: ModelConfig, n_concepts)
     return vi, mo_target, concept_index.long(), n_concepts
 
 
-def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(),
-          train_config: TrainConfig = TrainConfig(), n_concepts: int | None = None,
-          labels: list[str] | None = None, metadata: dict | None = None,
-          fused_target_flags: tuple[str, ...] | None = None) -> TrainResult:
+def train(
+    vi,
+    mo_target,
+    concept_index,
+    model_config: ModelConfig = ModelConfig(),
+    train_config: TrainConfig = TrainConfig(),
+    n_concepts: int | None = None,
+    labels: list[str] | None = None,
+    metadata: dict | None = None,
+    fused_target_flags: tuple[str, ...] | None = None,
+) -> TrainResult:
     """Algorithm 1: fit W and U = {u_i} to the teacher's motor commands, full batch.
 
     vi: (S, N_VI) encoded retina of every step of every sequence of every trained interaction;
@@ -338,18 +383,30 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
     runs only, a DEVIATION from the paper; metadata["optimiser"] then says
     "adam (deviation from the paper)".
     """
-    cfg = replace(train_config, engine=resolve_engine(train_config.engine, model_config))  # "auto" made concrete: recorded as run
+    cfg = replace(
+        train_config, engine=resolve_engine(train_config.engine, model_config)
+    )  # "auto" made concrete: recorded as run
     vi, mo_target, concept_index, n_concepts = _check_inputs(vi, mo_target, concept_index, model_config, n_concepts)
     if labels is not None and len(labels) != n_concepts:
         raise ValueError(f"{len(labels)} labels for {n_concepts} concepts")
     tdtype = cfg.torch_dtype
     scale = error_scale(vi.shape[0], cfg.error_normalisation)
     w0 = init_weights(model_config, cfg.seed, tdtype)
-    params = [w0[k].numpy().copy() for k in WEIGHT_NAMES] + [initial_concept_vectors(n_concepts, model_config, tdtype).numpy()]
+    params = [w0[k].numpy().copy() for k in WEIGHT_NAMES] + [
+        initial_concept_vectors(n_concepts, model_config, tdtype).numpy()
+    ]
     extra = {}
     if cfg.engine in ENGINES:
-        engine = gradient_engine(vi.detach().numpy(), mo_target.detach().numpy(), concept_index.numpy(), n_concepts, model_config,
-                                 params[0].dtype, cfg, fused_target_flags)
+        engine = gradient_engine(
+            vi.detach().numpy(),
+            mo_target.detach().numpy(),
+            concept_index.numpy(),
+            n_concepts,
+            model_config,
+            params[0].dtype,
+            cfg,
+            fused_target_flags,
+        )
         extra = {"block_size": engine.block_size, "padded_samples": engine.padded_samples}
 
         def gradients():
@@ -361,15 +418,25 @@ def train(vi, mo_target, concept_index, model_config: ModelConfig = ModelConfig(
 
         def gradients():
             w = {k: torch.from_numpy(p) for k, p in zip(WEIGHT_NAMES, params[:3])}
-            e, gw, gu = autograd_error_and_gradients(w, torch.from_numpy(params[3]), vi_t, mo_t, concept_index,
-                                                     model_config.n_mo, scale, model_config)
+            e, gw, gu = autograd_error_and_gradients(
+                w, torch.from_numpy(params[3]), vi_t, mo_t, concept_index, model_config.n_mo, scale, model_config
+            )
             return e, [gw[k].numpy() for k in WEIGHT_NAMES] + [gu.numpy()]
 
     with engine, single_threaded_libraries() if cfg.engine != "autograd" else contextlib.nullcontext():
         curve_t, curve_e, e0, seconds = algorithm1(gradients, params, cfg, what="training")
 
-    model = SNNPB(model_config, dtype=tdtype, weights={k: torch.from_numpy(p.copy()) for k, p in zip(WEIGHT_NAMES, params[:3])})
-    meta = training_metadata(cfg, model_config, scale, vi.shape[0], n_concepts, labels, curve_e, e0, seconds, cfg.engine, **extra)
+    model = SNNPB(
+        model_config, dtype=tdtype, weights={k: torch.from_numpy(p.copy()) for k, p in zip(WEIGHT_NAMES, params[:3])}
+    )
+    meta = training_metadata(
+        cfg, model_config, scale, vi.shape[0], n_concepts, labels, curve_e, e0, seconds, cfg.engine, **extra
+    )
     meta.update(metadata or {})
-    return TrainResult(model=model, concept_vectors=torch.from_numpy(params[3].copy()),
-                       curve_iterations=curve_t, curve_error=curve_e, metadata=meta)
+    return TrainResult(
+        model=model,
+        concept_vectors=torch.from_numpy(params[3].copy()),
+        curve_iterations=curve_t,
+        curve_error=curve_e,
+        metadata=meta,
+    )

@@ -30,7 +30,6 @@ G(v) = [f(-0.6; v), f(-0.3; v), f(0; v), f(0.3; v), f(0.6; v)], f(x; v) = N(x; m
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -41,6 +40,7 @@ from .decoder import DECODE_GRID, GAUSS_CENTRES, GAUSS_SIGMA, decode_gaussian, g
 from .setups import SETUPS, VALID_SETUPS, check_setup  # noqa: F401 (VALID_SETUPS: part of this module's interface)
 
 TRANSFERS = ("linear", "tanh")  # the transfer functions f_sC and the PB transfer may take
+
 
 class SetupSizes:
     """What a network config (ModelConfig, baselines.BaselineConfig) takes from its setup: the VI
@@ -77,7 +77,9 @@ class ModelConfig(SetupSizes):
     n_vi: int | None = None  # VI nodes; None: from the setup (27 hue, 36 RGB)
     n_h: int = 20  # H nodes, tanh (default of book/choices.md, Network; not in the text)
     n_vr: int = 12  # VR nodes, tanh (paper, Fig. 3)
-    n_pb: int = 6  # PB nodes = length of a concept vector u_i (default of book/choices.md, Network; PCA text implies > 4)
+    n_pb: int = (
+        6  # PB nodes = length of a concept vector u_i (default of book/choices.md, Network; PCA text implies > 4)
+    )
     n_mo: int | None = None  # MO nodes; None: from the setup (2 linear, 10 Gaussian)
     init_range: float = 0.1  # initial weights uniform in [-init_range, init_range] (paper, "Learning")
     # structural readings (module docstring); the defaults are the kit's reading, that of every shipped network
@@ -343,8 +345,13 @@ class SNNPB(nn.Module):
             speeds = net.wheel_speeds(vi, u)   # vi (N, 27), u (N, 6) or (6,) -> (N, 2) in [-1, 1]
     """
 
-    def __init__(self, config: ModelConfig = ModelConfig(), seed: int = 0, dtype: torch.dtype = torch.float32,
-                 weights: dict[str, torch.Tensor] | None = None):
+    def __init__(
+        self,
+        config: ModelConfig = ModelConfig(),
+        seed: int = 0,
+        dtype: torch.dtype = torch.float32,
+        weights: dict[str, torch.Tensor] | None = None,
+    ):
         super().__init__()
         self.config = config
         weights = init_weights(config, seed, dtype) if weights is None else hold_absent_biases(weights, config)
@@ -383,8 +390,9 @@ class SNNPB(nn.Module):
     def _as_input(self, vi) -> torch.Tensor:
         vi = torch.as_tensor(vi, dtype=self.w_h_vi.dtype)
         if vi.dim() != 2 or vi.shape[1] != self.config.n_vi:
-            raise ValueError(f"VI must have shape (N, {self.config.n_vi}) for setup {self.config.setup!r}, "
-                             f"got {tuple(vi.shape)}")
+            raise ValueError(
+                f"VI must have shape (N, {self.config.n_vi}) for setup {self.config.setup!r}, got {tuple(vi.shape)}"
+            )
         return vi
 
     def weights(self) -> dict[str, torch.Tensor]:

@@ -61,7 +61,6 @@ from .learning import DIVERGENCE_FACTOR, PaperMomentum, check_divergence
 from .model import SNNPB, encode_motor, hold_absent_biases, with_bias
 from .paper import RECOGNITION_EXAMPLES
 
-
 STABLE_FRACTION = 0.9  # an interaction's alpha is lowered to this fraction of its stability bound, where it exceeds it
 
 
@@ -99,10 +98,16 @@ class Recognition:
     curve: np.ndarray  # (R,) mean over c of E_c every curve_every iterations and after the last
     interactions: list  # the C interactions, canonical order
     method: str  # how concept_vectors were found: rule, start, iterations
-    exact_optimum: torch.Tensor | None = None  # (C, N_PB) exact minimiser of each E_c (sNNPB: least squares); None: unknown
+    exact_optimum: torch.Tensor | None = (
+        None  # (C, N_PB) exact minimiser of each E_c (sNNPB: least squares); None: unknown
+    )
     exact_optimum_error: torch.Tensor | None = None  # (C,) E_c at exact_optimum
-    chosen_start: np.ndarray | None = None  # (C,) baselines with restarts: the start each interaction went on from (0: zero)
-    lowered_alpha: dict | None = None  # {interaction label: alpha used} where the configured alpha was over the stability bound; None: none was
+    chosen_start: np.ndarray | None = (
+        None  # (C,) baselines with restarts: the start each interaction went on from (0: zero)
+    )
+    lowered_alpha: dict | None = (
+        None  # {interaction label: alpha used} where the configured alpha was over the stability bound; None: none was
+    )
 
     @property
     def converged_gap(self) -> float:
@@ -122,7 +127,9 @@ def momentum_method(iterations: int) -> str:
     return f"paper momentum rule, Eq. (13)-(14), from u = 0, {iterations} iterations"
 
 
-def stable_alpha(hessian_max_eigenvalue: torch.Tensor, alpha: float, eta: float, fraction: float = STABLE_FRACTION) -> torch.Tensor:
+def stable_alpha(
+    hessian_max_eigenvalue: torch.Tensor, alpha: float, eta: float, fraction: float = STABLE_FRACTION
+) -> torch.Tensor:
     """(C,) alpha per interaction: the configured alpha, or `fraction` of the momentum rule's
     stability bound 2 (2 - eta) / (eta lambda_max) where alpha is over that bound (module docstring)."""
     lam = hessian_max_eigenvalue.to(torch.float64).clamp_min(1e-300)  # (C,)
@@ -130,8 +137,17 @@ def stable_alpha(hessian_max_eigenvalue: torch.Tensor, alpha: float, eta: float,
     return torch.where(alpha < bound, torch.full_like(lam, alpha), fraction * bound)
 
 
-def momentum_descent(gradient, u0, iterations: int, alpha, eta: float, errors=None, curve_every: int = 10,
-                     what: str = "recognition", box: float | None = None):
+def momentum_descent(
+    gradient,
+    u0,
+    iterations: int,
+    alpha,
+    eta: float,
+    errors=None,
+    curve_every: int = 10,
+    what: str = "recognition",
+    box: float | None = None,
+):
     """Eq. (13)-(14) on u alone, W frozen: `iterations` steps of `learning.PaperMomentum` from u0.
     alpha: a number, or (C, 1) one per interaction (`stable_alpha`).
 
@@ -147,8 +163,15 @@ def momentum_descent(gradient, u0, iterations: int, alpha, eta: float, errors=No
         if errors is not None:
             if it % curve_every == 0 or it == iterations:
                 e = float(errors(u).mean())
-                check_divergence(e, curve[0] if curve else e, it, iterations, DIVERGENCE_FACTOR, what,
-                                 "lower RecognitionConfig.alpha")
+                check_divergence(
+                    e,
+                    curve[0] if curve else e,
+                    it,
+                    iterations,
+                    DIVERGENCE_FACTOR,
+                    what,
+                    "lower RecognitionConfig.alpha",
+                )
                 curve.append(e)
             if it == int(0.9 * iterations):
                 mark = errors(u)
@@ -161,11 +184,18 @@ def momentum_descent(gradient, u0, iterations: int, alpha, eta: float, errors=No
     return u, np.array(curve), mark
 
 
-def recognition_dataset(seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), examples: int = RECOGNITION_EXAMPLES, jobs: int = 1) -> Dataset:
+def recognition_dataset(
+    seed: int = 0, settings: EpisodeSettings = EpisodeSettings(), examples: int = RECOGNITION_EXAMPLES, jobs: int = 1
+) -> Dataset:
     """The fresh examples: `examples` random-layout teacher sequences per interaction."""
     return generate_dataset(
-        ALL_INTERACTIONS, seed=seed, config=DataConfig(target_only=examples, per_dummy_colour=0), settings=settings,
-        stream=RECOGNITION_STREAM, random_layout=True, jobs=jobs,
+        ALL_INTERACTIONS,
+        seed=seed,
+        config=DataConfig(target_only=examples, per_dummy_colour=0),
+        settings=settings,
+        stream=RECOGNITION_STREAM,
+        random_layout=True,
+        jobs=jobs,
     )
 
 
@@ -345,7 +375,9 @@ def _recognise_through_sc(net: SNNPB, dataset: Dataset, config: RecognitionConfi
     )
 
 
-def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = RecognitionConfig(), stabilise: bool = True) -> Recognition:
+def recognise(
+    net: SNNPB, dataset: Dataset, config: RecognitionConfig = RecognitionConfig(), stabilise: bool = True
+) -> Recognition:
     """Fit one concept vector per interaction of `dataset` to its examples, W frozen, u from zero:
     `momentum_descent` on the quadratic form of each E_c; the exact optimum alongside (within the
     box where config.box is set). A network whose E_c is not quadratic in u (tanh f_sC or PB
@@ -371,7 +403,9 @@ def recognise(net: SNNPB, dataset: Dataset, config: RecognitionConfig = Recognit
     if config.box is not None:
         method += f"; u bounded in [-{config.box:g}, {config.box:g}]"
     if lowered_alpha:
-        method += f"; alpha lowered to {STABLE_FRACTION:g} of its stability bound for {len(lowered_alpha)} interaction(s)"
+        method += (
+            f"; alpha lowered to {STABLE_FRACTION:g} of its stability bound for {len(lowered_alpha)} interaction(s)"
+        )
     if config.box is None:
         optimum = torch.linalg.lstsq(q[:, 1:, 1:], (b[:, 1:] - q[:, 1:, 0]).unsqueeze(-1)).solution.squeeze(-1)
     else:

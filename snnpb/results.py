@@ -290,8 +290,9 @@ def _shipped_files(block_name, test_offset: int) -> dict:
     if test_offset == 0:
         return {k: shipped[(str(block_name), GRID_SETUP, k)] for k in seeds}
     if test_offset != SHIPPED_TEST_OFFSET:
-        raise ValueError(f"the shipped networks have a second test seed at K + {SHIPPED_TEST_OFFSET} only, "
-                         f"not K + {test_offset}")
+        raise ValueError(
+            f"the shipped networks have a second test seed at K + {SHIPPED_TEST_OFFSET} only, not K + {test_offset}"
+        )
     budget = PRETRAINED / "recognition-budget"
     paths = {k: budget / network_name(block_name, GRID_SETUP, k) / "n10000.json" for k in seeds}
     return {k: p for k, p in paths.items() if p.is_file()}
@@ -320,8 +321,10 @@ def _read_shipped_budget(path: Path, block_name, seed: int) -> dict:
     check_cells(payload, path)
     claims = (str(payload.get("block")), payload.get("train_seed"), payload.get("eval_seed"))
     if claims != (str(block_name), seed, seed + SHIPPED_TEST_OFFSET):
-        raise ValueError(f"{path} holds block {claims[0]} seed {claims[1]} at test seed {claims[2]}, "
-                         "not what its name says; move it away")
+        raise ValueError(
+            f"{path} holds block {claims[0]} seed {claims[1]} at test seed {claims[2]}, "
+            "not what its name says; move it away"
+        )
     return payload
 
 

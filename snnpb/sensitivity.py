@@ -237,7 +237,11 @@ def grid_item(
     recorded = {"variant": v.name, "overrides": overrides}
     ckpt = checkpoint_path(v, b, seed, folder)
     expect = sweep.Expect(
-        result_path(v.name, b, seed, folder, test_offset), result, RESULT_DEFAULTS, check=check_variant_result, diverged=diverged
+        result_path(v.name, b, seed, folder, test_offset),
+        result,
+        RESULT_DEFAULTS,
+        check=check_variant_result,
+        diverged=diverged,
     )
     if not v.retrains:
         return sweep.Item(

@@ -22,7 +22,9 @@ VALID_SETUPS = tuple(SETUPS)
 BASELINE_MODELS = ("nnpb", "rnnpb")  # first order, feed-forward; Elman recurrent (snnpb.baselines)
 MODELS = ("snnpb",) + BASELINE_MODELS  # every model `--model` accepts
 ENGINES = ("blocked", "fused")  # the sNNPB's training engines (learning.TrainConfig also takes the autograd reference)
-AUTO_ENGINE = "auto"  # `--engine`'s default: fused where this machine can build it, else blocked (engines.resolve_engine)
+AUTO_ENGINE = (
+    "auto"  # `--engine`'s default: fused where this machine can build it, else blocked (engines.resolve_engine)
+)
 ENGINE_CHOICES = (AUTO_ENGINE,) + ENGINES  # what `--engine` accepts
 
 

@@ -36,6 +36,7 @@ SEED_MAX = 2**32 - 1
 
 # --- output paths -----------------------------------------------------------------------------
 
+
 def _same(a, b) -> bool:
     try:
         if os.path.exists(a) and os.path.exists(b):
@@ -78,7 +79,9 @@ def check_output(path, option: str, inputs: dict | None = None) -> Path:
         raise ValueError(f"{what} is a folder; give a file name")
     for in_option, in_path in (inputs or {}).items():
         if in_path is not None and _same(p, in_path):
-            raise ValueError(f"{what} is the {in_option.lstrip('-')} being read ({in_option} {in_path}); choose another output")
+            raise ValueError(
+                f"{what} is the {in_option.lstrip('-')} being read ({in_option} {in_path}); choose another output"
+            )
     _check_folder_writable(p.absolute().parent, what)
     return p
 
@@ -94,6 +97,7 @@ def check_output_folder(path, option: str) -> Path:
 
 
 # --- result files -----------------------------------------------------------------------------
+
 
 def read_json(path) -> dict:
     """The JSON object in `path`; ValueError naming the file if it does not parse or is not an object."""
@@ -111,7 +115,9 @@ def read_json(path) -> dict:
 
 
 def _fraction(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and 0.0 <= value <= 1.0
+    return (
+        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and 0.0 <= value <= 1.0
+    )
 
 
 def check_cells(payload: dict, path, allow_missing_success: bool = False) -> dict:
@@ -121,11 +127,13 @@ def check_cells(payload: dict, path, allow_missing_success: bool = False) -> dic
 
     cells = payload.get("cells")
     if not isinstance(cells, dict):
-        raise ValueError(f"{path}: no \"cells\" table")
+        raise ValueError(f'{path}: no "cells" table')
     labels = [it.label for it in ALL_INTERACTIONS]
     missing = [lab for lab in labels if lab not in cells]
     if missing:
-        raise ValueError(f"{path}: cells lack {', '.join(missing[:3])}{' ...' if len(missing) > 3 else ''} ({len(missing)} of 36)")
+        raise ValueError(
+            f"{path}: cells lack {', '.join(missing[:3])}{' ...' if len(missing) > 3 else ''} ({len(missing)} of 36)"
+        )
     extra = sorted(set(cells) - set(labels))
     if extra:
         raise ValueError(f"{path}: cells has unknown labels {', '.join(extra[:3])}")
@@ -223,17 +231,42 @@ def finished(path, expect: dict, check=check_cells, checkpoint=None, again: str 
     if checkpoint is not None:
         stale += made_from_another_checkpoint(payload, checkpoint)
     if stale:
-        raise ValueError(f"{path}: made with other settings ({', '.join(stale)}); move it away or choose another folder")
+        raise ValueError(
+            f"{path}: made with other settings ({', '.join(stale)}); move it away or choose another folder"
+        )
     return True
 
 
 # --- checkpoints --------------------------------------------------------------------------------
 
-METADATA_TYPES = {"setup": str, "block": str, "interactions": list, "seed": int, "optimiser": str, "optimiser_settings": dict,
-                  "iterations": int, "final_error": (int, float), "version": str, "command": str, "model_config": dict}
-CONFIG_TYPES = {"model": str, "setup": str, "n_vi": (int, type(None)), "n_h": int, "n_vr": int, "n_pb": int,
-                "n_mo": (int, type(None)), "init_range": (int, float),
-                "vi_bias": bool, "h_bias": bool, "vr_bias": bool, "f_sc": str, "pb_transfer": str}  # the readings: recorded only where not the default
+METADATA_TYPES = {
+    "setup": str,
+    "block": str,
+    "interactions": list,
+    "seed": int,
+    "optimiser": str,
+    "optimiser_settings": dict,
+    "iterations": int,
+    "final_error": (int, float),
+    "version": str,
+    "command": str,
+    "model_config": dict,
+}
+CONFIG_TYPES = {
+    "model": str,
+    "setup": str,
+    "n_vi": (int, type(None)),
+    "n_h": int,
+    "n_vr": int,
+    "n_pb": int,
+    "n_mo": (int, type(None)),
+    "init_range": (int, float),
+    "vi_bias": bool,
+    "h_bias": bool,
+    "vr_bias": bool,
+    "f_sc": str,
+    "pb_transfer": str,
+}  # the readings: recorded only where not the default
 
 
 def check_checkpoint(path, contents: dict) -> None:
@@ -301,8 +334,10 @@ def check_trained_block(meta: dict, rows: int, where) -> str:
         raise ValueError(f"{where}: metadata block {name!r} is not a block of the kit ({', '.join(VALID_BLOCKS)})")
     labels = [it.label for it in block(name)]
     if rows != len(labels):
-        raise ValueError(f"{where}: block {name!r} trains {len(labels)} interactions, "
-                         f"but the checkpoint holds {rows} concept vector(s)")
+        raise ValueError(
+            f"{where}: block {name!r} trains {len(labels)} interactions, "
+            f"but the checkpoint holds {rows} concept vector(s)"
+        )
     recorded = meta.get("interactions") or []
     if recorded and sorted(recorded) != sorted(labels):
         raise ValueError(f"{where}: metadata interactions are not the trained interactions of block {name!r}")
@@ -311,6 +346,7 @@ def check_trained_block(meta: dict, rows: int, where) -> str:
 
 # --- recorded commands ------------------------------------------------------------------------------
 
+
 def command_line(*words) -> str:
     """`python -m snnpb <words>` as a file records it: one string a shell reads back into the same
     words (shlex.join: a path with spaces is quoted)."""
@@ -318,6 +354,7 @@ def command_line(*words) -> str:
 
 
 # --- seeds ------------------------------------------------------------------------------------------
+
 
 def check_seed(seed, option: str = "--seed") -> int:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:

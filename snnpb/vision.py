@@ -31,7 +31,9 @@ class RetinaConfig:
 
     field_of_view: float = FIELD_OF_VIEW  # horizontal field, 120 degrees centred on the heading (paper)
     n_sectors: int = 9  # vertical strips (paper)
-    vertical_field: float = np.radians(90.0)  # vertical field of the camera (a prototype's value, book/choices.md, Vision)
+    vertical_field: float = np.radians(
+        90.0
+    )  # vertical field of the camera (a prototype's value, book/choices.md, Vision)
     camera_height: float = 7.0  # camera above the floor: half the robot's 14 cm height (book/choices.md, Vision)
     coverage: str = "area"  # "area": strip area covered (book/choices.md, Vision); "angular": angular width only
 
@@ -81,17 +83,16 @@ def vertical_extent(distance: np.ndarray, world: WorldConfig, retina: RetinaConf
 
 
 def see(
-    pose: np.ndarray,
-    scene: Scene,
-    world: WorldConfig = WorldConfig(),
-    retina: RetinaConfig = RetinaConfig(),
+    pose: np.ndarray, scene: Scene, world: WorldConfig = WorldConfig(), retina: RetinaConfig = RetinaConfig()
 ) -> Retina:
     """The retina of N robots at pose (N, 3) [x, y, heading] looking at the scene's objects."""
     r, theta = relative_polar(pose, scene.positions)  # (N, K) each
     return see_polar(r, theta, scene.hues, scene.present, world, retina)
 
 
-def see_polar(r, theta, hues, present, world: WorldConfig = WorldConfig(), retina: RetinaConfig = RetinaConfig()) -> Retina:
+def see_polar(
+    r, theta, hues, present, world: WorldConfig = WorldConfig(), retina: RetinaConfig = RetinaConfig()
+) -> Retina:
     """The retina from objects given by distance r (N, K) [cm] and bearing theta (N, K) [rad]."""
     r, theta, hues = (np.asarray(a, dtype=np.float64) for a in (r, theta, hues))
     present = np.asarray(present, dtype=bool)

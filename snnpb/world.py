@@ -23,7 +23,7 @@ velocity: a wheel command takes effect after one third of a step (a small actuat
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pymunk
@@ -133,7 +133,10 @@ class _SpaceChunk:
         self.substeps = config.substeps
         slot = np.arange(n)
         self.origin = np.stack(
-            [_GRID_ORIGIN + (slot % _GRID_COLUMNS) * _GRID_SPACING, _GRID_ORIGIN + (slot // _GRID_COLUMNS) * _GRID_SPACING],
+            [
+                _GRID_ORIGIN + (slot % _GRID_COLUMNS) * _GRID_SPACING,
+                _GRID_ORIGIN + (slot // _GRID_COLUMNS) * _GRID_SPACING,
+            ],
             axis=1,
         )  # (n, 2)
         self.touching = np.zeros((n, k), dtype=bool)  # (n, k) current contacts
@@ -204,13 +207,17 @@ class _SpaceChunk:
         """All bodies' [angle, x, y, vx, vy, omega] rows, (bodies, 6)."""
         self._read_buf.clear()
         pb.get_space_bodies(self.space, _STATE_FIELDS, self._read_buf)
-        self._state[:] = np.frombuffer(self._read_buf.float_buf(), dtype=np.float64).reshape(self.n_bodies, self._stride)
+        self._state[:] = np.frombuffer(self._read_buf.float_buf(), dtype=np.float64).reshape(
+            self.n_bodies, self._stride
+        )
         return self._state
 
     def pose(self) -> np.ndarray:
         """(n, 3) robot x, y [cm] relative to the arena origin and heading [rad]."""
         s = self.read_state()[self.robot_rows]
-        return np.stack([s[:, self._pos] - self.origin[:, 0], s[:, self._pos + 1] - self.origin[:, 1], s[:, self._ang]], axis=1)
+        return np.stack(
+            [s[:, self._pos] - self.origin[:, 0], s[:, self._pos + 1] - self.origin[:, 1], s[:, self._ang]], axis=1
+        )
 
     def step(self, forward: np.ndarray, turn: np.ndarray, heading: np.ndarray) -> None:
         """Drive every robot at speed forward (n,) [cm/step] and turn rate turn (n,) [rad/step]."""
@@ -232,7 +239,9 @@ class Arenas:
     Batched state: `pose` (N, 3) [x, y, heading], `touching` (N, K) contacts with each object.
     """
 
-    def __init__(self, scene: Scene, config: WorldConfig = WorldConfig(), calibration: Calibration = DEFAULT_CALIBRATION):
+    def __init__(
+        self, scene: Scene, config: WorldConfig = WorldConfig(), calibration: Calibration = DEFAULT_CALIBRATION
+    ):
         self.scene = scene
         self.config = config
         self.wheel_separation = calibration.wheel_separation

@@ -150,8 +150,10 @@ def synthetic_network():
     w[rows(1, 3), 4], w[rows(0, 3), 4] = 0.3, 0.3
     with torch.no_grad():
         net.w_sc_pb.copy_(torch.as_tensor(w, dtype=torch.float32))
-    concepts = {it.label: np.array([math.cos(it.hue), math.sin(it.hue), it.offset, float(it.is_moveto), 0, 0])
-                for it in ALL_INTERACTIONS}
+    concepts = {
+        it.label: np.array([math.cos(it.hue), math.sin(it.hue), it.offset, float(it.is_moveto), 0, 0])
+        for it in ALL_INTERACTIONS
+    }
     return AnalysedNetwork(model=net, concepts=concepts, block="synthetic", name="synthetic")
 
 
@@ -186,8 +188,9 @@ def test_teacher_map_at_hand_checked_points():
 
 def test_moveto_extrapolation_line():
     np.testing.assert_allclose(moveto_extrapolation([0.0]), [0.0045 * 35 + 0.158])
-    np.testing.assert_allclose(moveto_extrapolation([-40.0, 40.0]),
-                               0.0045 * 35 + 0.158 + 0.25 * np.radians([-40.0, 40.0]))
+    np.testing.assert_allclose(
+        moveto_extrapolation([-40.0, 40.0]), 0.0045 * 35 + 0.158 + 0.25 * np.radians([-40.0, 40.0])
+    )
 
 
 def test_one_object_vi_sees_the_object_in_the_right_sector():
@@ -219,8 +222,10 @@ def test_vr_codes_shapes():
 def test_hue_order_correlation():
     from snnpb.analysis import hue_order_correlation
 
-    ring = {it.label: np.array([math.cos(it.hue), math.sin(it.hue), it.offset, float(it.is_moveto), 0, 0])
-            for it in ALL_INTERACTIONS}  # the hue circle itself, plus offset and type axes
+    ring = {
+        it.label: np.array([math.cos(it.hue), math.sin(it.hue), it.offset, float(it.is_moveto), 0, 0])
+        for it in ALL_INTERACTIONS
+    }  # the hue circle itself, plus offset and type axes
     assert hue_order_correlation(ring, ORIENTTO) == pytest.approx(1.0)
     assert hue_order_correlation(compositional_concepts(), ORIENTTO) > 0.5  # an ellipse: still ordered
     rng = np.random.default_rng(6)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from snnpb.book import animation
+from snnpb.book.figures_world import object_colour
 from snnpb.data import teacher_sequences
 from snnpb.episodes import EpisodeSettings, Record
 from snnpb.interactions import parse_label
-from snnpb.book.figures_world import object_colour
 from snnpb.world import single_scene
 
 FRAME = re.compile(r'frames\[\d+\] = "data:image/png;base64,')
@@ -23,9 +23,17 @@ def synthetic_record(steps=9):
     fraction = rng.uniform(0, 1, (steps, 1, 9)) * (rng.uniform(size=(steps, 1, 9)) > 0.3)
     hue = rng.uniform(0, 2 * np.pi, (steps, 1, 9))
     speeds = np.stack([np.linspace(-1.5, 1.5, steps), np.linspace(0.8, -0.2, steps)], axis=1)[:, None, :]
-    return Record(pose=pose, speeds=speeds, target_distance=np.linspace(90, 40, steps + 1)[:, None],
-                  target_bearing=np.linspace(0.3, 0.0, steps + 1)[:, None], touching=np.zeros((steps + 1, 1, 2), bool),
-                  fraction=fraction, hue=hue, dominant=np.zeros((steps, 1, 9), int), length=np.array([steps]))
+    return Record(
+        pose=pose,
+        speeds=speeds,
+        target_distance=np.linspace(90, 40, steps + 1)[:, None],
+        target_bearing=np.linspace(0.3, 0.0, steps + 1)[:, None],
+        touching=np.zeros((steps + 1, 1, 2), bool),
+        fraction=fraction,
+        hue=hue,
+        dominant=np.zeros((steps, 1, 9), int),
+        length=np.array([steps]),
+    )
 
 
 SCENE = single_scene((62.0, 25.0), "cyan", dummy_xy=(55.0, -40.0), dummy_colour="orange")
@@ -99,12 +107,14 @@ def test_blitted_frames_match_full_draws():
     rec = teacher_sequences(SCENE, [parse_label("moveto-cyan")], EpisodeSettings())
     fast = animation.playback_html(SCENE, rec, 0, title="moveto-cyan", max_frames=6)
     whole = animation.animate_episode(SCENE, rec, 0, title="moveto-cyan", max_frames=6).to_jshtml()
-    data = re.compile(r'data:image/png;base64,([A-Za-z0-9+/=\\\n]+)')
+    data = re.compile(r"data:image/png;base64,([A-Za-z0-9+/=\\\n]+)")
     a, b = data.findall(fast), data.findall(whole)
     assert len(a) == len(b) == 6
     for x, y in zip(a, b):
-        img = [np.asarray(Image.open(io.BytesIO(base64.b64decode(s.replace("\\\n", "")))).convert("RGB"), dtype=int)
-               for s in (x, y)]
+        img = [
+            np.asarray(Image.open(io.BytesIO(base64.b64decode(s.replace("\\\n", "")))).convert("RGB"), dtype=int)
+            for s in (x, y)
+        ]
         assert img[0].shape == img[1].shape
         differ = (np.abs(img[0] - img[1]).sum(-1) > 60).mean()
         assert differ < 0.005, f"{100 * differ:.2f}% of the pixels differ"

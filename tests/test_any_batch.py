@@ -20,8 +20,10 @@ STEPS = 25
 
 def scenes(n: int = 48) -> Scene:
     """n scenes of several interactions' layouts (targets near and far, dummies or none)."""
-    parts = [random_scenes(label, n // 4, seed=3, stream=1)[0]
-             for label in ("moveto-magenta", "orientto-cyan-30", "orientto-green+18", "moveto-blue")]
+    parts = [
+        random_scenes(label, n // 4, seed=3, stream=1)[0]
+        for label in ("moveto-magenta", "orientto-cyan-30", "orientto-green+18", "moveto-blue")
+    ]
     return Scene.concatenate(parts)
 
 
@@ -85,7 +87,7 @@ def test_dropping_an_episode_is_seen():
     u = concept_vectors(len(scene))
     make = lambda v: NetworkPolicy(SNNPB(ModelConfig("hue-linear"), seed=1), v)  # noqa: E731
     whole, _ = run_episodes(scene, make(u), STEPS)
-    skipped = run_in_parts(scene.subset(np.r_[0:20, 21:len(scene)]), make, u[np.r_[0:20, 21:len(scene)]], (0, 17))
+    skipped = run_in_parts(scene.subset(np.r_[0:20, 21 : len(scene)]), make, u[np.r_[0:20, 21 : len(scene)]], (0, 17))
     assert not np.array_equal(whole.pose[:, 20:21], skipped[:, 20:21])
 
 

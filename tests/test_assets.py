@@ -87,4 +87,6 @@ def test_select_takes_the_patterns_and_refuses_a_missing_one(tmp_path):
 
 def test_integrity_is_npm_sha512():
     # npm's integrity of an empty tarball body: base64 of the sha512 of b""
-    assert assets._integrity(b"") == ("sha512-z4PhNX7vuL3xVChQ1m2AB9Yg5AULVxXcg/SpIdNs6c5H0NE8XYXysP+DGNKHfuwvY7kxvUdBeoGlODJ6+SfaPg==")
+    assert assets._integrity(b"") == (
+        "sha512-z4PhNX7vuL3xVChQ1m2AB9Yg5AULVxXcg/SpIdNs6c5H0NE8XYXysP+DGNKHfuwvY7kxvUdBeoGlODJ6+SfaPg=="
+    )

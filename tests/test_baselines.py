@@ -164,7 +164,9 @@ def test_policy_matches_the_training_forward_pass():
 def test_checkpoint_round_trip(model, tmp_path):
     vi, tg, concept, lengths = _toy(lengths=[4, 5, 3])
     cfg = TrainConfig(iterations=3, progress=False, seed=4)
-    result = bl.train_baseline(vi, tg, concept, lengths, bl.BaselineConfig(model), cfg, n_concepts=3, labels=["a", "b", "c"])
+    result = bl.train_baseline(
+        vi, tg, concept, lengths, bl.BaselineConfig(model), cfg, n_concepts=3, labels=["a", "b", "c"]
+    )
     path = save_result(tmp_path / "net.pt", result, "3", ["moveto-blue", "moveto-cyan", "moveto-green"], command="test")
     net, u, meta, curve = load_checkpoint(path)
     assert isinstance(net, bl.FirstOrderPB) and net.config == result.model.config and meta["model"] == model
@@ -250,23 +252,38 @@ def test_recognition_gradient_is_that_of_each_mean_error():
         r = ((net.forward_prepared(data, uu, w) - data.target) ** 2).sum(-1)
         total = (torch.zeros(3, dtype=torch.float64).index_add(0, data.row_concept, r) / torch.as_tensor(counts)).sum()
         (ref,) = torch.autograd.grad(total, uu)
-        engine = (bl.RecurrentEngine(data, 3, net.config, np.float64) if model == "rnnpb"
-                  else bl.FirstOrderBlocked(vi, tg, concept, 3, net.config, np.float64, threads=1))
-        _, _, g = engine.error_and_gradients(*[w[k].numpy() for k in bl.BASELINE_WEIGHT_NAMES], u.numpy(), 1.0 / len(concept))
+        engine = (
+            bl.RecurrentEngine(data, 3, net.config, np.float64)
+            if model == "rnnpb"
+            else bl.FirstOrderBlocked(vi, tg, concept, 3, net.config, np.float64, threads=1)
+        )
+        _, _, g = engine.error_and_gradients(
+            *[w[k].numpy() for k in bl.BASELINE_WEIGHT_NAMES], u.numpy(), 1.0 / len(concept)
+        )
         np.testing.assert_allclose(g * (len(concept) / counts)[:, None], ref.numpy(), atol=1e-12)
 
 
 def test_names_and_results_keep_the_snnpb_apart(tmp_path):
     assert network_name("3", "hue-linear", 0) == "block3-hue-linear-seed0"
     assert network_name("3", "hue-linear", 0, "nnpb") == "block3-nnpb-hue-linear-seed0"
-    cells = {"cells": {}}
     from snnpb.interactions import ALL_INTERACTIONS
 
     for v, extra in ((0.25, {}), (0.75, {"model": "nnpb"})):
-        payload = {"cells": {it.label: {"success": v} for it in ALL_INTERACTIONS}, "block": "3", "setup": "hue-linear", "train_seed": 0, **extra}
+        payload = {
+            "cells": {it.label: {"success": v} for it in ALL_INTERACTIONS},
+            "block": "3",
+            "setup": "hue-linear",
+            "train_seed": 0,
+            **extra,
+        }
         name = network_name("3", "hue-linear", 0, extra.get("model", "snnpb"))
         (tmp_path / f"{name}.json").write_text(json.dumps(payload))
-    payload = {"cells": {it.label: {"success": 0.5} for it in ALL_INTERACTIONS}, "block": "3", "setup": "hue-linear", "train_seed": 7}
+    payload = {
+        "cells": {it.label: {"success": 0.5} for it in ALL_INTERACTIONS},
+        "block": "3",
+        "setup": "hue-linear",
+        "train_seed": 7,
+    }
     (tmp_path / "block3-hue-linear-seed7.json").write_text(json.dumps(payload))
     assert load_results(tmp_path)[("3", "hue-linear")].keys() == {0}  # seeds 0-2 by default, sNNPB only
     assert float(load_results(tmp_path)[("3", "hue-linear")][0].mean()) == 0.25
@@ -285,7 +302,12 @@ def test_cli_trains_a_baseline(tmp_path, capsys):
     assert isinstance(net, bl.FirstOrderPB) and net.config.recurrent and meta["iterations"] == 2
     assert meta["command"].startswith("python -m snnpb train --model rnnpb") and u.shape == (1, 6)
     assert "rnnpb block 1" in capsys.readouterr().out
-    assert main(["train", "--model", "nnpb", "--optimiser", "adam", "--block", "1", "--iterations", "2", "--out", str(out)]) == 2
+    assert (
+        main(
+            ["train", "--model", "nnpb", "--optimiser", "adam", "--block", "1", "--iterations", "2", "--out", str(out)]
+        )
+        == 2
+    )
 
 
 def test_one_weight_initialisation_for_every_network():

@@ -13,8 +13,10 @@ from snnpb.interactions import ALL_INTERACTIONS, trained_mask
 
 def fake_results():
     rng = np.random.default_rng(0)
-    return {("1", "hue-linear"): {k: rng.uniform(0, 1, (6, 6)) for k in (0, 1, 2)},
-            ("3", "rgb-linear"): {1: np.full((6, 6), 0.5), 0: np.full((6, 6), 0.3)}}
+    return {
+        ("1", "hue-linear"): {k: rng.uniform(0, 1, (6, 6)) for k in (0, 1, 2)},
+        ("3", "rgb-linear"): {1: np.full((6, 6), 0.5), 0: np.full((6, 6), 0.3)},
+    }
 
 
 def test_seed_tables_mean_and_missing():
@@ -22,7 +24,10 @@ def test_seed_tables_mean_and_missing():
     tables = reproduction.seed_tables(results, "3", "rgb-linear")
     assert tables.shape == (2, 6, 6) and tables[0, 0, 0] == 0.3  # seeds in ascending order
     assert np.allclose(reproduction.mean_table(results, 3, "rgb-linear"), 0.4)
-    assert reproduction.seed_tables(results, "4", "hue-linear") is None and reproduction.mean_table(results, "4", "hue-linear") is None
+    assert (
+        reproduction.seed_tables(results, "4", "hue-linear") is None
+        and reproduction.mean_table(results, "4", "hue-linear") is None
+    )
 
 
 def test_chance_and_above_chance():
@@ -37,7 +42,10 @@ def test_chance_and_above_chance():
 
 
 def test_hue_distance_and_transfer_profile():
-    assert figures_tables.hue_distance_deg("cyan", "blue") == 60 and figures_tables.hue_distance_deg("magenta", "orange") == 90
+    assert (
+        figures_tables.hue_distance_deg("cyan", "blue") == 60
+        and figures_tables.hue_distance_deg("magenta", "orange") == 90
+    )
     assert figures_tables.hue_distance_deg("cyan", "orange") == 150
     table = np.zeros((6, 6))
     table[3] = [0.5, 0.9, 0.3, 0.1, 0.2, 0.1]  # orient+0 row: blue, cyan, green, yellow, orange, magenta
@@ -71,11 +79,13 @@ def test_block_summary_rows():
 
 def test_figures_draw_with_missing_results():
     results, chance = fake_results(), {0: np.full((6, 6), 0.1)}
-    figs = [figures_tables.plot_block_comparison("1", "hue-linear", results, chance),
-            figures_tables.plot_block_comparison("4", "rgb-linear", results),  # nothing trained, no paper table, no chance
-            figures_tables.plot_seed_spread("3", "rgb-linear", results),
-            figures_tables.plot_seed_spread("2", "hue-gaussian", results),
-            figures_tables.plot_setup_overview("1", results, chance)]
+    figs = [
+        figures_tables.plot_block_comparison("1", "hue-linear", results, chance),
+        figures_tables.plot_block_comparison("4", "rgb-linear", results),  # nothing trained, no paper table, no chance
+        figures_tables.plot_seed_spread("3", "rgb-linear", results),
+        figures_tables.plot_seed_spread("2", "hue-gaussian", results),
+        figures_tables.plot_setup_overview("1", results, chance),
+    ]
     fig, ax = plt.subplots()
     figures_tables.plot_cells_by_setup(ax, "1", [(0, 1), (3, 1)], results, chance)
     figures_tables.plot_block_summary(ax, figures_tables.block_summary(results, chance))

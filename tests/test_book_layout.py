@@ -18,8 +18,9 @@ COLUMN_IN = 6.9  # the book's column at 1280 px: about 690 px at the 100 dpi of 
 
 def fake_results():
     rng = np.random.default_rng(1)
-    return {(b, s): {k: rng.uniform(0, 1, (6, 6)) for k in (0, 1, 2)}
-            for b in "1234" for s in figures_tables.SETUP_TITLES}
+    return {
+        (b, s): {k: rng.uniform(0, 1, (6, 6)) for k in (0, 1, 2)} for b in "1234" for s in figures_tables.SETUP_TITLES
+    }
 
 
 def small_texts(fig, size=9):
@@ -42,11 +43,15 @@ def test_markdown_table_text_and_html():
         figures_tables.markdown_table(["a", "b"], [], align="l")
 
 
-@pytest.mark.parametrize("make", [
-    lambda r, c: figures_tables.plot_block_comparison("1", "hue-linear", r, c),
-    lambda r, c: figures_tables.plot_seed_spread("2", "rgb-linear", r),
-    lambda r, c: figures_tables.plot_setup_overview("3", r, c),
-], ids=["comparison", "seed spread", "overview"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda r, c: figures_tables.plot_block_comparison("1", "hue-linear", r, c),
+        lambda r, c: figures_tables.plot_seed_spread("2", "rgb-linear", r),
+        lambda r, c: figures_tables.plot_setup_overview("3", r, c),
+    ],
+    ids=["comparison", "seed spread", "overview"],
+)
 def test_block_figures_fit_the_column_with_9pt_text(make):
     fig = make(fake_results(), {0: np.full((6, 6), 0.1)})
     assert fig.get_figwidth() <= COLUMN_IN
@@ -83,9 +88,11 @@ def test_the_widget_views_fit_the_column_with_legible_text():
 
     space = V.ConceptSpace.load()
     scene = V.preset_scene("green left, cyan right")
-    figs = [V.explorer_figure(space, space.vector("orientto-cyan+18"), scene, steps=60),
-            V.blend_figure(space, "orientto-cyan+0", "moveto-green", 0.5, scene, steps=60, sweep_weights=[0.0, 0.5, 1.0]),
-            V.scene_editor_figure(space, steps=60)]
+    figs = [
+        V.explorer_figure(space, space.vector("orientto-cyan+18"), scene, steps=60),
+        V.blend_figure(space, "orientto-cyan+0", "moveto-green", 0.5, scene, steps=60, sweep_weights=[0.0, 0.5, 1.0]),
+        V.scene_editor_figure(space, steps=60),
+    ]
     for fig in figs:
         width_px = fig.get_size_inches()[0] * V.FIGURE_DPI
         assert width_px <= COLUMN_IN * 100, width_px

@@ -27,14 +27,21 @@ def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cli")
     blocker = tmp / "a-file"
     blocker.write_text(BLOCKER_TEXT)
-    paths = SimpleNamespace(tmp=tmp, blocker=blocker, bad_out=tmp / "bad.npz", unwritable=blocker / "d.npz", good=tmp / "sub" / "block1.npz")
+    paths = SimpleNamespace(
+        tmp=tmp, blocker=blocker, bad_out=tmp / "bad.npz", unwritable=blocker / "d.npz", good=tmp / "sub" / "block1.npz"
+    )
     commands = {
         "bad_block": ["data", "--block", "9", "--out", str(paths.bad_out)],
         "no_scenes": ["teacher-check", "--scenes", "0"],
         "unwritable": ["data", "--block", "1", "--out", str(paths.unwritable)],
         "good": ["data", "--block", "1", "--seed", "0", "--out", str(paths.good)],
     }
-    procs = {k: subprocess.Popen([sys.executable, "-m", "snnpb", *a], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for k, a in commands.items()}
+    procs = {
+        k: subprocess.Popen(
+            [sys.executable, "-m", "snnpb", *a], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        for k, a in commands.items()
+    }
     done = {}
     for k, p in procs.items():
         out, err = p.communicate(timeout=180)
@@ -85,7 +92,9 @@ def test_data_writes_a_loadable_dataset(runs):
         assert np.array_equal(getattr(data, name), getattr(same, name)), name
 
 
-@pytest.mark.parametrize("args", [(), ("fly",), ("data", "--block", "1"), ("data", "--block", "1", "--out", "x.npz", "--jobs", "two")])
+@pytest.mark.parametrize(
+    "args", [(), ("fly",), ("data", "--block", "1"), ("data", "--block", "1", "--out", "x.npz", "--jobs", "two")]
+)
 def test_other_usage_errors(args, capsys):
     """In-process (a subprocess costs seconds): argparse's usage errors are one line too."""
     with pytest.raises(SystemExit) as info:
@@ -136,12 +145,33 @@ def test_a_result_file_as_checkpoint_is_one_clear_line(tmp_path, capsys):
 
 # --- recognition budgets: --recognition-iterations, recognition-budget ---------------------------
 
+
 @pytest.fixture(scope="module")
 def budget_folder(tmp_path_factory):
     """A results folder of one tiny network evaluated with recognition stopped after 5 iterations."""
     folder = tmp_path_factory.mktemp("budget")
-    assert main(["reproduce", "--blocks", "1", "--setups", "hue-linear", "--seeds", "0", "--iterations", "2", "--scenes", "1",
-                 "--recognition-iterations", "5", "--out", str(folder)]) == 0
+    assert (
+        main(
+            [
+                "reproduce",
+                "--blocks",
+                "1",
+                "--setups",
+                "hue-linear",
+                "--seeds",
+                "0",
+                "--iterations",
+                "2",
+                "--scenes",
+                "1",
+                "--recognition-iterations",
+                "5",
+                "--out",
+                str(folder),
+            ]
+        )
+        == 0
+    )
     return folder
 
 
@@ -151,12 +181,31 @@ def test_reproduce_records_the_recognition_budget(budget_folder):
     assert "--recognition-iterations 5" in payload["command"] and "5 iterations" in payload["recognition_method"]
 
 
-@pytest.mark.parametrize("argv, words", [([], "recognition_budget True (asked for now: False)"),
-                                         (["--recognition-iterations", "6"], "'iterations': 5")])
+@pytest.mark.parametrize(
+    "argv, words",
+    [([], "recognition_budget True (asked for now: False)"), (["--recognition-iterations", "6"], "'iterations': 5")],
+)
 def test_resume_compares_the_recognition(budget_folder, argv, words, capsys):
     """The converged default, or another budget, over results made with 5 iterations stops naming the file."""
-    common = ["reproduce", "--blocks", "1", "--setups", "hue-linear", "--seeds", "0", "--iterations", "2", "--scenes", "1", "--out", str(budget_folder)]
-    assert main([*common, "--recognition-iterations", "5"]) == 0 and "1 of 1 networks already done" in capsys.readouterr().out
+    common = [
+        "reproduce",
+        "--blocks",
+        "1",
+        "--setups",
+        "hue-linear",
+        "--seeds",
+        "0",
+        "--iterations",
+        "2",
+        "--scenes",
+        "1",
+        "--out",
+        str(budget_folder),
+    ]
+    assert (
+        main([*common, "--recognition-iterations", "5"]) == 0
+        and "1 of 1 networks already done" in capsys.readouterr().out
+    )
     assert main([*common, *argv]) == 2
     err = capsys.readouterr().err
     assert "block1-hue-linear-seed0.json" in err and words in err, err
@@ -167,7 +216,13 @@ def test_evaluate_with_a_recognition_budget_says_so(budget_folder, tmp_path, cap
     out = {}
     for n in (None, 3):
         path = tmp_path / f"{n}.json"
-        assert main(["evaluate", "--checkpoint", str(ckpt), "--scenes", "1", "--json", str(path)] + ([] if n is None else ["--recognition-iterations", str(n)])) == 0
+        assert (
+            main(
+                ["evaluate", "--checkpoint", str(ckpt), "--scenes", "1", "--json", str(path)]
+                + ([] if n is None else ["--recognition-iterations", str(n)])
+            )
+            == 0
+        )
         out[n] = json.loads(path.read_text())
     printed = capsys.readouterr().out
     assert "converged recognition" in printed and "recognition stopped after 3 iterations" in printed
@@ -181,7 +236,10 @@ def test_evaluate_with_a_recognition_budget_says_so(budget_folder, tmp_path, cap
 def test_what_it_takes_with_a_recognition_budget(tmp_path, capsys):
     from snnpb import sensitivity as S
 
-    assert main(["what-it-takes", "--variants", "recognition-30", "--recognition-iterations", "5", "--out", str(tmp_path)]) == 2
+    assert (
+        main(["what-it-takes", "--variants", "recognition-30", "--recognition-iterations", "5", "--out", str(tmp_path)])
+        == 2
+    )
     assert "recognition-30 set their own recognition iterations" in capsys.readouterr().err
     assert not any(v.recognition for v in S.variants_for(None, 5)) and S.variants_for(None) == list(S.VARIANTS)
     # a shipped (converged) grid result is finished work of other settings for a budget run
@@ -195,11 +253,29 @@ def test_what_it_takes_with_a_recognition_budget(tmp_path, capsys):
 
 
 def test_recognition_budget_command(tmp_path, capsys):
-    argv = ["recognition-budget", "--blocks", "1", "--seeds", "0", "--budgets", "10", "--scenes", "1", "--jobs", "1", "--out", str(tmp_path / "rb")]
+    argv = [
+        "recognition-budget",
+        "--blocks",
+        "1",
+        "--seeds",
+        "0",
+        "--budgets",
+        "10",
+        "--scenes",
+        "1",
+        "--jobs",
+        "1",
+        "--out",
+        str(tmp_path / "rb"),
+    ]
     assert main(argv) == 0
     path = tmp_path / "rb" / "block1-hue-linear-seed0" / "n10.json"
     payload = json.loads(path.read_text())
-    assert payload["recognition_iterations"] == 10 and payload["scenes"] == 1 and payload["recognition_config"]["iterations"] == 10
+    assert (
+        payload["recognition_iterations"] == 10
+        and payload["scenes"] == 1
+        and payload["recognition_config"]["iterations"] == 10
+    )
     assert len(payload["cells"]) == 36 and "1 result(s) written" in capsys.readouterr().out
     stamp = path.stat().st_mtime_ns
     assert main(argv) == 0 and path.stat().st_mtime_ns == stamp and "0 result(s) written" in capsys.readouterr().out

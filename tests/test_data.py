@@ -10,7 +10,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from snnpb.calibration import DEFAULT_CALIBRATION
-from snnpb.data import DATA_STREAM, DataConfig, Dataset, balanced_scenes, generate_dataset, random_scenes, settings_signature
+from snnpb.data import (
+    DATA_STREAM,
+    DataConfig,
+    Dataset,
+    balanced_scenes,
+    generate_dataset,
+    random_scenes,
+    settings_signature,
+)
 from snnpb.episodes import EpisodeSettings
 from snnpb.interactions import ALL_INTERACTIONS, COLOURS, as_interaction
 from snnpb.teacher import at_rest
@@ -168,7 +176,12 @@ def test_save_load_round_trip(small, saved):
     assert_same(small, loaded)
     assert loaded.metadata["interactions"] == PAIR
     assert loaded.metadata["settings"] == settings_signature(EpisodeSettings())
-    assert Dataset.load(saved, expect={"seed": 0, "interactions": PAIR, "settings": settings_signature(EpisodeSettings())}).metadata["seed"] == 0
+    assert (
+        Dataset.load(
+            saved, expect={"seed": 0, "interactions": PAIR, "settings": settings_signature(EpisodeSettings())}
+        ).metadata["seed"]
+        == 0
+    )
 
 
 def _refused(path, *words):
@@ -234,7 +247,9 @@ def test_a_flipped_byte_is_refused_or_harmless(saved, small, tmp_path_factory, p
         assert_same(small, loaded)
 
 
-@pytest.mark.parametrize("content", [b"", b"hello, not a dataset\n", b"PK\x03\x04garbage", json.dumps({"a": 1}).encode()])
+@pytest.mark.parametrize(
+    "content", [b"", b"hello, not a dataset\n", b"PK\x03\x04garbage", json.dumps({"a": 1}).encode()]
+)
 def test_not_an_npz_file(tmp_path, content):
     path = tmp_path / "junk.npz"
     path.write_bytes(content)
@@ -280,7 +295,16 @@ def test_corrupt_metadata_and_format_version(small, tmp_path):
 
 @pytest.mark.parametrize(
     "key,value",
-    [("seed", 1), ("interactions", ["moveto-green"]), ("stream", 3), ("random_layout", True), ("settings", settings_signature(EpisodeSettings(calibration=dataclasses.replace(DEFAULT_CALIBRATION, corridor=20.0))))],
+    [
+        ("seed", 1),
+        ("interactions", ["moveto-green"]),
+        ("stream", 3),
+        ("random_layout", True),
+        (
+            "settings",
+            settings_signature(EpisodeSettings(calibration=dataclasses.replace(DEFAULT_CALIBRATION, corridor=20.0))),
+        ),
+    ],
 )
 def test_expect_mismatch_names_the_key(saved, key, value):
     with pytest.raises(ValueError) as info:
@@ -301,9 +325,15 @@ def test_check_catches_inconsistent_arrays(small):
         "short per-step array": dict(fraction=small.fraction[:-1]),
         "short pose": dict(pose=small.pose[:-3]),
         "short per-sequence array": dict(sequence_dummy=small.sequence_dummy[:-1]),
-        "lengths do not sum": dict(sequence_length=small.sequence_length + np.eye(len(small.sequence_length), dtype=np.int64)[0]),
-        "last length too long": dict(sequence_length=small.sequence_length + np.eye(len(small.sequence_length), dtype=np.int64)[-1]),
-        "starts do not match lengths": dict(sequence_start=small.sequence_start + np.r_[0, np.ones(len(small.sequence_start) - 1, dtype=np.int64)]),
+        "lengths do not sum": dict(
+            sequence_length=small.sequence_length + np.eye(len(small.sequence_length), dtype=np.int64)[0]
+        ),
+        "last length too long": dict(
+            sequence_length=small.sequence_length + np.eye(len(small.sequence_length), dtype=np.int64)[-1]
+        ),
+        "starts do not match lengths": dict(
+            sequence_start=small.sequence_start + np.r_[0, np.ones(len(small.sequence_start) - 1, dtype=np.int64)]
+        ),
         "NaN speed": dict(speeds=np.where(np.arange(s)[:, None] == s // 2, np.nan, small.speeds).astype(np.float32)),
         "inf fraction": dict(fraction=np.where(np.arange(s)[:, None] == 1, np.inf, small.fraction).astype(np.float32)),
     }

@@ -2,10 +2,9 @@
 
 import math
 
+import numpy as np
 import pytest
 import torch
-
-import numpy as np
 
 from snnpb import decoder
 from snnpb.decoder import DECODE_GRID, decode_gaussian, gaussian_code
@@ -22,7 +21,11 @@ def reference_decode(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
     v = torch.linspace(-1.0, 1.0, DECODE_GRID, dtype=torch.float64)
     grid = gaussian_code(v)  # (K, 5) float64, rounded to dtype below
     np_dtype = flat.dtype
-    grid_v, grid_g, grid_g2 = v.numpy().astype(np_dtype), grid.numpy().astype(np_dtype), (grid * grid).sum(-1).numpy().astype(np_dtype)
+    grid_v, grid_g, grid_g2 = (
+        v.numpy().astype(np_dtype),
+        grid.numpy().astype(np_dtype),
+        (grid * grid).sum(-1).numpy().astype(np_dtype),
+    )
     step = 2.0 / (DECODE_GRID - 1)
     out = np.empty(flat.shape[0], dtype=np_dtype)
     for a in range(0, flat.shape[0], chunk):
@@ -62,7 +65,9 @@ def hard_codes(n: int, seed: int, dtype=torch.float32) -> torch.Tensor:
         1.6 * r(n, 5) - 0.2,
         3.0 * rn(n, 5),  # far outside the code range
         50.0 * rn(n, 5),
-        torch.zeros(1, 5), torch.full((1, 5), -1.0), torch.full((1, 5), 1e6),
+        torch.zeros(1, 5),
+        torch.full((1, 5), -1.0),
+        torch.full((1, 5), 1e6),
     ]
     return torch.cat(parts).to(dtype)
 
@@ -135,11 +140,15 @@ def test_any_batch_any_chunk_the_same_bits(dtype):
 def test_every_tier_of_windows_is_used_and_exact():
     # codes far from the curve leave wider spans open: each tier of every search meets some of them
     x = hard_codes(3000, seed=9)
-    x = torch.cat([x, 0.05 * torch.randn(300, 5, generator=torch.Generator().manual_seed(3))])  # near zero: open everywhere
+    x = torch.cat(
+        [x, 0.05 * torch.randn(300, 5, generator=torch.Generator().manual_seed(3))]
+    )  # near zero: open everywhere
     mid, fine, wide = [], [], []
-    spies = {"_any_order_distances": lambda f: lambda x, tab: mid.append(tab.shape[1]) or f(x, tab),
-             "_fixed_order_distances": lambda f: lambda x, tab: fine.append(tab.shape[2]) or f(x, tab),
-             "_decode_windows": lambda f: lambda x, start, width: wide.append(width) or f(x, start, width)}
+    spies = {
+        "_any_order_distances": lambda f: lambda x, tab: mid.append(tab.shape[1]) or f(x, tab),
+        "_fixed_order_distances": lambda f: lambda x, tab: fine.append(tab.shape[2]) or f(x, tab),
+        "_decode_windows": lambda f: lambda x, start, width: wide.append(width) or f(x, start, width),
+    }
     saved = {name: getattr(decoder, name) for name in spies}
     try:
         for name, spy in spies.items():
@@ -149,12 +158,16 @@ def test_every_tier_of_windows_is_used_and_exact():
         for name, f in saved.items():
             setattr(decoder, name, f)
     whole = (decoder.DECODE_GRID - 1) // decoder.MID_STRIDE + 1
-    assert sorted(set(mid)) == [min((k + 2) * decoder.DECODE_STRIDE // decoder.MID_STRIDE + 1, whole) for k in decoder.MID_SPANS], mid
+    assert sorted(set(mid)) == [
+        min((k + 2) * decoder.DECODE_STRIDE // decoder.MID_STRIDE + 1, whole) for k in decoder.MID_SPANS
+    ], mid
     assert sorted(set(fine)) == [decoder.MID_STRIDE * (k + 2) + 3 for k in decoder.FINE_SPANS], fine
     assert sorted(wide) == [decoder.DECODE_STRIDE * (k + 2) + 3 for k in decoder.DECODE_SPANS], wide
     for spans in (decoder.MID_SPANS, decoder.FINE_SPANS, decoder.DECODE_SPANS):
         assert np.all(np.diff(spans) > 0)
-    assert decoder.MID_SPANS[-1] == (decoder.DECODE_GRID - 1) // decoder.DECODE_STRIDE  # every coarse span meets the second search
+    assert (
+        decoder.MID_SPANS[-1] == (decoder.DECODE_GRID - 1) // decoder.DECODE_STRIDE
+    )  # every coarse span meets the second search
 
 
 def test_the_coarse_search_does_the_work():
@@ -164,7 +177,7 @@ def test_the_coarse_search_does_the_work():
     try:
         for part, most in ((4, 0.01), (5, 0.1)):  # 0.05 and 0.4 from the curve (trained networks: ~0.4)
             calls = []
-            decoder.full_search = lambda x, *a: calls.append(len(x)) or full(x, *a)
+            decoder.full_search = lambda x, *a, calls=calls: calls.append(len(x)) or full(x, *a)
             decode_gaussian(codes[part * 2000 : (part + 1) * 2000])
             assert sum(calls) <= most * 2000, (part, sum(calls))
     finally:
@@ -208,7 +221,12 @@ def test_a_shipped_gaussian_network_gives_its_shipped_cells_again():
     shipped = json.loads((PRETRAINED / f"{name}.json").read_text())
     u = recognise(net, recognition_dataset(seed=shipped["seed"])).concept_vectors
     labels = ["moveto-green", "orientto-yellow-30", "orientto-blue-18", "orientto-orange+0"]
-    table = imitation_test(network_policy_for(net, u), ImitationConfig(scenes=shipped["scenes"]), seed=shipped["seed"],
-                           interactions=labels, jobs=2)
+    table = imitation_test(
+        network_policy_for(net, u),
+        ImitationConfig(scenes=shipped["scenes"]),
+        seed=shipped["seed"],
+        interactions=labels,
+        jobs=2,
+    )
     for label in labels:
         assert abs(table.cell(label) - shipped["cells"][label]["success"]) <= 2 / 280 + 1e-4, label

@@ -61,8 +61,10 @@ def test_blocks_per_call_and_threads_change_no_bit(setup, block_size):
 def test_training_identical_whatever_the_calibration_chose():
     cfg, vi, mo, concept, nc = data(s=3000)
     args = (torch.from_numpy(vi), torch.from_numpy(mo), torch.from_numpy(concept), cfg)
-    runs = [train(*args, TrainConfig(iterations=30, threads=t, block_size=200, blocks_per_pass=k, progress=False))
-            for t, k in [(1, 1), (2, 3), (2, 0)]]
+    runs = [
+        train(*args, TrainConfig(iterations=30, threads=t, block_size=200, blocks_per_pass=k, progress=False))
+        for t, k in [(1, 1), (2, 3), (2, 0)]
+    ]
     for r in runs[1:]:
         for k in WEIGHT_NAMES:
             assert torch.equal(r.model.weights()[k], runs[0].model.weights()[k]), k
@@ -117,8 +119,18 @@ def test_calibration_is_not_misled_by_a_busy_spell(monkeypatch):
     assert seen[2] == 8 and fastest["2"] < min(fastest[k] for k in ("1", "3", "4"))
 
 
-@pytest.mark.parametrize("content", [b"{not json", b"\xff\xfe\x00garbage", b"[]", b'{"format": 1, "engines": []}',
-                                     b'{"format": 999, "engines": {}}', b"", "BAD_ENTRY"])
+@pytest.mark.parametrize(
+    "content",
+    [
+        b"{not json",
+        b"\xff\xfe\x00garbage",
+        b"[]",
+        b'{"format": 1, "engines": []}',
+        b'{"format": 999, "engines": {}}',
+        b"",
+        "BAD_ENTRY",
+    ],
+)
 def test_corrupt_cache_recalibrates(own_cache, content):
     cfg, vi, mo, concept, nc = data()
     own_cache.parent.mkdir(parents=True)
@@ -126,13 +138,17 @@ def test_corrupt_cache_recalibrates(own_cache, content):
         with engine(cfg, vi, mo, concept, nc) as bg:
             key = E.calibration_key(bg)
         E._calibrations.clear()
-        content = json.dumps({"format": E.CALIBRATION_FORMAT, "engines": {key: {"blocks_per_pass": 10**6}, "x": 5}}).encode()
+        content = json.dumps(
+            {"format": E.CALIBRATION_FORMAT, "engines": {key: {"blocks_per_pass": 10**6}, "x": 5}}
+        ).encode()
     own_cache.write_bytes(content)
     with engine(cfg, vi, mo, concept, nc) as bg:
         assert bg.blocks_per_pass in E._candidates(bg)
         key = E.calibration_key(bg)
     payload = json.loads(own_cache.read_text())  # rewritten, valid
-    assert payload["format"] == E.CALIBRATION_FORMAT and payload["engines"][key]["blocks_per_pass"] == bg.blocks_per_pass
+    assert (
+        payload["format"] == E.CALIBRATION_FORMAT and payload["engines"][key]["blocks_per_pass"] == bg.blocks_per_pass
+    )
 
 
 def test_unwritable_cache_and_calibration_off(tmp_path, monkeypatch):
@@ -166,7 +182,9 @@ def test_calibration_never_chooses_a_setting_that_changes_bits(monkeypatch):
 def test_flops_count_the_products():
     cfg, vi, mo, concept, nc = data()
     with engine(cfg, vi, mo, concept, nc) as bg:
-        per_sample = 2 * (2 * (20 * 28 + 12 * 21 + 2 * 13) + 12 * 2 + 20 * 12)  # hue-linear: N_VI 27, N_H 20, N_VR 12, N_MO 2
+        per_sample = 2 * (
+            2 * (20 * 28 + 12 * 21 + 2 * 13) + 12 * 2 + 20 * 12
+        )  # hue-linear: N_VI 27, N_H 20, N_VR 12, N_MO 2
         assert bg.flops_per_iteration == per_sample * bg.padded_samples and bg.padded_samples >= len(vi)
 
 

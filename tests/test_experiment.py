@@ -25,7 +25,13 @@ def orient_net():
     """A network trained (Adam, briefly) on 12 orientto-cyan+0 sequences."""
     data = generate_dataset(["orientto-cyan+0"], seed=0, config=DataConfig(target_only=2, per_dummy_colour=2))
     vi, target, concept = training_arrays(data, "hue-linear")
-    result = train(vi, target, concept, ModelConfig("hue-linear"), TrainConfig(iterations=3000, optimiser="adam", adam_lr=1e-2, seed=0, progress=False))
+    result = train(
+        vi,
+        target,
+        concept,
+        ModelConfig("hue-linear"),
+        TrainConfig(iterations=3000, optimiser="adam", adam_lr=1e-2, seed=0, progress=False),
+    )
     return data, result
 
 
@@ -33,7 +39,9 @@ def test_network_policy_reproduces_a_trained_teacher_trajectory(orient_net):
     data, result = orient_net
     from snnpb.data import balanced_scenes
 
-    scene, _ = balanced_scenes(parse_label("orientto-cyan+0"), DataConfig(target_only=2, per_dummy_colour=2), 0, 2, EpisodeSettings())
+    scene, _ = balanced_scenes(
+        parse_label("orientto-cyan+0"), DataConfig(target_only=2, per_dummy_colour=2), 0, 2, EpisodeSettings()
+    )
     policy = NetworkPolicy(result.model, result.concept_vectors[[0] * len(scene)])
     record, _ = run_episodes(scene, policy, 40)
     for q in range(len(scene)):
@@ -54,8 +62,9 @@ def test_evaluation_is_deterministic_and_complete(orient_net):
     assert set(payload["cells"]) == set(ALL_LABELS) and set(payload["concept_vectors"]) == set(ALL_LABELS)
     assert payload["cells"]["orientto-cyan+0"]["trained"] and not payload["cells"]["moveto-cyan"]["trained"]
     c = evaluate_network(result.model, "1", scenes=3, seed=5)
-    assert not np.array_equal(a.table.episodes["final_distance"], c.table.episodes["final_distance"]), "another seed, other scenes"
-
+    assert not np.array_equal(a.table.episodes["final_distance"], c.table.episodes["final_distance"]), (
+        "another seed, other scenes"
+    )
 
 
 def test_recognition_budget_uses_the_vectors_after_n_iterations(orient_net):
@@ -70,13 +79,19 @@ def test_recognition_budget_uses_the_vectors_after_n_iterations(orient_net):
     assert not torch.equal(short.recognition.concept_vectors, default.recognition.concept_vectors)
     assert short.metadata["recognition_config"]["iterations"] == 30 and short.metadata["recognition_budget"]
     assert "30 iterations" in short.metadata["recognition_method"]
-    assert default.metadata["recognition_config"]["iterations"] == RecognitionConfig().iterations and not default.metadata["recognition_budget"]
+    assert (
+        default.metadata["recognition_config"]["iterations"] == RecognitionConfig().iterations
+        and not default.metadata["recognition_budget"]
+    )
     assert default.metadata["recognition_converged_gap"] < short.metadata["recognition_converged_gap"]
     with pytest.raises(ValueError, match="recognition_iterations"):
         evaluate_network(result.model, "1", scenes=2, seed=4, recognition_iterations=-1)
 
+
 def _run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "snnpb", *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "snnpb", *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def _one_line_error(proc, *words):
@@ -90,7 +105,9 @@ def _one_line_error(proc, *words):
 
 def test_train_and_evaluate_commands(tmp_path):
     ckpt, out = tmp_path / "net.pt", tmp_path / "net.json"
-    trained = _run("train", "--block", "1", "--setup", "hue-linear", "--seed", "0", "--iterations", "20", "--out", str(ckpt))
+    trained = _run(
+        "train", "--block", "1", "--setup", "hue-linear", "--seed", "0", "--iterations", "20", "--out", str(ckpt)
+    )
     assert trained.returncode == 0, trained.stderr
     evaluated = _run("evaluate", "--checkpoint", str(ckpt), "--scenes", "2", "--seed", "1", "--json", str(out))
     assert evaluated.returncode == 0, evaluated.stderr

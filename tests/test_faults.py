@@ -85,6 +85,7 @@ def rewrite_json(path, change):
 
 # --- 1. data loss: the output is the input --------------------------------------------------
 
+
 @pytest.mark.parametrize("how", ["same path", "a link to it"])
 def test_1_evaluate_refuses_to_write_over_its_checkpoint(folder, capsys, how):
     ckpt = folder / f"{NAME}.pt"
@@ -100,6 +101,7 @@ def test_1_evaluate_refuses_to_write_over_its_checkpoint(folder, capsys, how):
 
 
 # --- 2. output paths checked before any work ------------------------------------------------
+
 
 def _patch_work(monkeypatch):
     monkeypatch.setattr(cli, "generate_dataset", no_work)
@@ -159,13 +161,18 @@ def test_2_an_output_folder_that_is_a_file_is_refused(tmp_path, capsys, monkeypa
     monkeypatch.setattr(S, "run_network", no_work)
     afile = tmp_path / "afile"
     afile.write_text("x")
-    extra = {"reproduce": ["--blocks", "1", "--setups", "hue-linear", "--seeds", "0"], "what-it-takes": ["--variants", "recognition-30"], "summary": []}[command]
+    extra = {
+        "reproduce": ["--blocks", "1", "--setups", "hue-linear", "--seeds", "0"],
+        "what-it-takes": ["--variants", "recognition-30"],
+        "summary": [],
+    }[command]
     rc, _, err = run(capsys, command, *extra, "--out", afile)
     assert rc == 2 and "--out" in err and str(afile) in err and "not a folder" in err, err
     assert afile.read_text() == "x"
 
 
 # --- 3. stale results are not trusted -------------------------------------------------------
+
 
 def test_3_other_iterations_stop_the_resumed_run_naming_the_file(folder):
     stamps = {p.name: p.stat().st_mtime_ns for p in folder.iterdir()}
@@ -194,7 +201,9 @@ def test_3_a_result_of_a_network_trained_again_stops_the_resumed_run(folder):
     torch.save(contents, ckpt)
     result = folder / f"{NAME}.json"
     before = digest(result)
-    with pytest.raises(ValueError, match=rf"{NAME}\.json: .*checkpoint_sha256 \w+\.\.\. \(the checkpoint now: \w+\.\.\.\)"):
+    with pytest.raises(
+        ValueError, match=rf"{NAME}\.json: .*checkpoint_sha256 \w+\.\.\. \(the checkpoint now: \w+\.\.\.\)"
+    ):
         reproduce(folder=folder, **TINY)
     assert digest(result) == before
     result.unlink()  # removed, as the message says: evaluated again, from the new checkpoint
@@ -214,6 +223,7 @@ def test_3_what_it_takes_with_other_scenes_stops_naming_the_file(tmp_path, monke
 
 
 # --- 4. corrupt result files ----------------------------------------------------------------
+
 
 def test_4_a_truncated_result_is_evaluated_again_naming_the_file(folder, capsys):
     result, ckpt = folder / f"{NAME}.json", folder / f"{NAME}.pt"
@@ -235,8 +245,10 @@ def test_4_a_corrupt_chance_file_is_made_again(folder, capsys):
     assert table.shape == (6, 6) and ((table >= 0) & (table <= 1)).all()
 
 
-@pytest.mark.parametrize("value, words", [("1e999", "success"), (-5, "success"), ("NaN", "success"), (True, "success"),
-                                          ("missing", "lack moveto-blue")])
+@pytest.mark.parametrize(
+    "value, words",
+    [("1e999", "success"), (-5, "success"), ("NaN", "success"), (True, "success"), ("missing", "lack moveto-blue")],
+)
 def test_4_readers_refuse_invalid_result_values_naming_the_file(folder, value, words):
     result = folder / f"{NAME}.json"
     text = json.loads(result.read_text())
@@ -273,6 +285,7 @@ def test_4_the_grid_readers_refuse_invalid_results_naming_the_file(tmp_path, dam
 
 # --- 5. checkpoints validated at load -------------------------------------------------------
 
+
 def _damage(contents, how):
     w = contents["weights"]
     name = sorted(w)[0]
@@ -300,8 +313,18 @@ def _damage(contents, how):
     raise ValueError(how)
 
 
-@pytest.mark.parametrize("how", ["nan weight", "inf weight", "nan concept vector", "complex weight", "integer weight",
-                                 "rows do not match the labels", "n_h as text"])
+@pytest.mark.parametrize(
+    "how",
+    [
+        "nan weight",
+        "inf weight",
+        "nan concept vector",
+        "complex weight",
+        "integer weight",
+        "rows do not match the labels",
+        "n_h as text",
+    ],
+)
 def test_5_damaged_checkpoints_are_refused_naming_the_file_and_field(folder, how):
     ckpt = folder / f"{NAME}.pt"
     contents = torch.load(ckpt, weights_only=True)
@@ -322,6 +345,7 @@ def test_5_evaluate_names_the_nan_not_the_recognition(folder, capsys):
 
 
 # --- 6. workers die with their parent -------------------------------------------------------
+
 
 def _children(pid: int, marker: bytes | None = b"spawn_main") -> list[int]:
     """Child processes of pid (those whose command line holds `marker`; None: every child)."""
@@ -348,7 +372,9 @@ def _alive(pid: int) -> bool:
 def _workers_die_with_their_parent(code: str, marker: bytes | None, start_s: float, running_s: float) -> None:
     """Run `code` in a child Python, wait (up to start_s) for its two worker processes, let them
     work for running_s, kill the child with SIGKILL, and assert the workers end within 10 s."""
-    parent = subprocess.Popen([sys.executable, "-c", code], env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    parent = subprocess.Popen(
+        [sys.executable, "-c", code], env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     workers = []
     try:
         deadline = time.monotonic() + start_s
@@ -373,26 +399,44 @@ def _workers_die_with_their_parent(code: str, marker: bytes | None, start_s: flo
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_6_workers_of_reproduce_jobs_die_with_their_parent(tmp_path):
-    code = (f"from snnpb.reproduction import reproduce; reproduce(['1'], ['hue-linear'], [0, 1], {str(tmp_path)!r}, jobs=2, "
-            f"iterations=10**7, progress=False, scenes=1)")
+    code = (
+        f"from snnpb.reproduction import reproduce; reproduce(['1'], ['hue-linear'], [0, 1], {str(tmp_path)!r}, jobs=2, "
+        f"iterations=10**7, progress=False, scenes=1)"
+    )
     _workers_die_with_their_parent(code, b"spawn_main", start_s=60, running_s=3)  # past their start-up: training
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_6_forked_episode_workers_die_with_their_parent():
     # the imitation test's own worker processes (jobs=2, forked) end with the process that forked them
-    code = ("from snnpb.imitation import ImitationConfig, imitation_test, teacher_policy_for; "
-            "imitation_test(teacher_policy_for, ImitationConfig(scenes=20000), jobs=2)")
+    code = (
+        "from snnpb.imitation import ImitationConfig, imitation_test, teacher_policy_for; "
+        "imitation_test(teacher_policy_for, ImitationConfig(scenes=20000), jobs=2)"
+    )
     _workers_die_with_their_parent(code, None, start_s=120, running_s=1)
 
 
 # --- 7. what-it-takes --out, reproduce --scenes ---------------------------------------------
 
+
 def test_7_what_it_takes_writes_only_into_out(tmp_path, capsys):
     shipped = S.result_path("recognition-30", "1", 0, S.RESULTS)
     before = digest(shipped)
     out = tmp_path / "wit"
-    rc, _, err = run(capsys, "what-it-takes", "--variants", "recognition-30", "--blocks", 1, "--seeds", 0, "--scenes", 1, "--out", out)
+    rc, _, err = run(
+        capsys,
+        "what-it-takes",
+        "--variants",
+        "recognition-30",
+        "--blocks",
+        1,
+        "--seeds",
+        0,
+        "--scenes",
+        1,
+        "--out",
+        out,
+    )
     assert rc == 0, err
     payload = json.loads(S.result_path("recognition-30", "1", 0, out).read_text())
     assert payload["scenes"] == 1 and payload["recognition_config"]["iterations"] == 30 and len(payload["cells"]) == 36
@@ -408,6 +452,7 @@ def test_7_reproduce_has_scenes(folder, capsys):
 
 
 # --- 8. the smaller ones --------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("umask", [0o022, 0o027])
 def test_8_outputs_get_the_umask_mode(tmp_path, umask):
@@ -436,8 +481,10 @@ def test_8_disk_full_names_the_file_and_keeps_the_old_one(folder, capsys, monkey
 def test_8_a_write_killed_midway_leaves_the_old_file_and_its_temp_is_removed_next_run(folder):
     result = folder / f"{NAME}.json"
     before = result.read_bytes()
-    code = (f"import os, signal\nfrom snnpb.atomic import atomic_open\n"
-            f"with atomic_open({str(result)!r}, 'w') as f:\n    f.write('{{\"cells\": ')\n    f.flush()\n    os.kill(os.getpid(), signal.SIGKILL)\n")
+    code = (
+        f"import os, signal\nfrom snnpb.atomic import atomic_open\n"
+        f"with atomic_open({str(result)!r}, 'w') as f:\n    f.write('{{\"cells\": ')\n    f.flush()\n    os.kill(os.getpid(), signal.SIGKILL)\n"
+    )
     proc = subprocess.run([sys.executable, "-c", code], env=ENV)
     assert proc.returncode == -signal.SIGKILL
     assert len(list(folder.glob(f".{result.name}.*.tmp"))) == 1 and result.read_bytes() == before
@@ -452,11 +499,19 @@ def test_8_scene_figure_prints_the_file_it_wrote(tmp_path, capsys):
     assert (tmp_path / "fig.png").is_file() and out.strip() == f"-> {tmp_path / 'fig.png'}"
 
 
-@pytest.mark.parametrize("argv", [["data", "--block", "1", "--seed", "-1"], ["train", "--block", "1", "--seed", str(2**70)],
-                                  ["reproduce", "--seeds", "0", "-3"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["data", "--block", "1", "--seed", "-1"],
+        ["train", "--block", "1", "--seed", str(2**70)],
+        ["reproduce", "--seeds", "0", "-3"],
+    ],
+)
 def test_8_bad_seeds_name_the_option(tmp_path, capsys, monkeypatch, argv):
     _patch_work(monkeypatch)
-    rc, _, err = run(capsys, *argv, "--out", tmp_path / ("x.npz" if argv[0] == "data" else "x.pt" if argv[0] == "train" else "r"))
+    rc, _, err = run(
+        capsys, *argv, "--out", tmp_path / ("x.npz" if argv[0] == "data" else "x.pt" if argv[0] == "train" else "r")
+    )
     assert rc == 2 and ("--seed" in err) and "Traceback" not in err, err
 
 

@@ -10,9 +10,13 @@ def results_with(means: dict, n: int = 10, spread: float = 0.05, seed: int = 0, 
     """{model: {(block, "hue-linear"): {seed: (6, 6)}}}: every cell of a network at its mean
     +- spread (networks differ from each other, as seeds do)."""
     rng = np.random.default_rng(seed)
-    return {m: {(b, "hue-linear"): {k: np.full((6, 6), np.clip(mu + rng.uniform(-spread, spread), 0, 1)) for k in range(n)}
-                for b in blocks}
-            for m, mu in means.items()}
+    return {
+        m: {
+            (b, "hue-linear"): {k: np.full((6, 6), np.clip(mu + rng.uniform(-spread, spread), 0, 1)) for k in range(n)}
+            for b in blocks
+        }
+        for m, mu in means.items()
+    }
 
 
 def test_masks_are_the_chapters_groups():
@@ -43,7 +47,11 @@ def test_summary_table_gives_each_kind_its_mean_and_count():
     made = results_with({"snnpb": 0.8, "nnpb": 0.3, "rnnpb": 0.2}, blocks=("3", "4"))
     again = results_with({"nnpb": 0.6, "rnnpb": 0.5}, n=3, blocks=("3", "4"))  # restarts: three networks each
     rows = A.summary_table(made, again).rows
-    assert [r[:2] for r in rows] == [["Block 3: 5 moveto", "from zero"], ["", "with restarts"],
-                                     ["Block 4: 15 orientto", "from zero"], ["", "with restarts"]]
+    assert [r[:2] for r in rows] == [
+        ["Block 3: 5 moveto", "from zero"],
+        ["", "with restarts"],
+        ["Block 4: 15 orientto", "from zero"],
+        ["", "with restarts"],
+    ]
     assert rows[0][2].endswith("(10)") and rows[1][2] == "exact" and rows[1][3].endswith("(3)")
     assert 75 <= int(rows[0][2].split("%")[0]) <= 85 and 25 <= int(rows[0][3].split("%")[0]) <= 35

@@ -34,7 +34,11 @@ def _run_install_logic(source: str, kit_present: bool, monkeypatch) -> list:
 
     calls = []
     real_find_spec = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: (real_find_spec(name, *a) if kit_present or name != "snnpb" else None))
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: real_find_spec(name, *a) if kit_present or name != "snnpb" else None,
+    )
     monkeypatch.setattr(subprocess, "run", lambda cmd, **kw: calls.append((cmd, kw)))
     python = "\n".join(line for line in source.splitlines() if not line.lstrip().startswith("%"))
     exec(compile(python, "<first cell>", "exec"), {})
@@ -44,20 +48,26 @@ def _run_install_logic(source: str, kit_present: bool, monkeypatch) -> list:
 def test_every_chapter_found():
     """15 chapters; 13 and 15 are split into pages of one question each (book/13_N_x, book/15_N_x)."""
     assert len({p.name[:2] for p in CHAPTERS}) == 15
-    assert len(CHAPTERS) == 15 + 4 + 7
+    assert len(CHAPTERS) == 15 + 4 + 8  # the chapters, the pages 13.1-13.4, 15.1-15.7 and 15.9
 
 
 @pytest.mark.parametrize("path", CHAPTERS, ids=lambda p: p.stem)
 def test_first_code_cell_is_the_install_cell_of_the_configured_address(path):
     source = _first_code_cell(path)
-    assert source == publish.install_cell(publish.repository_url()), \
+    assert source == publish.install_cell(publish.repository_url()), (
         f"{path.name}: not the install cell of _config.yml's address (python -m snnpb.book.publish)"
+    )
     assert source.rstrip().splitlines()[-1] == "%matplotlib inline"
     assert publish.mismatches() == []
 
 
 def test_no_placeholder_address_anywhere_in_the_book():
-    for path in [*CHAPTERS, *(ROOT / "book" / "text").glob("*.md"), *(ROOT / "book").glob("*.md"), ROOT / "_config.yml"]:
+    for path in [
+        *CHAPTERS,
+        *(ROOT / "book" / "text").glob("*.md"),
+        *(ROOT / "book").glob("*.md"),
+        ROOT / "_config.yml",
+    ]:
         assert "EXAMPLE/" not in path.read_text(), path
     with pytest.raises(ValueError, match="placeholder"):
         publish.validate("https://github.com/EXAMPLE/snnpb-course-kit")
@@ -110,5 +120,8 @@ def test_live_links():
     labels = [label for label, _ in publish.live_links(URL, "book/12_x.ipynb")]
     assert labels == ["on Binder", "on Colab", "in JupyterLab on your machine"]
     hrefs = dict(publish.live_links(URL, "book/12_x.ipynb"))
-    assert hrefs["on Colab"] == "https://colab.research.google.com/github/someone/snnpb-course-kit/blob/main/book/12_x.ipynb"
+    assert (
+        hrefs["on Colab"]
+        == "https://colab.research.google.com/github/someone/snnpb-course-kit/blob/main/book/12_x.ipynb"
+    )
     assert hrefs["on Binder"].endswith("/v2/gh/someone/snnpb-course-kit/main?urlpath=lab/tree/book/12_x.ipynb")

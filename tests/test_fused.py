@@ -83,8 +83,15 @@ def test_fused_gradients_equal_autograd(setup, block_size, target, inputs):
     params = point(cfg, nc)
     w = {k: torch.from_numpy(p).double() for k, p in zip(WEIGHT_NAMES, params)}
     scale = 1.0 / len(vi)
-    e_ref, gw_ref, gu_ref = autograd_error_and_gradients(w, torch.from_numpy(params[3]).double(), torch.from_numpy(vi).double(),
-                                                         torch.from_numpy(mo).double(), torch.from_numpy(concept), cfg.n_mo, scale)
+    e_ref, gw_ref, gu_ref = autograd_error_and_gradients(
+        w,
+        torch.from_numpy(params[3]).double(),
+        torch.from_numpy(vi).double(),
+        torch.from_numpy(mo).double(),
+        torch.from_numpy(concept),
+        cfg.n_mo,
+        scale,
+    )
     got = fused_results(cfg, vi, mo, concept, nc, block_size=block_size, target_flags=flags)
     assert got[0][0] == pytest.approx(e_ref, rel=2e-5)
     for name, g, ref in zip([*WEIGHT_NAMES, "u"], got[1:], [gw_ref[k] for k in WEIGHT_NAMES] + [gu_ref]):
@@ -198,12 +205,16 @@ def test_passes_from_two_python_threads_at_once_give_each_its_own_results():
 @needs_compiler
 def test_training_is_reproducible_and_close_to_the_blocked_engine():
     cfg, vi, mo, concept, nc = problem(s=2000)
-    runs = {e: train(vi, mo, concept, cfg, TrainConfig(iterations=200, engine=e, threads=t, **QUIET))
-            for e, t in (("fused", 1), ("blocked", 2))}
+    runs = {
+        e: train(vi, mo, concept, cfg, TrainConfig(iterations=200, engine=e, threads=t, **QUIET))
+        for e, t in (("fused", 1), ("blocked", 2))
+    }
     again = train(vi, mo, concept, cfg, TrainConfig(iterations=200, engine="fused", threads=2, **QUIET))
     for k in WEIGHT_NAMES:
         assert torch.equal(runs["fused"].model.weights()[k], again.model.weights()[k]), k
-        torch.testing.assert_close(runs["fused"].model.weights()[k], runs["blocked"].model.weights()[k], rtol=0, atol=1e-4)
+        torch.testing.assert_close(
+            runs["fused"].model.weights()[k], runs["blocked"].model.weights()[k], rtol=0, atol=1e-4
+        )
     assert runs["fused"].metadata["engine"] == "fused" and runs["blocked"].metadata["engine"] == "blocked"
     assert runs["fused"].curve_error[-1] < runs["fused"].curve_error[0]  # it descends (random targets: not far)
 
@@ -261,7 +272,9 @@ def test_what_the_fused_engine_refuses():
     from snnpb.baselines import BaselineConfig, train_baseline
 
     with pytest.raises(ValueError, match="sNNPB only"):
-        train_baseline(vi, mo, concept, np.array([len(vi)]), BaselineConfig("nnpb"), TrainConfig(engine="fused", **QUIET))
+        train_baseline(
+            vi, mo, concept, np.array([len(vi)]), BaselineConfig("nnpb"), TrainConfig(engine="fused", **QUIET)
+        )
 
 
 def test_no_compiler_is_a_clear_error(tmp_path, monkeypatch):
@@ -274,14 +287,18 @@ def test_no_compiler_is_a_clear_error(tmp_path, monkeypatch):
     with pytest.raises(FusedUnavailable, match="does not run"):
         fused_build.build_library((28, 20, 12, 2))
     fake = tmp_path / "fake-cc"  # runs, but compiles nothing: its error output is passed on
-    fake.write_text("#!/bin/sh\necho 'fake-cc 1.0'\n[ \"$1\" = --version ] && exit 0\necho 'fake-cc: cannot compile' >&2\nexit 1\n")
+    fake.write_text(
+        "#!/bin/sh\necho 'fake-cc 1.0'\n[ \"$1\" = --version ] && exit 0\necho 'fake-cc: cannot compile' >&2\nexit 1\n"
+    )
     fake.chmod(0o755)
     monkeypatch.setenv("CC", f"{fake} -m64")  # $CC may carry options
     with pytest.raises(FusedUnavailable, match="(?s)failed.*cannot compile"):
         fused_build.build_library((28, 20, 12, 2))
     assert not list(tmp_path.glob("fused/*"))  # nothing half-written is left
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    assert "does not run" in fused_build.available(ModelConfig(n_h=19))  # sizes not loaded before: built now, and refused
+    assert "does not run" in fused_build.available(
+        ModelConfig(n_h=19)
+    )  # sizes not loaded before: built now, and refused
 
 
 @needs_compiler
@@ -300,19 +317,32 @@ def test_old_libraries_are_pruned_when_another_is_compiled(tmp_path, monkeypatch
     folder = tmp_path / "fused"
     folder.mkdir()
     day = 86400
-    ages = {"snnpb-fused-28-20-12-2-old.so": 91 * day, "snnpb-fused-28-20-12-2-old.json": 91 * day,
-            "snnpb-fused-28-20-12-2-recent.so": 89 * day,
-            ".snnpb-fused-28-20-12-2-x.so.1.tmp": 2 * day, ".snnpb-fused-28-20-12-2-y.so.2.tmp": 3600,
-            "someone-elses.so": 400 * day}
+    ages = {
+        "snnpb-fused-28-20-12-2-old.so": 91 * day,
+        "snnpb-fused-28-20-12-2-old.json": 91 * day,
+        "snnpb-fused-28-20-12-2-recent.so": 89 * day,
+        ".snnpb-fused-28-20-12-2-x.so.1.tmp": 2 * day,
+        ".snnpb-fused-28-20-12-2-y.so.2.tmp": 3600,
+        "someone-elses.so": 400 * day,
+    }
     for name, age in ages.items():
         (folder / name).write_bytes(b"")
         os.utime(folder / name, (time.time() - age,) * 2)
     path = fused_build.build_library((28, 20, 12, 2))
     left = sorted(p.name for p in folder.iterdir())
-    assert left == sorted([path.name, fused_build.record_file(path).name, "snnpb-fused-28-20-12-2-recent.so",
-                           ".snnpb-fused-28-20-12-2-y.so.2.tmp", "someone-elses.so"])
+    assert left == sorted(
+        [
+            path.name,
+            fused_build.record_file(path).name,
+            "snnpb-fused-28-20-12-2-recent.so",
+            ".snnpb-fused-28-20-12-2-y.so.2.tmp",
+            "someone-elses.so",
+        ]
+    )
     os.utime(path, (time.time() - 100 * day,) * 2)
-    assert fused_build.build_library((28, 20, 12, 2)) == path and path.exists()  # found in the cache: nothing is compiled, nothing pruned
+    assert (
+        fused_build.build_library((28, 20, 12, 2)) == path and path.exists()
+    )  # found in the cache: nothing is compiled, nothing pruned
 
 
 @pytest.fixture
@@ -330,13 +360,17 @@ def test_the_command_line_says_at_once_that_it_cannot_build(tmp_path, no_compile
     """`train --engine fused` without a working compiler stops before any data are made."""
     from snnpb.__main__ import main
 
-    assert main(["train", "--block", "1", "--engine", "fused", "--iterations", "5", "--out", str(tmp_path / "n.pt")]) == 2
+    assert (
+        main(["train", "--block", "1", "--engine", "fused", "--iterations", "5", "--out", str(tmp_path / "n.pt")]) == 2
+    )
     assert "does not run" in capsys.readouterr().err and not (tmp_path / "n.pt").exists()
     with pytest.raises(SystemExit):
         main(["train", "--block", "1", "--engine", "fast", "--out", str(tmp_path / "n.pt")])
 
 
-def test_auto_trains_with_the_blocked_engine_where_the_fused_one_cannot_be_built_and_says_why(tmp_path, no_compiler, capsys):
+def test_auto_trains_with_the_blocked_engine_where_the_fused_one_cannot_be_built_and_says_why(
+    tmp_path, no_compiler, capsys
+):
     """--engine auto (the command line's default) without a working compiler: the blocked engine,
     with a note naming the reason; the checkpoint records the engine that ran, and its recorded
     command names it (the default would mean another engine elsewhere)."""
@@ -344,7 +378,9 @@ def test_auto_trains_with_the_blocked_engine_where_the_fused_one_cannot_be_built
     from snnpb.checkpoint import load_checkpoint
     from snnpb.engines import resolve_engine
 
-    assert resolve_engine("blocked") == "blocked" and resolve_engine("fused") == "fused"  # named: itself, whatever the machine
+    assert (
+        resolve_engine("blocked") == "blocked" and resolve_engine("fused") == "fused"
+    )  # named: itself, whatever the machine
     capsys.readouterr()
     assert resolve_engine("auto", ModelConfig("hue-linear"), ModelConfig("rgb-linear")) == "blocked"
     err = capsys.readouterr().err

@@ -34,8 +34,9 @@ def _cpu_flags() -> set[str]:
 
 
 X86 = __import__("platform").machine() in ("x86_64", "AMD64")
-needs_a_cpu_without_avx512 = pytest.mark.skipif(not X86 or "avx512f" in _cpu_flags(),
-                                                reason="needs an x86-64 CPU without AVX-512 (to fail here)")
+needs_a_cpu_without_avx512 = pytest.mark.skipif(
+    not X86 or "avx512f" in _cpu_flags(), reason="needs an x86-64 CPU without AVX-512 (to fail here)"
+)
 
 USE = f"""
 import numpy as np
@@ -100,8 +101,10 @@ def plant(library: Path, data: bytes, **record) -> None:
 
 def evil_library(tmp_path: Path, marker: Path) -> bytes:
     """A library whose constructor leaves `marker`: it ran, if the file is there."""
-    code = ('#include <stdio.h>\n__attribute__((constructor)) static void planted(void) '
-            f'{{ FILE *f = fopen("{marker}", "w"); if (f) fclose(f); }}\n')
+    code = (
+        "#include <stdio.h>\n__attribute__((constructor)) static void planted(void) "
+        f'{{ FILE *f = fopen("{marker}", "w"); if (f) fclose(f); }}\n'
+    )
     return compile_c(code, tmp_path / "planted.so")
 
 
@@ -133,10 +136,12 @@ def test_a_host_with_other_instructions_never_shares_its_library(cache, tmp_path
     """Two hosts share the cache (an NFS home): the same compiler, the same CPU model name, but
     -march=native means AVX-512 on one of them (here: a compiler that adds -march=x86-64-v4 when
     FAKE_AVX512_HOST is set). This host must never load the other's library."""
-    cc = fake_compiler(tmp_path, '[ -n "$FAKE_AVX512_HOST" ] && [ "$1" != --version ] && '
-                                 'exec $cc "$@" -march=x86-64-v4\nexec $cc "$@"')
-    other = run_kit("from snnpb.engines import resolve_engine\nprint(resolve_engine('auto'))", CC=str(cc),
-                    FAKE_AVX512_HOST="1")
+    cc = fake_compiler(
+        tmp_path, '[ -n "$FAKE_AVX512_HOST" ] && [ "$1" != --version ] && exec $cc "$@" -march=x86-64-v4\nexec $cc "$@"'
+    )
+    other = run_kit(
+        "from snnpb.engines import resolve_engine\nprint(resolve_engine('auto'))", CC=str(cc), FAKE_AVX512_HOST="1"
+    )
     assert other.returncode == 0, survived(other)
     here = run_kit(USE, CC=str(cc))
     assert here.returncode == 0, survived(here)
@@ -211,9 +216,12 @@ def test_a_temporary_folder_someone_else_made_is_not_used(tmp_path, made_by, mon
     if made_by == "another user":
         shared.chmod(0o755)
         os.chown(shared, 65534, 65534)
-    first = run_kit(f"from snnpb.engines import fused_build\np = fused_build.build_library({SIZES})\nprint(p.name)\n"
-                    "r = fused_build.record_file(p) if hasattr(fused_build, 'record_file') else p\n"
-                    "print(r.name)\nprint(r.read_text() if r.suffix == '.json' else '{}')", **env)
+    first = run_kit(
+        f"from snnpb.engines import fused_build\np = fused_build.build_library({SIZES})\nprint(p.name)\n"
+        "r = fused_build.record_file(p) if hasattr(fused_build, 'record_file') else p\n"
+        "print(r.name)\nprint(r.read_text() if r.suffix == '.json' else '{}')",
+        **env,
+    )
     assert first.returncode == 0, survived(first)
     name, record, text = first.stdout.split("\n", 2)
     marker = tmp_path / "planted-code-ran"
@@ -293,8 +301,11 @@ def test_compiler_that_writes_nothing_is_a_clear_error(cache, monkeypatch, capsy
 def test_compiler_whose_library_lacks_the_engine_is_refused_plainly(cache, tmp_path, monkeypatch):
     """A compiler that exits 0 but builds something else (here: an empty library): the kit's
     check after building names the missing functions, in one line, and keeps nothing."""
-    cc = fake_compiler(tmp_path, 'out=; prev=\nfor a in "$@"; do [ "$prev" = -o ] && out=$a; prev=$a; done\n'
-                                 '[ -n "$out" ] && exec $cc -shared -fPIC -x c /dev/null -o "$out"\nexec $cc "$@"')
+    cc = fake_compiler(
+        tmp_path,
+        'out=; prev=\nfor a in "$@"; do [ "$prev" = -o ] && out=$a; prev=$a; done\n'
+        '[ -n "$out" ] && exec $cc -shared -fPIC -x c /dev/null -o "$out"\nexec $cc "$@"',
+    )
     monkeypatch.setenv("CC", str(cc))
     why = fused_build.available()
     assert why is not None and "\n" not in why and "snnpb_pass" in why and "lacks" in why, why

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from snnpb.atomic import write_json
 from snnpb.data import DATA_STREAM, DataConfig, generate_dataset, random_scenes
 from snnpb.episodes import TeacherPolicy, run_episodes
-from snnpb.atomic import write_json
 from snnpb.imitation import (
     ImitationConfig,
     SuccessMonitor,
@@ -29,7 +29,10 @@ def test_moveto_condition():
     ok = condition(r, np.zeros(6), touching, np.ones(6, bool), np.zeros(6))
     assert ok.tolist() == [True, True, True, False, False, False]  # within 40 cm, not touching
     # the radius is the config's
-    assert condition(r, np.zeros(6), touching, np.ones(6, bool), np.zeros(6), ImitationConfig(moveto_radius=25.0)).tolist() == [True] + [False] * 5
+    assert (
+        condition(r, np.zeros(6), touching, np.ones(6, bool), np.zeros(6), ImitationConfig(moveto_radius=25.0)).tolist()
+        == [True] + [False] * 5
+    )
 
 
 def test_orientto_condition_with_wrap():
@@ -38,17 +41,32 @@ def test_orientto_condition_with_wrap():
     ok = condition(np.full(8, 200.0), theta, np.ones(8, bool), np.zeros(8, bool), offset)
     assert ok.tolist() == [True, True, False, False, True, False, True, True]
     # across the +-180 degree seam: theta = 179, phi = -179 differ by 2 degrees
-    assert condition(np.array([80.0]), np.array([np.pi - DEG]), np.array([False]), np.array([False]), np.array([-np.pi + DEG]))[0]
+    assert condition(
+        np.array([80.0]), np.array([np.pi - DEG]), np.array([False]), np.array([False]), np.array([-np.pi + DEG])
+    )[0]
     # touching and distance do not matter for orientto
     assert condition(np.array([19.0]), np.array([0.0]), np.array([True]), np.array([False]), np.array([0.0]))[0]
 
 
 def test_condition_mixes_types():
-    ok = condition(np.array([30.0, 30.0]), np.array([0.5, 0.5]), np.array([False, False]), np.array([True, False]), np.array([0.0, 0.0]))
+    ok = condition(
+        np.array([30.0, 30.0]),
+        np.array([0.5, 0.5]),
+        np.array([False, False]),
+        np.array([True, False]),
+        np.array([0.0, 0.0]),
+    )
     assert ok.tolist() == [True, False]
 
 
-FEW = ["moveto-cyan", "moveto-yellow", "orientto-blue-30", "orientto-green+0", "orientto-magenta+18", "orientto-orange-18"]
+FEW = [
+    "moveto-cyan",
+    "moveto-yellow",
+    "orientto-blue-30",
+    "orientto-green+0",
+    "orientto-magenta+18",
+    "orientto-orange-18",
+]
 
 
 def test_teacher_passes():
@@ -102,7 +120,9 @@ def test_imitation_scenes_are_fresh():
 
 
 def test_success_table_json(tmp_path):
-    table = imitation_test(teacher_policy_for, ImitationConfig(scenes=6, steps=120), interactions=["orientto-cyan+0", "moveto-blue"])
+    table = imitation_test(
+        teacher_policy_for, ImitationConfig(scenes=6, steps=120), interactions=["orientto-cyan+0", "moveto-blue"]
+    )
     table.trained = trained_mask("3")
     d = table.to_json_dict()
     assert list(d["cells"]) == list(ALL_LABELS)
@@ -135,7 +155,17 @@ def test_jobs_do_not_change_the_record():
     policy = TeacherPolicy.for_interactions(per_episode)
     one, _ = run_episodes(scene, policy, 90, jobs=1)
     two, _ = run_episodes(scene, policy, 90, jobs=2)
-    for name in ("pose", "speeds", "target_distance", "target_bearing", "touching", "fraction", "hue", "dominant", "length"):
+    for name in (
+        "pose",
+        "speeds",
+        "target_distance",
+        "target_bearing",
+        "touching",
+        "fraction",
+        "hue",
+        "dominant",
+        "length",
+    ):
         assert np.array_equal(getattr(one, name), getattr(two, name)), name
     # and with a stop rule (dataset generation), on every recorded step
     a = generate_dataset(["moveto-yellow", "orientto-blue+0"], config=DataConfig(2, 1), jobs=1)
@@ -165,7 +195,9 @@ def test_a_network_policy_follows_the_episodes_it_is_asked_about():
     net = SNNPB(ModelConfig("hue-gaussian"), seed=0)
     concepts = torch.randn(6, net.config.n_pb, generator=torch.Generator().manual_seed(1))
     rng = np.random.default_rng(0)
-    retina = Retina(fraction=rng.uniform(0, 1, (3, 9)), hue=rng.uniform(0, 2 * np.pi, (3, 9)), dominant=np.zeros((3, 9), int))
+    retina = Retina(
+        fraction=rng.uniform(0, 1, (3, 9)), hue=rng.uniform(0, 2 * np.pi, (3, 9)), dominant=np.zeros((3, 9), int)
+    )
     policy = NetworkPolicy(net, concepts)
     episodes = np.array([0, 1, 2])
     answers = []
@@ -174,6 +206,8 @@ def test_a_network_policy_follows_the_episodes_it_is_asked_about():
         fresh = NetworkPolicy(net, concepts)(Observation(retina, np.zeros(3), np.zeros(3), ep.copy(), 0))
         np.testing.assert_array_equal(answers[-1], fresh)
     episodes[:] = [5, 4, 3]  # the same array, other episodes
-    np.testing.assert_array_equal(policy(Observation(retina, np.zeros(3), np.zeros(3), episodes, 0)),
-                                  NetworkPolicy(net, concepts)(Observation(retina, np.zeros(3), np.zeros(3), np.array([5, 4, 3]), 0)))
+    np.testing.assert_array_equal(
+        policy(Observation(retina, np.zeros(3), np.zeros(3), episodes, 0)),
+        NetworkPolicy(net, concepts)(Observation(retina, np.zeros(3), np.zeros(3), np.array([5, 4, 3]), 0)),
+    )
     assert not np.array_equal(answers[0], answers[1])

@@ -100,7 +100,14 @@ def test_non_string_label():
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.one_of(st.text(max_size=25), st.sampled_from(ALL_LABELS).flatmap(lambda l: st.tuples(st.just(l), st.text(max_size=3), st.text(max_size=3)).map(lambda t: t[1] + t[0] + t[2]))))
+@given(
+    st.one_of(
+        st.text(max_size=25),
+        st.sampled_from(ALL_LABELS).flatmap(
+            lambda l: st.tuples(st.just(l), st.text(max_size=3), st.text(max_size=3)).map(lambda t: t[1] + t[0] + t[2])
+        ),
+    )
+)
 def test_anything_but_a_label_is_refused(text):
     """A string parses exactly when it is one of the 36 labels (hypothesis: random text and
     labels with random characters around them)."""
@@ -113,7 +120,14 @@ def test_anything_but_a_label_is_refused(text):
 
 
 @pytest.mark.parametrize(
-    "args", [("moveto", "cyan", 0), ("orientto", "cyan", None), ("orientto", "cyan", 19), ("turnto", "cyan", None), ("moveto", "pink", None)]
+    "args",
+    [
+        ("moveto", "cyan", 0),
+        ("orientto", "cyan", None),
+        ("orientto", "cyan", 19),
+        ("turnto", "cyan", None),
+        ("moveto", "pink", None),
+    ],
 )
 def test_constructor_validates(args):
     with pytest.raises(ValueError) as info:
@@ -178,7 +192,9 @@ def test_block4_is_the_spec_table():
         "orange": (-18, 18),
         "magenta": (0, 30),
     }
-    want = {Interaction("moveto", c) for c in COLOURS} | {Interaction("orientto", c, o) for c, offs in spec.items() for o in offs}
+    want = {Interaction("moveto", c) for c in COLOURS} | {
+        Interaction("orientto", c, o) for c, offs in spec.items() for o in offs
+    }
     assert set(block("4")) == want
     for offset in OFFSETS_DEG:  # the choices page: every offset for three colours
         assert sum(offset in offs for offs in spec.values()) == 3

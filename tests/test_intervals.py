@@ -4,8 +4,17 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from snnpb.intervals import (Comparison, compare_tables, compare_to_reference, format_interval, newcombe_difference,
-                             proportion_interval, t_interval, welch_difference, wilson_interval)
+from snnpb.intervals import (
+    Comparison,
+    compare_tables,
+    compare_to_reference,
+    format_interval,
+    newcombe_difference,
+    proportion_interval,
+    t_interval,
+    welch_difference,
+    wilson_interval,
+)
 
 
 def test_wilson_at_zero_and_at_half():

@@ -54,15 +54,24 @@ def imported_modules(name: str) -> set[str]:
 
 def test_the_pipeline_is_found():
     names = pipeline_modules()
-    for expected in ("snnpb.world", "snnpb.learning", "snnpb.recognition", "snnpb.imitation", "snnpb.reproduction",
-                     "snnpb.analysis", "snnpb.arithmetic"):
+    for expected in (
+        "snnpb.world",
+        "snnpb.learning",
+        "snnpb.recognition",
+        "snnpb.imitation",
+        "snnpb.reproduction",
+        "snnpb.analysis",
+        "snnpb.arithmetic",
+    ):
         assert expected in names
     assert not any(n.startswith(BOOK_LAYER) for n in names) and "snnpb.__main__" not in names
 
 
 def test_no_pipeline_module_imports_the_book_layer():
-    offenders = {n: sorted(m for m in imported_modules(n) if m == BOOK_LAYER or m.startswith(BOOK_LAYER + "."))
-                 for n in pipeline_modules()}
+    offenders = {
+        n: sorted(m for m in imported_modules(n) if m == BOOK_LAYER or m.startswith(BOOK_LAYER + "."))
+        for n in pipeline_modules()
+    }
     assert not {n: m for n, m in offenders.items() if m}
 
 

@@ -57,8 +57,9 @@ def test_blocked_gradients_equal_autograd(setup, threads, block_size, per_pass):
     w, u = random_point(cfg, nc)
     scale = 1.0 / len(vi)
     e_ref, gw_ref, gu_ref = autograd_error_and_gradients(w, u, vi, mo, concept, cfg.n_mo, scale)
-    with BlockedGradients(vi.numpy(), mo.numpy(), concept.numpy(), nc, cfg, np.float64,
-                          threads, block_size, per_pass) as bg:
+    with BlockedGradients(
+        vi.numpy(), mo.numpy(), concept.numpy(), nc, cfg, np.float64, threads, block_size, per_pass
+    ) as bg:
         e, gw, gu = bg.error_and_gradients(*[w[k].numpy() for k in WEIGHT_NAMES], u.numpy(), scale)
     assert e == pytest.approx(e_ref, rel=1e-12)
     for k, g in zip(WEIGHT_NAMES, gw):
@@ -124,8 +125,10 @@ def test_two_iterations_of_algorithm_1_by_hand():
 
 def test_blocked_and_autograd_engines_agree():
     cfg, vi, mo, concept, nc = problem("hue-gaussian", s=400, n_concepts=3)
-    runs = [train(vi, mo, concept, cfg, TrainConfig(iterations=15, dtype="float64", engine=e, **QUIET))
-            for e in ("blocked", "autograd")]
+    runs = [
+        train(vi, mo, concept, cfg, TrainConfig(iterations=15, dtype="float64", engine=e, **QUIET))
+        for e in ("blocked", "autograd")
+    ]
     for k in WEIGHT_NAMES:
         torch.testing.assert_close(runs[0].model.weights()[k], runs[1].model.weights()[k], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(runs[0].curve_error, runs[1].curve_error, rtol=1e-10)

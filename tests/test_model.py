@@ -129,7 +129,9 @@ def test_motor_encoding():
         assert torch.equal(decode_motor(speeds, setup), speeds)
     mo = encode_motor(speeds, "hue-gaussian")
     assert mo.shape == (100, 10)
-    assert torch.allclose(mo[:, :5], gaussian_code(speeds[:, 0])) and torch.allclose(mo[:, 5:], gaussian_code(speeds[:, 1]))
+    assert torch.allclose(mo[:, :5], gaussian_code(speeds[:, 0])) and torch.allclose(
+        mo[:, 5:], gaussian_code(speeds[:, 1])
+    )
     assert (decode_motor(mo, "hue-gaussian") - speeds).abs().max() < 1e-3
     with pytest.raises(ValueError):
         decode_motor(speeds, "hue-gaussian")
@@ -154,8 +156,15 @@ def test_policy_speeds_clipped_and_decoded():
 
 # --- checkpoints -------------------------------------------------------------------------------
 
-META = {"block": "4", "interactions": ["moveto-blue", "moveto-cyan"], "seed": 7, "optimiser": "paper",
-        "optimiser_settings": {"alpha_w": 2.0, "eta_w": 0.1}, "iterations": 10, "final_error": 0.25}
+META = {
+    "block": "4",
+    "interactions": ["moveto-blue", "moveto-cyan"],
+    "seed": 7,
+    "optimiser": "paper",
+    "optimiser_settings": {"alpha_w": 2.0, "eta_w": 0.1},
+    "iterations": 10,
+    "final_error": 0.25,
+}
 
 
 def _saved(tmp_path, setup="hue-linear"):
@@ -218,7 +227,9 @@ def test_checkpoint_missing_key_refused(tmp_path):
     with pytest.raises(ValueError, match="not an snnpb checkpoint"):
         load_checkpoint(tmp_path / "other.pt")
     with pytest.raises(ValueError, match="lacks final_error"):
-        save_checkpoint(tmp_path / "x.pt", SNNPB(), torch.zeros(2, 6), {k: v for k, v in META.items() if k != "final_error"})
+        save_checkpoint(
+            tmp_path / "x.pt", SNNPB(), torch.zeros(2, 6), {k: v for k, v in META.items() if k != "final_error"}
+        )
 
 
 def test_setups_and_models_are_named_once_without_torch():

@@ -49,9 +49,18 @@ def must_have_output(source: str) -> str | None:
             f = node.func
             if isinstance(f, ast.Name) and f.id in ("print", "display"):
                 return f"calls {f.id}()"
-            if isinstance(f, ast.Attribute) and f.attr in FIGURE_CALLS and isinstance(f.value, ast.Name) and f.value.id == "plt":
+            if (
+                isinstance(f, ast.Attribute)
+                and f.attr in FIGURE_CALLS
+                and isinstance(f.value, ast.Name)
+                and f.value.id == "plt"
+            ):
                 return f"opens a figure (plt.{f.attr})"
-    if tree.body and isinstance(tree.body[-1], ast.Expr) and not isinstance(tree.body[-1].value, (ast.Call, ast.Constant, ast.Await)):
+    if (
+        tree.body
+        and isinstance(tree.body[-1], ast.Expr)
+        and not isinstance(tree.body[-1].value, (ast.Call, ast.Constant, ast.Await))
+    ):
         return "ends in an expression whose value is shown"
     return None
 
@@ -83,10 +92,13 @@ def test_the_book_has_notebooks():
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
 def test_notebook_is_stored_as_a_clean_run(path):
     found = problems(nbformat.read(path, as_version=4))
-    assert not found, f"{path.name} (re-run it: python -m snnpb.book.refresh book/text/{path.stem}.md):\n  " + "\n  ".join(found)
+    assert not found, (
+        f"{path.name} (re-run it: python -m snnpb.book.refresh book/text/{path.stem}.md):\n  " + "\n  ".join(found)
+    )
 
 
 # The checker itself, on small notebooks that break each rule.
+
 
 def _notebook(*cells, kernelspec=True):
     nb = nbformat.v4.new_notebook()
@@ -106,8 +118,13 @@ PRINTED = nbformat.v4.new_output("stream", name="stdout", text="4\n")
 
 
 def test_checker_passes_a_clean_run():
-    nb = _notebook(nbformat.v4.new_markdown_cell("# t"), _code("import math", 1), _code("print(2 + 2)", 2, [PRINTED]),
-                   _code("", None), _code("x = 1\nx", 3, [nbformat.v4.new_output("execute_result", {"text/plain": "1"}, execution_count=3)]))
+    nb = _notebook(
+        nbformat.v4.new_markdown_cell("# t"),
+        _code("import math", 1),
+        _code("print(2 + 2)", 2, [PRINTED]),
+        _code("", None),
+        _code("x = 1\nx", 3, [nbformat.v4.new_output("execute_result", {"text/plain": "1"}, execution_count=3)]),
+    )
     assert problems(nb) == []
 
 
@@ -142,6 +159,7 @@ def test_notebook_tests_are_strict():
 
 # The chapters' text files (book/text/NN_x.md, paired by jupytext.toml) and notebooks agree.
 
+
 def test_every_chapter_has_a_text_file_that_agrees():
     from snnpb.book import refresh
 
@@ -171,6 +189,13 @@ def test_refresh_joins_a_cells_printing_into_one_output():
 
     out = lambda name, text: nbformat.v4.new_output("stream", name=name, text=text)  # noqa: E731
     figure = nbformat.v4.new_output("display_data", {"text/plain": "<Figure>"})
-    cell = _code("...", 1, [out("stdout", "a\n"), out("stdout", "b\n"), out("stderr", "w\n"), figure, out("stdout", "c\n")])
+    cell = _code(
+        "...", 1, [out("stdout", "a\n"), out("stdout", "b\n"), out("stderr", "w\n"), figure, out("stdout", "c\n")]
+    )
     coalesce_streams(cell)
-    assert [(o.get("name"), o.get("text")) for o in cell.outputs] == [("stdout", "a\nb\n"), ("stderr", "w\n"), (None, None), ("stdout", "c\n")]
+    assert [(o.get("name"), o.get("text")) for o in cell.outputs] == [
+        ("stdout", "a\nb\n"),
+        ("stderr", "w\n"),
+        (None, None),
+        ("stdout", "c\n"),
+    ]

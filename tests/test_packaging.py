@@ -32,10 +32,23 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "snnpb"
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 # import name -> distribution that provides it, where the two differ
-PROVIDED_BY = {"IPython": "ipykernel", "PIL": "pillow", "yaml": "pyyaml"}  # import name -> distribution (IPython comes with the kernel)
+PROVIDED_BY = {
+    "IPython": "ipykernel",
+    "PIL": "pillow",
+    "yaml": "pyyaml",
+}  # import name -> distribution (IPython comes with the kernel)
 # what a Binder session must not install: the test tools, the book builder, the browser driver
-NOT_FOR_BINDER = {"pytest", "nbval", "hypothesis", "playwright", "jupyter-book", "sphinxcontrib-bibtex",
-                  "sphinx", "setuptools"}
+NOT_FOR_BINDER = {
+    "pytest",
+    "nbval",
+    "hypothesis",
+    "playwright",
+    "jupyter-book",
+    "sphinxcontrib-bibtex",
+    "sphinx",
+    "setuptools",
+    "ruff",
+}
 
 
 def shipped_files() -> set[str]:
@@ -83,9 +96,21 @@ def wheel(tmp_path_factory) -> Path:
         shutil.copy2(ROOT / name, src / name)
     shutil.copytree(PACKAGE, src / "snnpb", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.tmp"))
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index", "-q",
-         "-w", str(tmp / "dist"), str(src)],
-        check=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "-q",
+            "-w",
+            str(tmp / "dist"),
+            str(src),
+        ],
+        check=True,
+        timeout=120,
     )
     (built,) = (tmp / "dist").glob("snnpb-*.whl")
     return built
@@ -103,8 +128,11 @@ def test_wheel_contains_every_shipped_file(wheel):
 def test_wheel_metadata_declares_dependencies_and_extras(wheel):
     with zipfile.ZipFile(wheel) as z:
         meta = z.read(next(n for n in z.namelist() if n.endswith(".dist-info/METADATA"))).decode()
-    requires = {canonicalize_name(Requirement(line.split(":", 1)[1]).name)
-                for line in meta.splitlines() if line.startswith("Requires-Dist:")}
+    requires = {
+        canonicalize_name(Requirement(line.split(":", 1)[1]).name)
+        for line in meta.splitlines()
+        if line.startswith("Requires-Dist:")
+    }
     assert {"torch", "numpy", "scipy", "pymunk", "tqdm", "matplotlib", "ipywidgets", "jupyterlab"} <= requires
     extras = {line.split(":", 1)[1].strip() for line in meta.splitlines() if line.startswith("Provides-Extra:")}
     assert {"notebooks", "book", "test"} <= extras
@@ -148,7 +176,9 @@ def test_pyproject_declares_every_import():
             if dist(name) not in allowed:
                 problems.append(f"{rel}: {name}")
     assert {"torch", "numpy", "pymunk"} <= seen, "the import scan found the package's imports"
-    assert not problems, "imports not declared in pyproject.toml (core: dependencies; book layer: an extra): " + ", ".join(problems)
+    assert not problems, (
+        "imports not declared in pyproject.toml (core: dependencies; book layer: an extra): " + ", ".join(problems)
+    )
 
 
 def test_requirements_pin_every_declared_dependency_within_range():
@@ -185,4 +215,5 @@ def test_binder_installs_cpu_torch_and_only_what_the_chapters_need():
     runtime = (ROOT / "binder" / "runtime.txt").read_text().strip()
     assert re.fullmatch(r"python-3\.\d+", runtime)
     from packaging.specifiers import SpecifierSet
+
     assert Version(runtime.split("-", 1)[1]) in SpecifierSet(PYPROJECT["project"]["requires-python"])

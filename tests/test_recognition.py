@@ -78,7 +78,9 @@ def test_the_stability_bound_is_where_the_momentum_rule_stops_converging(side):
 
     lam, eta = torch.tensor([7.0], dtype=torch.float64), 0.1
     bound = 2 * (2 - eta) / (eta * 7.0)
-    u, _, _ = momentum_descent(lambda u: lam * (u - 1.0), torch.zeros(1, 1, dtype=torch.float64), 3000, side * bound, eta)
+    u, _, _ = momentum_descent(
+        lambda u: lam * (u - 1.0), torch.zeros(1, 1, dtype=torch.float64), 3000, side * bound, eta
+    )
     assert (abs(float(u) - 1.0) < 1e-6) == (side < 1), f"alpha = {side} x bound"
     chosen = float(stable_alpha(lam, side * bound, eta)[0])
     assert chosen == (side * bound if side < 1 else pytest.approx(STABLE_FRACTION * bound))
@@ -97,7 +99,9 @@ def test_a_stiff_network_is_recognised_with_a_lowered_alpha_the_rest_unchanged(s
     plain = recognise(net, small_data, config)
     assert plain.lowered_alpha is None and "lowered" not in plain.method
     q, b, _, _ = quadratic_forms(net, small_data)
-    grad = lambda u: 2.0 * (torch.einsum("ckl,cl->ck", q, torch.cat([torch.ones(len(u), 1, dtype=u.dtype), u], 1)) - b)[:, 1:]
+    grad = lambda u: (
+        2.0 * (torch.einsum("ckl,cl->ck", q, torch.cat([torch.ones(len(u), 1, dtype=u.dtype), u], 1)) - b)[:, 1:]
+    )
     by_hand, _, _ = momentum_descent(grad, torch.zeros(len(q), net.config.n_pb, dtype=torch.float64), 3000, 2.0, 0.1)
     assert torch.equal(plain.concept_vectors, by_hand), "within the bound: the configured alpha, unchanged"
 
@@ -121,14 +125,18 @@ def test_one_momentum_loop_for_every_network():
     target = np.array([[1.0, -2.0], [0.5, 0.0]])
     grad = lambda u: 2.0 * (u - target)  # E_c = |u_c - target_c|^2
     u0 = np.zeros((2, 2))
-    u, curve, mark = momentum_descent(grad, u0, 3, alpha=0.5, eta=0.2, errors=lambda u: ((u - target) ** 2).sum(-1), curve_every=2)
+    u, curve, mark = momentum_descent(
+        grad, u0, 3, alpha=0.5, eta=0.2, errors=lambda u: ((u - target) ** 2).sum(-1), curve_every=2
+    )
     d, x = np.zeros_like(u0), u0.copy()
     for _ in range(3):
         d = 0.8 * d + 0.2 * (-grad(x))
         x = x + 0.5 * d
     np.testing.assert_allclose(u, x, rtol=0, atol=1e-15)
     assert np.all(u0 == 0) and len(curve) == 3  # iterations 0, 2 and the last
-    ut, _, _ = momentum_descent(lambda u: 2.0 * (u - torch.as_tensor(target)), torch.zeros(2, 2, dtype=torch.float64), 3, 0.5, 0.2)
+    ut, _, _ = momentum_descent(
+        lambda u: 2.0 * (u - torch.as_tensor(target)), torch.zeros(2, 2, dtype=torch.float64), 3, 0.5, 0.2
+    )
     np.testing.assert_array_equal(ut.numpy(), u)
 
 

@@ -116,7 +116,9 @@ def test_a_result_counts_as_done_only_with_the_same_settings_and_valid_cells(tmp
     with pytest.raises(ValueError, match=r"recognition_iterations 30 \(asked for now: 100\)"):
         _is_done(tmp_path, rb._settings("block1-hue-linear-seed0", 100, 100, 280, "ab" * 32))
     path.with_name("n100.json").rename(path)
-    with pytest.raises(ValueError, match=r"checkpoint_sha256 'abab.*' \(asked for now: 'cdcd"):  # the network was trained again
+    with pytest.raises(
+        ValueError, match=r"checkpoint_sha256 'abab.*' \(asked for now: 'cdcd"
+    ):  # the network was trained again
         _is_done(tmp_path, rb._settings("block1-hue-linear-seed0", 30, 100, 280, "cd" * 32))
     older = {k: v for k, v in _result(settings).items() if k != "checkpoint_sha256"} | {"format_version": 1}
     path.write_text(json.dumps(older))
@@ -142,7 +144,9 @@ def test_run_budget_writes_resumable_results(tmp_path):
     from snnpb.checkpoint import checkpoint_sha256
     from snnpb.reproduction import PRETRAINED
 
-    assert payload["checkpoint_sha256"] == checkpoint_sha256((PRETRAINED / "block1-hue-linear-seed0.pt").read_bytes())  # the shipped network's
+    assert payload["checkpoint_sha256"] == checkpoint_sha256(
+        (PRETRAINED / "block1-hue-linear-seed0.pt").read_bytes()
+    )  # the shipped network's
 
 
 def test_budget_results_of_a_network_trained_again_are_not_taken_for_its_own(tmp_path):
@@ -153,10 +157,16 @@ def test_budget_results_of_a_network_trained_again_are_not_taken_for_its_own(tmp
     nets = tmp_path / "nets"
     nets.mkdir()
     shutil.copy(PRETRAINED / "block1-hue-linear-seed0.pt", nets)
-    rb.run_budget(blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path / "budget", scenes=1, jobs=1, pretrained=nets)
-    shutil.copy(PRETRAINED / "block1-hue-linear-seed1.pt", nets / "block1-hue-linear-seed0.pt")  # another network, same name
+    rb.run_budget(
+        blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path / "budget", scenes=1, jobs=1, pretrained=nets
+    )
+    shutil.copy(
+        PRETRAINED / "block1-hue-linear-seed1.pt", nets / "block1-hue-linear-seed0.pt"
+    )  # another network, same name
     with pytest.raises(ValueError, match=r"n10.json: checkpoint_sha256"):
-        rb.run_budget(blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path / "budget", scenes=1, jobs=1, pretrained=nets)
+        rb.run_budget(
+            blocks=("1",), seeds=(0,), budgets=(10,), folder=tmp_path / "budget", scenes=1, jobs=1, pretrained=nets
+        )
 
 
 def test_every_shipped_budget_result_records_the_shipped_checkpoint_it_was_made_from():
@@ -164,7 +174,9 @@ def test_every_shipped_budget_result_records_the_shipped_checkpoint_it_was_made_
     from snnpb.reproduction import PRETRAINED
 
     files = sorted((PRETRAINED / "recognition-budget").glob("*/n*.json"))
-    assert len(files) == 4 * 3 * 3 * len(rb.BUDGETS) + 2 * 3 * 7  # blocks x setups x seeds x budgets; Blocks 1-2's seeds 3-9 converged only
+    assert (
+        len(files) == 4 * 3 * 3 * len(rb.BUDGETS) + 2 * 3 * 7
+    )  # blocks x setups x seeds x budgets; Blocks 1-2's seeds 3-9 converged only
     digests = {}
     for f in files:
         name = f.parent.name
@@ -186,6 +198,12 @@ def test_budget_figure_marks_met_and_unmet_points():
     b1_trained = values["Block 1 learns its one interaction"]
     assert b1_trained[rb.BUDGETS.index(30)] == pytest.approx(100) and b1_trained[0] == pytest.approx(0)
     fig = plot_budget_curves(tables)
-    hollow = sum(1 for ax in fig.axes for line in ax.lines if matplotlib.colors.to_rgba(line.get_markerfacecolor()) == (1.0, 1.0, 1.0, 1.0) for _ in line.get_xdata())
+    hollow = sum(
+        1
+        for ax in fig.axes
+        for line in ax.lines
+        if matplotlib.colors.to_rgba(line.get_markerfacecolor()) == (1.0, 1.0, 1.0, 1.0)
+        for _ in line.get_xdata()
+    )
     unmet = sum(not c.met(values[c.name][k]) for c in rb.CRITERIA for k in range(len(rb.BUDGETS)))
     assert hollow == unmet > 0

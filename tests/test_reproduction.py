@@ -1,7 +1,6 @@
 """The reproduction command: every network's files, resumable, parallel, summarised."""
 
 import json
-import os
 
 import numpy as np
 
@@ -9,7 +8,16 @@ from snnpb.reproduction import load_chance, load_results, network_name, reproduc
 
 
 def test_reproduce_writes_skips_and_resumes(tmp_path):
-    lines = reproduce(blocks=["1"], setups=["hue-linear"], seeds=[0, 1], folder=tmp_path, jobs=2, iterations=5, progress=False, scenes=2)
+    lines = reproduce(
+        blocks=["1"],
+        setups=["hue-linear"],
+        seeds=[0, 1],
+        folder=tmp_path,
+        jobs=2,
+        iterations=5,
+        progress=False,
+        scenes=2,
+    )
     assert len(lines) == 2
     names = [network_name("1", "hue-linear", k) for k in (0, 1)]
     for name in names:
@@ -18,8 +26,15 @@ def test_reproduce_writes_skips_and_resumes(tmp_path):
         assert (tmp_path / f"{name}.pt").exists()
     assert not list(tmp_path.glob("*.tmp")), "atomic writes leave no temporary files"
     stamps = {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
-    assert reproduce(blocks=["1"], setups=["hue-linear"], seeds=[0, 1], folder=tmp_path, iterations=5, progress=False, scenes=2) == []
-    assert all(stamps[p.name] == p.stat().st_mtime_ns for p in tmp_path.iterdir() if p.name != "SUMMARY.md"), "done networks are skipped"
+    assert (
+        reproduce(
+            blocks=["1"], setups=["hue-linear"], seeds=[0, 1], folder=tmp_path, iterations=5, progress=False, scenes=2
+        )
+        == []
+    )
+    assert all(stamps[p.name] == p.stat().st_mtime_ns for p in tmp_path.iterdir() if p.name != "SUMMARY.md"), (
+        "done networks are skipped"
+    )
     # an interrupted run that saved the checkpoint but not the result evaluates only
     (tmp_path / f"{names[1]}.json").unlink()
     reproduce(blocks=["1"], setups=["hue-linear"], seeds=[1], folder=tmp_path, iterations=5, progress=False, scenes=2)
@@ -36,7 +51,9 @@ def test_reproduce_writes_skips_and_resumes(tmp_path):
     reproduce(blocks=["1"], setups=["hue-linear"], seeds=[0], folder=tmp_path, iterations=5, progress=False, scenes=2)
     assert (tmp_path / f"{names[0]}.pt").exists()
     again = json.loads((tmp_path / f"{names[0]}.json").read_text())
-    assert again["cells"] == json.loads(before)["cells"], "the same seed on the same machine: the same network and table"
+    assert again["cells"] == json.loads(before)["cells"], (
+        "the same seed on the same machine: the same network and table"
+    )
     results = load_results(tmp_path)
     assert set(results) == {("1", "hue-linear")} and set(results["1", "hue-linear"]) == {0, 1}
     assert set(load_chance(tmp_path)) == {0, 1}
@@ -74,16 +91,27 @@ def test_every_shipped_network_counts_as_done_with_the_default_settings():
     """`python -m snnpb reproduce` over the shipped folder would redo nothing (and stop nowhere)."""
     from snnpb.reproduction import PRETRAINED, chance_status, default_iterations, plan
 
-    groups = [("snnpb", "1234", ("hue-linear", "rgb-linear", "hue-gaussian"), (0, 1, 2)), ("snnpb", "34", ("hue-linear",), range(10)),
-              ("nnpb", "34", ("hue-linear",), range(10)), ("rnnpb", "34", ("hue-linear",), range(10))]
+    groups = [
+        ("snnpb", "1234", ("hue-linear", "rgb-linear", "hue-gaussian"), (0, 1, 2)),
+        ("snnpb", "34", ("hue-linear",), range(10)),
+        ("nnpb", "34", ("hue-linear",), range(10)),
+        ("rnnpb", "34", ("hue-linear",), range(10)),
+    ]
     for model, blocks, setups, seeds in groups:
         for b in blocks:
             for s in setups:
                 for k in seeds:
-                    assert plan(PRETRAINED, b, s, k, model, default_iterations(model), 280) == ("done", [], []), (model, b, s, k)
+                    assert plan(PRETRAINED, b, s, k, model, default_iterations(model), 280) == ("done", [], []), (
+                        model,
+                        b,
+                        s,
+                        k,
+                    )
     assert all(chance_status(PRETRAINED, k, 280) == (True, []) for k in range(10))
     _, _, stale = plan(PRETRAINED, "1", "hue-linear", 0, "snnpb", 29_999, 280)
-    assert len(stale) == 2 and all("iterations 30000 (asked for now: 29999)" in s for s in stale), stale  # result and checkpoint
+    assert len(stale) == 2 and all("iterations 30000 (asked for now: 29999)" in s for s in stale), (
+        stale
+    )  # result and checkpoint
 
 
 def test_reproduce_runs_the_longest_networks_first(tmp_path, monkeypatch):
@@ -95,7 +123,9 @@ def test_reproduce_runs_the_longest_networks_first(tmp_path, monkeypatch):
     seen = []
     monkeypatch.setattr(E, "run_tasks", lambda tasks, **kw: seen.extend(t.network for t in tasks) or [])
     monkeypatch.setattr(R, "_finish", lambda *a: None)
-    R.reproduce(blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0,), folder=tmp_path, jobs=2, progress=False)
+    R.reproduce(
+        blocks=("1", "2", "3", "4"), setups=("hue-linear",), seeds=(0,), folder=tmp_path, jobs=2, progress=False
+    )
     assert [n.split("-")[0] for n in seen] == ["block4", "block3", "block1", "block2"]
 
 
@@ -111,17 +141,23 @@ def test_shipped_results_were_made_by_the_current_evaluation():
     from snnpb.reproduction import PRETRAINED
 
     results = sorted(PRETRAINED.glob("block*-seed*.json")) + sorted((PRETRAINED / "restarts").glob("*.json"))
-    assert len(results) == 36 + 14 + 42 + 40 + 12  # main runs, seeds 3-9 of Blocks 3-4 (hue-linear) and of Blocks 1-2, the baselines, their restarts
+    assert (
+        len(results) == 36 + 14 + 42 + 40 + 12
+    )  # main runs, seeds 3-9 of Blocks 3-4 (hue-linear) and of Blocks 1-2, the baselines, their restarts
     old = [p.name for p in results if "recognition_method" not in json.loads(p.read_text())]
     assert not old, old
     made_from = {p: json.loads(p.read_text()).get("checkpoint_sha256") for p in results}  # and from the shipped network
-    assert all(made_from[p] == checkpoint_sha256((PRETRAINED / f"{json.loads(p.read_text())['network']}.pt").read_bytes())
-               for p in results), [p.name for p in results if made_from[p] is None][:5]
+    assert all(
+        made_from[p] == checkpoint_sha256((PRETRAINED / f"{json.loads(p.read_text())['network']}.pt").read_bytes())
+        for p in results
+    ), [p.name for p in results if made_from[p] is None][:5]
     for name in ("block4-hue-linear-seed0", "block2-hue-gaussian-seed0"):
         shipped = json.loads((PRETRAINED / f"{name}.json").read_text())
         net = load_checkpoint(PRETRAINED / f"{name}.pt")[0]
         rec = recognise(net, recognition_dataset(seed=shipped["seed"], jobs=2))
-        again = torch.tensor([shipped["concept_vectors"][it.label] for it in rec.interactions], dtype=rec.concept_vectors.dtype)
+        again = torch.tensor(
+            [shipped["concept_vectors"][it.label] for it in rec.interactions], dtype=rec.concept_vectors.dtype
+        )
         torch.testing.assert_close(rec.concept_vectors, again, rtol=0, atol=2e-6)  # stored to 6 decimals
         assert (rec.lowered_alpha or None) == shipped.get("recognition_lowered_alpha"), name
 
@@ -132,8 +168,8 @@ def test_reproduce_with_the_fused_engine_records_it_and_keeps_the_engines_apart(
     the default, auto, goes on with a folder's own engine."""
     import pytest
 
-    from snnpb.engines import fused_build
     from snnpb.checkpoint import load_checkpoint
+    from snnpb.engines import fused_build
     from snnpb.reproduction import PRETRAINED, StaleResults, plan
 
     if fused_build.available() is not None:
@@ -153,7 +189,9 @@ def test_reproduce_with_the_fused_engine_records_it_and_keeps_the_engines_apart(
     _, _, stale = plan(tmp_path, "1", "hue-linear", 0, "snnpb", 5, 1)
     assert len(stale) == 1 and "engine 'fused' (asked for now: 'blocked')" in stale[0]  # the checkpoint alone, too
     _, _, stale = plan(PRETRAINED, "1", "hue-linear", 0, "snnpb", 30_000, 280, engine="fused")
-    assert len(stale) == 2 and all("engine 'blocked' (asked for now: 'fused')" in s for s in stale), stale  # result and checkpoint
+    assert len(stale) == 2 and all("engine 'blocked' (asked for now: 'fused')" in s for s in stale), (
+        stale
+    )  # result and checkpoint
 
 
 def test_auto_goes_on_with_the_engine_of_the_folder_else_takes_the_fused_one(tmp_path, capsys):

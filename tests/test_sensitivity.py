@@ -69,7 +69,12 @@ def test_variants_change_what_they_say():
 
 
 def _write_result(folder, variant, block, seed, success=None, diverged=False, test_offset=0, test_seed=None):
-    payload = {"variant": variant, "block": block, "train_seed": seed, "seed": seed + test_offset if test_seed is None else test_seed}
+    payload = {
+        "variant": variant,
+        "block": block,
+        "train_seed": seed,
+        "seed": seed + test_offset if test_seed is None else test_seed,
+    }
     if diverged:
         payload["diverged"] = "training diverged at iteration 3"
     else:
@@ -107,7 +112,9 @@ def test_a_second_test_seed_is_read_apart_from_the_first(tmp_path):
         S.load_variant("tanh-pb", "1", tmp_path, test_offset=100)
     item = S.grid_item(S.variant("tanh-pb"), "1", 2, 280, tmp_path, test_offset=100)
     assert item.spec["test_seed"] == 102 and item.result.path.name == "block1-seed2-test102.json"
-    assert item.checkpoint.path == S.grid_item(S.variant("tanh-pb"), "1", 2, 280, tmp_path).checkpoint.path  # one network
+    assert (
+        item.checkpoint.path == S.grid_item(S.variant("tanh-pb"), "1", 2, 280, tmp_path).checkpoint.path
+    )  # one network
     assert "--test-seed-offset 100" in item.spec["command"]
 
 
@@ -131,7 +138,9 @@ def test_grid_table_marks_missing_and_diverged(tmp_path):
 
     _write_result(tmp_path, "pb-4", "1", 0, success=0.25)
     _write_result(tmp_path, "alpha-4", "1", 0, diverged=True)
-    rows = S.grid_rows([S.variant("pb-4"), S.variant("alpha-4"), S.variant("h-10")], blocks=("1", "2", "3"), folder=tmp_path)
+    rows = S.grid_rows(
+        [S.variant("pb-4"), S.variant("alpha-4"), S.variant("h-10")], blocks=("1", "2", "3"), folder=tmp_path
+    )
     table = grid_table(rows).rows
     assert table[0][0] == "pb-4" and table[0][1] == "25 (25-25)" and table[0][-1] == "-"
     assert "diverged" in table[1] and table[2][1:] == ["-"] * 5
@@ -160,7 +169,13 @@ def test_the_shipped_grid_is_read_from_the_package_and_new_runs_write_elsewhere(
         assert inspect.signature(run).parameters["folder"].default == S.DEFAULT_OUT
 
 
-NOT_SHIPPED_YET = {"no-vr-bias", "no-hidden-bias", "tanh-sc", "tanh-pb", "box-1"}  # declared (issue 33, item 3), no results shipped yet
+NOT_SHIPPED_YET = {
+    "no-vr-bias",
+    "no-hidden-bias",
+    "tanh-sc",
+    "tanh-pb",
+    "box-1",
+}  # declared (issue 33, item 3), no results shipped yet
 
 
 def shipped_variants():
@@ -191,7 +206,11 @@ def test_grid_results_from_the_shipped_networks_record_which_and_go_stale_when_i
             for k in S.GRID_SEEDS:
                 payload = json.loads(S.result_path(v.name, b, k, S.RESULTS).read_text())
                 shipped = S.PRETRAINED / f"{S.network_name(b, S.SETUP, k)}.pt"
-                assert payload.get("checkpoint_sha256") == hashlib.sha256(shipped.read_bytes()).hexdigest(), (v.name, b, k)
+                assert payload.get("checkpoint_sha256") == hashlib.sha256(shipped.read_bytes()).hexdigest(), (
+                    v.name,
+                    b,
+                    k,
+                )
     v = S.variant("recognition-30")
     nets = tmp_path / "nets"
     nets.mkdir()

@@ -46,8 +46,15 @@ from snnpb.reproduction import load_cell_metric, load_chance, load_results, netw
 PACKAGE_ROOT = Path(snnpb.__file__).resolve().parent.parent
 ENV = {**os.environ, "PYTHONPATH": str(PACKAGE_ROOT)}
 NAME = network_name("1", "hue-linear", 0)
-TINY = {"blocks": ["1"], "setups": ["hue-linear"], "seeds": [0], "iterations": 2, "scenes": 1, "progress": False,
-        "engine": "blocked"}
+TINY = {
+    "blocks": ["1"],
+    "setups": ["hue-linear"],
+    "seeds": [0],
+    "iterations": 2,
+    "scenes": 1,
+    "progress": False,
+    "engine": "blocked",
+}
 TINY_ARGS = ["--blocks", "1", "--setups", "hue-linear", "--seeds", "0", "--scenes", "1", "--engine", "blocked"]
 LOCK = ".snnpb-lock"
 
@@ -96,6 +103,7 @@ def every_success(value):
     def change(payload):
         for cell in payload["cells"].values():
             cell["success"] = value
+
     return change
 
 
@@ -107,6 +115,7 @@ def dead_pid() -> int:
 
 
 # --- 4. a stray file is never taken for a network's result ------------------------------------
+
 
 def test_4_a_re_evaluation_under_another_name_changes_no_table(folder, capsys):
     """evaluate --json RS/<name>_testseed7.json beside the sweep's files, then summary."""
@@ -129,7 +138,9 @@ def test_4_a_stray_file_is_not_read_by_the_other_readers(folder, monkeypatch):
     rewritten(folder / f"{NAME}.json", folder / f"{NAME}_testseed7.json", every_success(1.0))
     again = load_cell_metric("median_final_distance_cm", "1", "hue-linear", folder)[0]
     assert np.array_equal(again, metric, equal_nan=True)
-    monkeypatch.setattr(snnpb.results, "PRETRAINED", folder)  # the grid's "shipped" row reads the main results (the store's)
+    monkeypatch.setattr(
+        snnpb.results, "PRETRAINED", folder
+    )  # the grid's "shipped" row reads the main results (the store's)
     assert np.array_equal(S.load_variant("shipped", "1")[0], load_results(folder)[("1", "hue-linear")][0])
 
 
@@ -157,7 +168,9 @@ def test_4_a_file_holding_another_networks_result_is_refused_naming_both(folder)
 
 def test_4_the_shipped_folders_still_read_as_they_did():
     every = load_results(seeds=None)
-    assert sorted(every[("4", "hue-linear")]) == list(range(10)) and sorted(every[("1", "hue-linear")]) == list(range(10))
+    assert sorted(every[("4", "hue-linear")]) == list(range(10)) and sorted(every[("1", "hue-linear")]) == list(
+        range(10)
+    )
     assert sorted(load_results()[("1", "hue-linear")]) == [0, 1, 2]  # the book's tables: seeds 0-2
     assert sorted(load_results(seeds=None, model="rnnpb")[("3", "hue-linear")]) == list(range(10))
     restarts = load_results(R.PRETRAINED / R.RESTARTS, model="nnpb")
@@ -198,8 +211,13 @@ def test_5_a_second_reproduce_into_the_same_folder_is_refused(tmp_path, capsys):
     """Two runs at once into one empty folder (3 and 5 iterations): the second stops, naming the first."""
     out, started, go = tmp_path / "RS", tmp_path / "started", tmp_path / "go"
     argv = ["reproduce", *TINY_ARGS, "--iterations", "5", "--out", str(out)]
-    first = subprocess.Popen([sys.executable, "-c", WAITING_TRAINER, str(started), str(go), *argv], env=ENV,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(
+        [sys.executable, "-c", WAITING_TRAINER, str(started), str(go), *argv],
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         wait_for(started, first)
         rc, _, err = run(capsys, "reproduce", *TINY_ARGS, "--iterations", "3", "--out", out)
@@ -229,8 +247,10 @@ def test_5_the_lock_names_its_run_and_goes_with_it(folder, tmp_path):
 
 def killed_holder(folder) -> int:
     """A process that took the lock on `folder` and was killed (kill -9): its pid."""
-    code = ("import os, signal, sys\nfrom snnpb.folder_lock import acquire\nacquire(sys.argv[1])\n"
-            "os.kill(os.getpid(), signal.SIGKILL)\n")
+    code = (
+        "import os, signal, sys\nfrom snnpb.folder_lock import acquire\nacquire(sys.argv[1])\n"
+        "os.kill(os.getpid(), signal.SIGKILL)\n"
+    )
     proc = subprocess.Popen([sys.executable, "-c", code, str(folder)], env=ENV)
     assert proc.wait(timeout=120) == -9 and (Path(folder) / LOCK).exists()
     return proc.pid
@@ -291,6 +311,7 @@ def test_5_a_file_made_meanwhile_with_other_settings_is_not_overwritten(tiny, tm
 
 # --- 6. cleanup never removes another host's live write ------------------------------------------
 
+
 def test_6_a_fresh_temporary_file_of_an_unseen_writer_is_left_alone(tmp_path):
     """A temporary file named as before (pid only): its writer may be alive on another host."""
     unseen = tmp_path / f".{NAME}.json.{dead_pid()}-k3x9q2aa.tmp"
@@ -319,9 +340,11 @@ def test_6_a_writer_of_another_host_or_container_keeps_its_file(tmp_path, monkey
 def test_6_a_live_writer_in_another_process_keeps_its_file(tmp_path):
     """A writer that is alive on this machine keeps its temporary file, and its write completes."""
     go = tmp_path / "go"
-    code = ("import sys, time\nfrom pathlib import Path\nfrom snnpb.atomic import atomic_open\n"
-            "with atomic_open(sys.argv[1], 'w') as f:\n    f.write('{}')\n    f.flush()\n"
-            "    while not Path(sys.argv[2]).exists():\n        time.sleep(0.05)\n")
+    code = (
+        "import sys, time\nfrom pathlib import Path\nfrom snnpb.atomic import atomic_open\n"
+        "with atomic_open(sys.argv[1], 'w') as f:\n    f.write('{}')\n    f.flush()\n"
+        "    while not Path(sys.argv[2]).exists():\n        time.sleep(0.05)\n"
+    )
     writer = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "a.json"), str(go)], env=ENV)
     try:
         end = time.time() + 60
@@ -335,6 +358,7 @@ def test_6_a_live_writer_in_another_process_keeps_its_file(tmp_path):
 
 
 # --- 7. provenance read once ---------------------------------------------------------------------
+
 
 def test_7_evaluate_hashes_the_bytes_it_evaluated(folder, capsys, monkeypatch):
     ckpt = folder / f"{NAME}.pt"
@@ -356,6 +380,7 @@ def test_7_evaluate_hashes_the_bytes_it_evaluated(folder, capsys, monkeypatch):
 
 
 # --- 8. every write failure names its file -------------------------------------------------------
+
 
 def full_disk(monkeypatch, fails_at: str) -> None:
     """os.fdopen gives files on a full disk: their writes fail ("write"), or only their close, as on NFS ("close")."""
@@ -407,6 +432,7 @@ def test_8_a_checkpoint_on_a_full_disk_names_the_file(folder, monkeypatch, fails
 
 # --- 9. bad checkpoints refused before the work ----------------------------------------------------
 
+
 def relabelled(folder, change) -> Path:
     ckpt = folder / f"{NAME}.pt"
     contents = torch.load(ckpt, weights_only=True)
@@ -416,11 +442,14 @@ def relabelled(folder, change) -> Path:
     return out
 
 
-@pytest.mark.parametrize("change, words", [
-    (lambda meta: meta.update({"block": "9"}), "block '9'"),
-    (lambda meta: meta.update({"block": "4"}), "1 concept vector"),
-    (lambda meta: meta.update({"block": "4", "interactions": []}), "1 concept vector"),
-])
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        (lambda meta: meta.update({"block": "9"}), "block '9'"),
+        (lambda meta: meta.update({"block": "4"}), "1 concept vector"),
+        (lambda meta: meta.update({"block": "4", "interactions": []}), "1 concept vector"),
+    ],
+)
 def test_9_a_checkpoint_whose_block_does_not_fit_is_refused_before_any_work(folder, capsys, monkeypatch, change, words):
     ckpt = relabelled(folder, change)
     monkeypatch.setattr(snnpb.experiment, "evaluate_network", no_work)
@@ -458,6 +487,7 @@ def test_9_recorded_commands_quote_paths_with_spaces(folder, capsys, monkeypatch
 
 # --- Dask: no workers ----------------------------------------------------------------------------
 
+
 def answer():
     return {"x": b"1"}
 
@@ -468,13 +498,18 @@ def test_dask_without_workers_says_so(capsys, monkeypatch):
 
     monkeypatch.setattr(executors, "POLL_SECONDS", 0.2)
     monkeypatch.setattr(executors, "NO_WORKERS_SECONDS", 1.0, raising=False)
-    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
-                                  dashboard_address=":0") as cluster:
+    with distributed.LocalCluster(
+        n_workers=0, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=":0"
+    ) as cluster:
         later = threading.Timer(4.0, cluster.scale, args=(1,))
         later.start()
         try:
-            lines = executors.run_tasks([executors.Task("net", answer, (), lambda files: "net: done")], executor="dask",
-                                        scheduler=cluster.scheduler_address, progress=False)
+            lines = executors.run_tasks(
+                [executors.Task("net", answer, (), lambda files: "net: done")],
+                executor="dask",
+                scheduler=cluster.scheduler_address,
+                progress=False,
+            )
         finally:
             later.cancel()
         out, err = capsys.readouterr()

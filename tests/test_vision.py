@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from snnpb.interactions import COLOURS, HUES_DEG
@@ -52,7 +52,9 @@ def brute_force(r, theta, hues, present, rays_per_sector=4000):
     per_object = np.zeros((9, r.shape[1]))
     for s in range(9):
         rays = left[s] - W * (np.arange(rays_per_sector) + 0.5) / rays_per_sector
-        inside = present[0] & (np.abs(((rays[:, None] - theta[0]) + np.pi) % (2 * np.pi) - np.pi) < np.arcsin(np.clip(R_OBJ / r[0], 0, 1)))
+        inside = present[0] & (
+            np.abs(((rays[:, None] - theta[0]) + np.pi) % (2 * np.pi) - np.pi) < np.arcsin(np.clip(R_OBJ / r[0], 0, 1))
+        )
         dist = np.where(inside, r[0], np.inf)
         hit = np.isfinite(dist).any(axis=1)
         nearest = np.argmin(dist, axis=1)
@@ -141,13 +143,23 @@ def test_partly_hidden_object_contributes_its_uncovered_part():
     assert ret.dominant[0, 4] == 0 and ret.dominant[0, 5] == 0
     # without occlusion the far object would cover more of sector 3
     alone = see_polar(r, theta, hues, [[False, True]])
-    assert alone.fraction[0, 3] > ret.fraction[0, 3] - overlap(near_lo, near_hi, right[3], left[3]) * extent(d1) / (W * RETINA.vertical_field)
+    assert alone.fraction[0, 3] > ret.fraction[0, 3] - overlap(near_lo, near_hi, right[3], left[3]) * extent(d1) / (
+        W * RETINA.vertical_field
+    )
 
 
 @st.composite
 def random_objects(draw):
     k = draw(st.integers(1, 3))
-    return [(draw(st.floats(13.0, 250.0)), draw(st.floats(-np.pi, np.pi)), draw(st.floats(0, 2 * np.pi)), draw(st.booleans()) or i == 0) for i in range(k)]
+    return [
+        (
+            draw(st.floats(13.0, 250.0)),
+            draw(st.floats(-np.pi, np.pi)),
+            draw(st.floats(0, 2 * np.pi)),
+            draw(st.booleans()) or i == 0,
+        )
+        for i in range(k)
+    ]
 
 
 @settings(max_examples=25, deadline=None)
@@ -163,7 +175,9 @@ def test_analytic_retina_matches_ray_casting(objs):
             assert ret.dominant[0, s] == -1
         else:
             top = np.sort(per_object[s])[::-1]
-            if len(top) == 1 or top[0] - top[1] > 0.01 * top[0] + 8 * W / 4000 * RETINA.vertical_field:  # a clear winner
+            if (
+                len(top) == 1 or top[0] - top[1] > 0.01 * top[0] + 8 * W / 4000 * RETINA.vertical_field
+            ):  # a clear winner
                 assert ret.dominant[0, s] == np.argmax(per_object[s])
 
 
@@ -212,7 +226,9 @@ def test_objects_behind_or_outside_the_field_are_not_seen():
     assert np.all(ret.fraction == 0)
     # half outside the field: only the inner half counts
     edge = see_polar(*polar([(60.0, HALF_FOV, 1.0)]), present=[[True]])
-    assert edge.fraction[0, 0] == pytest.approx(half_width(60.0) * extent(60.0) / (W * RETINA.vertical_field), abs=1e-12)
+    assert edge.fraction[0, 0] == pytest.approx(
+        half_width(60.0) * extent(60.0) / (W * RETINA.vertical_field), abs=1e-12
+    )
 
 
 def test_absent_objects_are_not_seen():
@@ -239,7 +255,10 @@ def test_coverage_in_one_sector_by_hand(d):
     angular = see_polar(*objs, present=[[True]], retina=RetinaConfig(coverage="angular")).fraction[0]
     area = see_polar(*objs, present=[[True]]).fraction[0]
     assert angular[4] == pytest.approx(2 * np.arcsin(6.5 / d) / np.radians(120 / 9), rel=1e-12)
-    assert area[4] == pytest.approx(2 * np.arcsin(6.5 / d) * (np.arctan(7 / d) + np.arctan(18 / d)) / (np.radians(120 / 9) * np.radians(90)), rel=1e-12)
+    assert area[4] == pytest.approx(
+        2 * np.arcsin(6.5 / d) * (np.arctan(7 / d) + np.arctan(18 / d)) / (np.radians(120 / 9) * np.radians(90)),
+        rel=1e-12,
+    )
     assert np.count_nonzero(angular) == np.count_nonzero(area) == 1
 
 
@@ -249,7 +268,10 @@ def test_angular_fraction_does_not_depend_on_height():
     ret = see_polar(*objs, present=[[True, True]], retina=RetinaConfig(coverage="angular"))
     left, right = sector_edges()
     for s in range(9):
-        want = sum(overlap(b - half_width(d), b + half_width(d), right[s], left[s]) for d, b in [(40.0, np.radians(20)), (120.0, np.radians(-25))])
+        want = sum(
+            overlap(b - half_width(d), b + half_width(d), right[s], left[s])
+            for d, b in [(40.0, np.radians(20)), (120.0, np.radians(-25))]
+        )
         assert ret.fraction[0, s] == pytest.approx(want / W, abs=1e-12)
 
 
@@ -292,7 +314,14 @@ def test_empty_retina_is_all_zeros():
 
 @pytest.mark.parametrize(
     "colour,rgb",
-    [("blue", (0, 0, 1)), ("cyan", (0, 1, 1)), ("green", (0, 1, 0)), ("yellow", (1, 1, 0)), ("orange", (1, 0.5, 0)), ("magenta", (1, 0, 1))],
+    [
+        ("blue", (0, 0, 1)),
+        ("cyan", (0, 1, 1)),
+        ("green", (0, 1, 0)),
+        ("yellow", (1, 1, 0)),
+        ("orange", (1, 0.5, 0)),
+        ("magenta", (1, 0, 1)),
+    ],
 )
 def test_rgb_of_the_six_colours(colour, rgb):
     assert hue_to_rgb(colour_hue(colour)) == pytest.approx(rgb, abs=1e-12)

@@ -149,7 +149,10 @@ def test_explorer_view_redraws_in_place_and_shows_the_new_episode(space):
     view.png(u=u, scene=V.preset_scene("cyan alone, ahead"))
     assert view.builds == 2  # a new scene: a new figure
     width, height = view.fig.canvas.get_width_height()
-    assert (width, height) == (round(V.VIEW_WIDTH * V.FIGURE_DPI), round(6.0 * V.FIGURE_DPI))  # two rows, the book's width
+    assert (width, height) == (
+        round(V.VIEW_WIDTH * V.FIGURE_DPI),
+        round(6.0 * V.FIGURE_DPI),
+    )  # two rows, the book's width
 
 
 def test_blend_view_runs_only_the_new_weight(space, monkeypatch):

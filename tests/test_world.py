@@ -84,7 +84,9 @@ def crowd():
     """1,000 random scenes driven mostly forward with random turns, so many robots hit objects."""
     rng = np.random.default_rng(7)
     n, steps = 1000, 120
-    scene = sample_scenes(rng, np.full(n, colour_hue("cyan")), np.where(rng.random(n) < 0.2, np.nan, colour_hue("orange")))
+    scene = sample_scenes(
+        rng, np.full(n, colour_hue("cyan")), np.where(rng.random(n) < 0.2, np.nan, colour_hue("orange"))
+    )
     speeds = np.empty((steps, n, 2))
     speeds[..., 0] = rng.uniform(0.2, 1.0, (steps, n))
     speeds[..., 1] = np.clip(speeds[..., 0] + rng.normal(0, 0.15, (steps, n)), -1, 1)
@@ -260,7 +262,9 @@ CALIBRATIONS = [
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), dummy_share=st.floats(0, 1), cal=st.sampled_from(CALIBRATIONS))
+@given(
+    seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), dummy_share=st.floats(0, 1), cal=st.sampled_from(CALIBRATIONS)
+)
 def test_sampled_scenes_obey_the_placement_rules(seed, n, dummy_share, cal):
     rng = np.random.default_rng(seed)
     target_hues = rng.uniform(0, 2 * np.pi, n)
@@ -277,7 +281,9 @@ def test_sampled_scenes_obey_the_placement_rules(seed, n, dummy_share, cal):
 def test_targets_start_beyond_the_moveto_radius():
     rng = np.random.default_rng(3)
     scene = sample_scenes(rng, np.zeros(2000), np.full(2000, 1.0))
-    assert np.hypot(*scene.positions[:, 0].T).min() > 40.0  # book/choices.md, World: a robot that stands still fails moveto
+    assert (
+        np.hypot(*scene.positions[:, 0].T).min() > 40.0
+    )  # book/choices.md, World: a robot that stands still fails moveto
     # the corridor is really in force: without it, dummies would lie in the way in many scenes
     free = sample_scenes(np.random.default_rng(3), np.zeros(2000), np.full(2000, 1.0), Calibration(corridor=0.0))
     in_way = [_segment_distance(d, t) < DEFAULT_CALIBRATION.corridor for t, d in free.positions]

@@ -38,7 +38,8 @@ CHAPTER = re.compile(r"^book/\d\d_[\w-]+$")
 
 # the exact tag matplotlib's animation template writes (matplotlib/_animation_data.py, JS_INCLUDE)
 MATPLOTLIB_FONT_AWESOME = re.compile(
-    r'<link rel="stylesheet"\s+href="https://maxcdn\.bootstrapcdn\.com/font-awesome/4\.4\.0/css/font-awesome\.min\.css">\s*')
+    r'<link rel="stylesheet"\s+href="https://maxcdn\.bootstrapcdn\.com/font-awesome/4\.4\.0/css/font-awesome\.min\.css">\s*'
+)
 
 
 def _key(script):
@@ -86,7 +87,9 @@ def chapter_source(app, docname, source):
     if not CHAPTER.match(docname) or not app.env.doc2path(docname).endswith(".ipynb"):
         return
     import nbformat
-    from snnpb.book import publish, static_page as widgets
+
+    from snnpb.book import publish
+    from snnpb.book import static_page as widgets
 
     nb = nbformat.reads(source[0], as_version=4)
     url = app.config.html_theme_options.get("repository_url") or ""
@@ -95,16 +98,25 @@ def chapter_source(app, docname, source):
     if first is None or not first.source.startswith(publish.MARK):
         LOG.warning(f"{docname}: the first code cell is not the install cell", location=docname)
     elif first.source != want:
-        LOG.warning(f"{docname}: the stored install cell is not the one for {url or 'no public address'} "
-                    f"(_config.yml): run python -m snnpb.book.publish", location=docname)
+        LOG.warning(
+            f"{docname}: the stored install cell is not the one for {url or 'no public address'} "
+            f"(_config.yml): run python -m snnpb.book.publish",
+            location=docname,
+        )
         first.source = want
     state = nb.metadata.get("widgets", {}).get(widgets.WIDGET_STATE)
     if state:
         notebook = f"book/{Path(app.env.doc2path(docname)).name}"
         branch = app.config.html_theme_options.get("repository_branch") or "main"
         launch = app.config.html_theme_options.get("launch_buttons") or {}
-        links = publish.live_links(url, notebook, branch, setup_href=f"{publish.SETUP_PAGE}.html#set-up",
-                                   binderhub=launch.get("binderhub_url"), colab=launch.get("colab_url"))
+        links = publish.live_links(
+            url,
+            notebook,
+            branch,
+            setup_href=f"{publish.SETUP_PAGE}.html#set-up",
+            binderhub=launch.get("binderhub_url"),
+            colab=launch.get("colab_url"),
+        )
         widgets.disable_static_controls(state)
         for cell in nb.cells:
             if cell.cell_type != "code":

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from ..interactions import OFFSETS_DEG, HUES_DEG, as_interaction
+from ..interactions import HUES_DEG, OFFSETS_DEG, as_interaction
 from ..teacher import MOVETO_GOAL, teacher_speeds
 from ..vision import RetinaConfig, see_polar
 from ..world import WorldConfig
@@ -22,8 +22,14 @@ HUES_40_DEG = np.arange(40) * 9.0  # 40 hues, 9 deg apart (Fig. 10)
 MAP_DISTANCE = 90.0  # cm: the object's distance in Figs. 10, 11 and 20
 
 
-def one_object_vi(r, theta_deg, hue_deg, visual_code: str = "hue", world: WorldConfig = WorldConfig(),
-                  retina: RetinaConfig = RetinaConfig()) -> torch.Tensor:
+def one_object_vi(
+    r,
+    theta_deg,
+    hue_deg,
+    visual_code: str = "hue",
+    world: WorldConfig = WorldConfig(),
+    retina: RetinaConfig = RetinaConfig(),
+) -> torch.Tensor:
     """(N, N_VI) encoded retina of one object; r [cm], theta_deg [deg, + = left], hue_deg broadcast to (N,)."""
     r, theta, hue = np.broadcast_arrays(np.asarray(r, float), np.radians(theta_deg), np.radians(hue_deg))
     r, theta, hue = (a.reshape(-1, 1) for a in (r, theta, hue))  # (N, 1): K = 1 object
@@ -69,28 +75,36 @@ class BehaviourMap:
         return self.network - self.teacher
 
 
-def behaviour_map(net, label: str, directions_deg=DIRECTIONS_DEG, distances=(40, 60, 80, 100, 120),
-                  hue_deg: float | None = None) -> BehaviourMap:
+def behaviour_map(
+    net, label: str, directions_deg=DIRECTIONS_DEG, distances=(40, 60, 80, 100, 120), hue_deg: float | None = None
+) -> BehaviourMap:
     """Fig. 9: network against teacher for interaction `label` (recognised concept vector of `net`,
     an AnalysedNetwork) with one object of hue `hue_deg` (default: the target's colour)."""
     it = as_interaction(label)
     hue = HUES_DEG[it.colour] if hue_deg is None else float(hue_deg)
     directions_deg, distances = np.asarray(directions_deg, float), np.asarray(distances, float)
     th, rr = np.meshgrid(directions_deg, distances, indexing="ij")
-    return BehaviourMap(label=it.label, hue_deg=hue, directions_deg=directions_deg, distances=distances,
-                        network=network_speeds(net.model, net.u(it.label), rr, th, hue),
-                        teacher=teacher_map(it.label, directions_deg, distances))
+    return BehaviourMap(
+        label=it.label,
+        hue_deg=hue,
+        directions_deg=directions_deg,
+        distances=distances,
+        network=network_speeds(net.model, net.u(it.label), rr, th, hue),
+        teacher=teacher_map(it.label, directions_deg, distances),
+    )
 
 
-def hue_direction_map(net, label: str, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG,
-                      distance: float = MAP_DISTANCE) -> np.ndarray:
+def hue_direction_map(
+    net, label: str, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG, distance: float = MAP_DISTANCE
+) -> np.ndarray:
     """Fig. 10: (n_hue, n_dir, 2) network (vL, vR) for one object of each hue at each direction."""
     hh, th = np.meshgrid(np.asarray(hues_deg, float), np.asarray(directions_deg, float), indexing="ij")
     return network_speeds(net.model, net.u(label), np.full(hh.shape, float(distance)), th, hh)
 
 
-def offset_direction_maps(net, colour: str = "cyan", directions_deg=DIRECTIONS_DEG,
-                          distance: float = MAP_DISTANCE) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+def offset_direction_maps(
+    net, colour: str = "cyan", directions_deg=DIRECTIONS_DEG, distance: float = MAP_DISTANCE
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Fig. 11: {offset_deg: (network (n_dir, 2), teacher (n_dir, 2))} for orientto-<colour><offset>."""
     out = {}
     for off in OFFSETS_DEG:

@@ -44,8 +44,13 @@ def pca(vectors: np.ndarray, labels=None) -> ConceptPCA:
     var[: len(s)] = s**2
     total = var.sum()
     ratio = var / total if total > 0 else var
-    return ConceptPCA(labels=list(labels) if labels is not None else [str(i) for i in range(len(x))],
-                      mean=mean, components=vt, scores=(x - mean) @ vt.T, explained_variance_ratio=ratio)
+    return ConceptPCA(
+        labels=list(labels) if labels is not None else [str(i) for i in range(len(x))],
+        mean=mean,
+        components=vt,
+        scores=(x - mean) @ vt.T,
+        explained_variance_ratio=ratio,
+    )
 
 
 FEATURES = ("1", "moveto", "offset", "cos hue", "sin hue")
@@ -59,8 +64,13 @@ def design_matrix(labels, interactions: bool = False) -> tuple[np.ndarray, list[
     its = [as_interaction(lab) for lab in labels]
     m = np.array([float(i.is_moveto) for i in its])
     psi = np.array([i.hue for i in its])
-    cols = {"1": np.ones(len(its)), "moveto": m, "offset": np.array([i.offset for i in its]),
-            "cos hue": np.cos(psi), "sin hue": np.sin(psi)}
+    cols = {
+        "1": np.ones(len(its)),
+        "moveto": m,
+        "offset": np.array([i.offset for i in its]),
+        "cos hue": np.cos(psi),
+        "sin hue": np.sin(psi),
+    }
     if interactions:
         cols["moveto x cos hue"] = m * np.cos(psi)
         cols["moveto x sin hue"] = m * np.sin(psi)
@@ -108,8 +118,9 @@ def offset_step_parallelism(concepts: dict, colours=COLOURS, offsets=OFFSETS_DEG
     """
     per_step = []
     for a, b in zip(offsets[:-1], offsets[1:]):
-        d = np.stack([np.asarray(concepts[f"orientto-{c}{b:+d}"]) - np.asarray(concepts[f"orientto-{c}{a:+d}"])
-                      for c in colours])  # (n_colours, N_PB)
+        d = np.stack(
+            [np.asarray(concepts[f"orientto-{c}{b:+d}"]) - np.asarray(concepts[f"orientto-{c}{a:+d}"]) for c in colours]
+        )  # (n_colours, N_PB)
         d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
         cos = d @ d.T
         iu = np.triu_indices(len(colours), 1)
@@ -134,9 +145,16 @@ class Compositionality:
     parallelism_by_step: np.ndarray
 
     def as_row(self) -> dict:
-        return {"n": len(self.labels), "R2": self.r2, "R2 (LOO)": self.r2_loo, "R2 +type x hue": self.r2_interaction,
-                "R2 +type x hue (LOO)": self.r2_interaction_loo, "R2 categorical": self.r2_categorical,
-                "R2 categorical (LOO)": self.r2_categorical_loo, "offset-step parallelism": self.parallelism}
+        return {
+            "n": len(self.labels),
+            "R2": self.r2,
+            "R2 (LOO)": self.r2_loo,
+            "R2 +type x hue": self.r2_interaction,
+            "R2 +type x hue (LOO)": self.r2_interaction_loo,
+            "R2 categorical": self.r2_categorical,
+            "R2 categorical (LOO)": self.r2_categorical_loo,
+            "offset-step parallelism": self.parallelism,
+        }
 
 
 def compositionality(concepts: dict, labels) -> Compositionality:

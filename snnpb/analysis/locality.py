@@ -42,8 +42,11 @@ def block1_figures(table, colour: str = "cyan") -> dict[str, float]:
     the mean success at ±18° and at ±30° of the trained colour, and over the moveto row."""
     t = np.asarray(table, dtype=float)
     c = _column(colour)
-    return {"offset 18": float(t[_offset_rows(-18, 18), c].mean()), "offset 30": float(t[_offset_rows(-30, 30), c].mean()),
-            "moveto row": float(t[0].mean())}
+    return {
+        "offset 18": float(t[_offset_rows(-18, 18), c].mean()),
+        "offset 30": float(t[_offset_rows(-30, 30), c].mean()),
+        "moveto row": float(t[0].mean()),
+    }
 
 
 def block2_figures(table, colour: str = "cyan") -> dict[str, float]:
@@ -89,8 +92,15 @@ def summarise(block: str, tables) -> dict[str, LocalityFigure]:
         v = np.array([[p[name] for p in row] for row in per])  # (networks, test seeds)
         net_means = v.mean(1)
         mean, lo, hi = t_interval(net_means)
-        out[name] = LocalityFigure(name, float(v.mean()), float(lo), float(hi), float(net_means.min()),
-                                   float(net_means.max()), tuple(float(x) for x in v.mean(0)))
+        out[name] = LocalityFigure(
+            name,
+            float(v.mean()),
+            float(lo),
+            float(hi),
+            float(net_means.min()),
+            float(net_means.max()),
+            tuple(float(x) for x in v.mean(0)),
+        )
     return out
 
 
@@ -103,8 +113,15 @@ def ordering_holds(block: str, tables) -> dict[str, object]:
     t = np.asarray(tables, dtype=float)
     diff = np.array([np.mean([figures(block, tt)[high] - figures(block, tt)[low] for tt in net]) for net in t])
     mean, lo, hi = t_interval(diff)
-    return {"higher": high, "lower": low, "margin": margin, "difference": float(mean), "lo": float(lo), "hi": float(hi),
-            "holds": bool(mean >= margin and lo > 0)}
+    return {
+        "higher": high,
+        "lower": low,
+        "margin": margin,
+        "difference": float(mean),
+        "lo": float(lo),
+        "hi": float(hi),
+        "holds": bool(mean >= margin and lo > 0),
+    }
 
 
 TEST_SEED_SHIFT = 100  # the second test seed of network seed K is K + 100 (the recognition budget's converged run)
@@ -119,9 +136,62 @@ def shipped_tables(block: str, setup: str, folder=None, budget_folder=None) -> t
     from ..reproduction import PRETRAINED, cells_to_table, read_network_result, result_files
 
     folder = PRETRAINED if folder is None else folder
-    first = {seed: path for (b, s, seed), path in result_files(folder, seeds=None).items() if b == str(block) and s == setup}
-    budget = load_budget_tables(budget_folder, setups=(setup,), blocks=(str(block),), seeds=tuple(sorted(first)),
-                                budgets=(10_000,)).get((str(block), setup, 10_000), {})
+    first = {
+        seed: path for (b, s, seed), path in result_files(folder, seeds=None).items() if b == str(block) and s == setup
+    }
+    budget = load_budget_tables(
+        budget_folder, setups=(setup,), blocks=(str(block),), seeds=tuple(sorted(first)), budgets=(10_000,)
+    ).get((str(block), setup, 10_000), {})
     seeds = sorted(set(first) & set(budget))
     tables = [[cells_to_table(read_network_result(first[k])), budget[k]] for k in seeds]
     return seeds, np.asarray(tables, dtype=float).reshape(len(seeds), 2, 6, 6)
+
+
+def grid_tables(variant: str, block: str, folder=None) -> tuple[list[int], np.ndarray]:
+    """The seeds and tables (networks, 2, 6, 6) of one variant of the what-it-takes grid (hue + linear)
+    at its two test seeds, K and K + 100 (`what-it-takes --test-seed-offset 100`); 'shipped': the
+    shipped networks (`shipped_tables`). Only networks evaluated at both and not diverged are taken."""
+    from ..results import GRID, SHIPPED_TEST_OFFSET, load_variant
+
+    if variant == "shipped":
+        return shipped_tables(block, "hue-linear")
+    folder = GRID if folder is None else folder
+    first = load_variant(variant, block, folder)
+    second = load_variant(variant, block, folder, test_offset=SHIPPED_TEST_OFFSET)
+    seeds = sorted(k for k in set(first) & set(second) if first[k] is not None and second[k] is not None)
+    tables = [[first[k], second[k]] for k in seeds]
+    return seeds, np.asarray(tables, dtype=float).reshape(len(seeds), 2, 6, 6)
+
+
+@dataclass
+class CriterionScore:
+    """One declared finding (findings.CRITERIA) for one variant, over its networks and test seeds [%]."""
+
+    name: str
+    value: float  # mean over networks of each network's mean over its test seeds
+    lo: float  # 95% t-interval over networks
+    hi: float
+    networks: int
+    met: bool  # the mean meets the threshold
+    firm: bool  # the whole interval does
+
+
+def variant_score(variant: str, folder=None, blocks=("1", "2", "3", "4")) -> dict:
+    """The seven declared findings (findings.CRITERIA) and the two orderings of locality
+    (`LOCALITY_CRITERIA`, `ordering_holds`) of one grid variant: {"criteria": {name: CriterionScore},
+    "orderings": {block: ordering_holds(...)}}; a block without results is left out."""
+    from ..findings import CRITERIA, finding_metrics
+
+    tables = {b: grid_tables(variant, b, folder)[1] for b in blocks}
+    tables = {b: t for b, t in tables.items() if len(t)}
+    criteria = {}
+    for c in CRITERIA:
+        if c.block not in tables:
+            continue
+        per_net = np.array([np.mean([finding_metrics(tt, c.block)[c.metric] for tt in net]) for net in tables[c.block]])
+        mean, lo, hi = (float(x) for x in t_interval(per_net))
+        side = lo if c.at_least is not None else hi
+        firm = bool(np.isfinite(side) and c.met(side))
+        criteria[c.name] = CriterionScore(c.name, mean, lo, hi, len(per_net), c.met(mean), firm)
+    orderings = {b: ordering_holds(b, tables[b]) for b in LOCALITY_CRITERIA if b in tables and len(tables[b]) > 1}
+    return {"criteria": criteria, "orderings": orderings}

@@ -64,8 +64,14 @@ class MovetoOutcome:
     drive: ForwardDrive | None  # None for the teacher
 
 
-def moveto_outcomes(net, label: str, concept_vectors: dict[str, torch.Tensor], scenes: int = 280, seed: int = 100,
-                    config: ImitationConfig = ImitationConfig()) -> list[MovetoOutcome]:
+def moveto_outcomes(
+    net,
+    label: str,
+    concept_vectors: dict[str, torch.Tensor],
+    scenes: int = 280,
+    seed: int = 100,
+    config: ImitationConfig = ImitationConfig(),
+) -> list[MovetoOutcome]:
     """Run the moveto interaction `label` in its test scenes (as the imitation test draws them for
     `seed`) under each named concept vector, and under the teacher's orientto+0 of the same colour."""
     it = as_interaction(label)
@@ -76,7 +82,16 @@ def moveto_outcomes(net, label: str, concept_vectors: dict[str, torch.Tensor], s
     for name, u in concept_vectors.items():
         policy = _RecordingPolicy(net, torch.as_tensor(u, dtype=torch.float32).expand(scenes, -1))
         policy.inputs = []
-        out.append(_outcome(name, scene, policy, it, config, lambda: forward_drive(net, u, np.stack(policy.inputs))))
+        out.append(
+            _outcome(
+                name,
+                scene,
+                policy,
+                it,
+                config,
+                lambda u=u, policy=policy: forward_drive(net, u, np.stack(policy.inputs)),
+            )
+        )
     orient = TeacherPolicy.for_interactions([as_interaction(f"orientto-{it.colour}+0")] * scenes)
     out.append(_outcome(f"teacher's orientto-{it.colour}+0", scene, orient, it, config, lambda: None))
     return out
@@ -89,5 +104,10 @@ def _outcome(name, scene, policy, it, config, drive) -> MovetoOutcome:
         return SuccessMonitor(episodes, np.ones(n, dtype=bool), np.zeros(n), config)
 
     _, scores = run_episodes(scene, policy, config.steps, record=False, monitor=monitor)
-    return MovetoOutcome(name, float(scores["success"].mean()), float(scores["final_touching"].mean()),
-                         float(np.median(scores["final_distance"])), drive())
+    return MovetoOutcome(
+        name,
+        float(scores["success"].mean()),
+        float(scores["final_touching"].mean()),
+        float(np.median(scores["final_distance"])),
+        drive(),
+    )

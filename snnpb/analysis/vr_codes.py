@@ -30,7 +30,9 @@ def vr_activity(model, r, theta_deg, hue_deg) -> np.ndarray:
     return vr.numpy().astype(np.float64).reshape(*shape, -1)
 
 
-def vr_hue_direction(model, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG, distance: float = MAP_DISTANCE) -> np.ndarray:
+def vr_hue_direction(
+    model, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG, distance: float = MAP_DISTANCE
+) -> np.ndarray:
     """Fig. 20: (n_hue, n_dir, N_VR) VR activity, 40 hues x 19 directions at 90 cm."""
     hh, th = np.meshgrid(np.asarray(hues_deg, float), np.asarray(directions_deg, float), indexing="ij")
     return vr_activity(model, np.full(hh.shape, float(distance)), th, hh)
@@ -38,8 +40,9 @@ def vr_hue_direction(model, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG,
 
 def vr_distance_profiles(model, distances=DISTANCES, directions_deg=(0.0,), hues_deg=SIX_HUES_DEG) -> np.ndarray:
     """(n_dist, n_dir, n_hue, N_VR) VR activity against distance (Figs. 17-18)."""
-    rr, th, hh = np.meshgrid(np.asarray(distances, float), np.asarray(directions_deg, float),
-                             np.asarray(hues_deg, float), indexing="ij")
+    rr, th, hh = np.meshgrid(
+        np.asarray(distances, float), np.asarray(directions_deg, float), np.asarray(hues_deg, float), indexing="ij"
+    )
     return vr_activity(model, rr, th, hh)
 
 
@@ -68,8 +71,13 @@ class DistanceCoding:
     thresholds: DistanceThresholds
 
 
-def classify_distance_nodes(model, distances=DISTANCES, directions_deg=NEAR_DIRECTIONS_DEG, hues_deg=TWELVE_HUES_DEG,
-                            thresholds: DistanceThresholds = DistanceThresholds()) -> DistanceCoding:
+def classify_distance_nodes(
+    model,
+    distances=DISTANCES,
+    directions_deg=NEAR_DIRECTIONS_DEG,
+    hues_deg=TWELVE_HUES_DEG,
+    thresholds: DistanceThresholds = DistanceThresholds(),
+) -> DistanceCoding:
     """Which VR nodes code the distance of an object ahead, largely whatever its colour and direction."""
     d = np.asarray(distances, float)
     prof = vr_distance_profiles(model, d, directions_deg, hues_deg)  # (n_dist, n_dir, n_hue, N_VR)
@@ -83,8 +91,16 @@ def classify_distance_nodes(model, distances=DISTANCES, directions_deg=NEAR_DIRE
     return DistanceCoding(d, prof, mean, share, swing, steepest, nodes, t)
 
 
-def orientto_components(net, fits, colour: str, offset_deg: float, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG,
-                        distance: float = MAP_DISTANCE, wheel: int = 1) -> dict[str, np.ndarray]:
+def orientto_components(
+    net,
+    fits,
+    colour: str,
+    offset_deg: float,
+    hues_deg=HUES_40_DEG,
+    directions_deg=DIRECTIONS_DEG,
+    distance: float = MAP_DISTANCE,
+    wheel: int = 1,
+) -> dict[str, np.ndarray]:
     """Fig. 19: the wheel speed of orientto-<colour><offset> split into the paper's three reusable parts.
 
     With Eq. (23), sC_wj = a_j sin(psi_tau - b_j) + A_j phi + B_j (a, b averaged over the five offsets

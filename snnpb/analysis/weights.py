@@ -88,8 +88,12 @@ def fit_sc(net) -> SCFits:
         raise ValueError("the sC fits read MO nodes as wheels: use a linear-motor setup")
     psi = np.radians([HUES_DEG[c] for c in COLOURS])
     labels = [[f"orientto-{c}{o:+d}" for c in COLOURS] for o in OFFSETS_DEG] + [[f"moveto-{c}" for c in COLOURS]]
-    sc = np.stack([np.stack([net.model.second_order_weights(net.u(lab)).detach().numpy().astype(np.float64)
-                             for lab in row]) for row in labels])  # (6, 6, N_MO, 13)
+    sc = np.stack(
+        [
+            np.stack([net.model.second_order_weights(net.u(lab)).detach().numpy().astype(np.float64) for lab in row])
+            for row in labels
+        ]
+    )  # (6, 6, N_MO, 13)
     shape = sc.shape[:1] + sc.shape[2:]
     a, b, c, r = (np.zeros(shape) for _ in range(4))
     for g in range(sc.shape[0]):
@@ -137,11 +141,21 @@ class NodeRoles:
         """One row per VR node with its scores and roles."""
         rows = []
         for k in range(len(self.target_r)):
-            rows.append({"node": k, "R (hue)": self.target_r[k], "a": self.target_amplitude[k],
-                         "|A| x 60deg": self.offset_swing[k], "r (c~phi)": self.offset_r[k],
-                         "forward (moveto)": self.moveto_forward[k],
-                         "roles": ",".join(n for n, s in (("target", self.target), ("offset", self.offset),
-                                                          ("moveto", self.moveto)) if k in s)})
+            rows.append(
+                {
+                    "node": k,
+                    "R (hue)": self.target_r[k],
+                    "a": self.target_amplitude[k],
+                    "|A| x 60deg": self.offset_swing[k],
+                    "r (c~phi)": self.offset_r[k],
+                    "forward (moveto)": self.moveto_forward[k],
+                    "roles": ",".join(
+                        n
+                        for n, s in (("target", self.target), ("offset", self.offset), ("moveto", self.moveto))
+                        if k in s
+                    ),
+                }
+            )
         return rows
 
 
@@ -160,4 +174,9 @@ def classify_nodes(fits: SCFits, thresholds: RoleThresholds = RoleThresholds()) 
         target=[int(k) for k in idx[(target_r >= t.target_min_r) & (target_a >= t.target_min_amplitude)]],
         offset=[int(k) for k in idx[(off_r >= t.offset_min_r) & (swing >= t.offset_min_swing)]],
         moveto=[int(k) for k in idx[np.abs(diff) >= t.moveto_min_forward]],
-        target_r=target_r, target_amplitude=target_a, offset_swing=swing, offset_r=off_r, moveto_forward=diff)
+        target_r=target_r,
+        target_amplitude=target_a,
+        offset_swing=swing,
+        offset_r=off_r,
+        moveto_forward=diff,
+    )

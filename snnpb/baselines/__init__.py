@@ -30,14 +30,36 @@ exact optimum to compare with.
 
 from ..setups import BASELINE_MODELS, MODELS, check_model
 from .engines import FirstOrderBlocked, RecurrentEngine
-from .networks import (BASELINE_WEIGHT_NAMES, BaselineConfig, BaselinePolicy, FirstOrderPB, Prepared, baseline_error,
-                       baseline_error_and_gradients)
+from .networks import (
+    BASELINE_WEIGHT_NAMES,
+    BaselineConfig,
+    BaselinePolicy,
+    FirstOrderPB,
+    Prepared,
+    baseline_error,
+    baseline_error_and_gradients,
+)
 from .recognition import BASELINE_RECOGNITION_ITERATIONS, baseline_recognition_config, recognise_baseline
 from .training import BASELINE_ALPHA, BASELINE_ITERATIONS, baseline_train_config, train_baseline
 
 __all__ = [
-    "BASELINE_ALPHA", "BASELINE_ITERATIONS", "BASELINE_MODELS", "BASELINE_RECOGNITION_ITERATIONS", "BASELINE_WEIGHT_NAMES",
-    "MODELS", "BaselineConfig", "BaselinePolicy", "FirstOrderBlocked", "FirstOrderPB", "Prepared", "RecurrentEngine",
-    "baseline_error", "baseline_error_and_gradients", "baseline_recognition_config", "baseline_train_config", "check_model", "recognise_baseline",
+    "BASELINE_ALPHA",
+    "BASELINE_ITERATIONS",
+    "BASELINE_MODELS",
+    "BASELINE_RECOGNITION_ITERATIONS",
+    "BASELINE_WEIGHT_NAMES",
+    "MODELS",
+    "BaselineConfig",
+    "BaselinePolicy",
+    "FirstOrderBlocked",
+    "FirstOrderPB",
+    "Prepared",
+    "RecurrentEngine",
+    "baseline_error",
+    "baseline_error_and_gradients",
+    "baseline_recognition_config",
+    "baseline_train_config",
+    "check_model",
+    "recognise_baseline",
     "train_baseline",
 ]

@@ -26,8 +26,9 @@ class FirstOrderBlocked(BlockedGradients):
     is the bias column of the per-block gradient of w_H<-in (the bias input is 1 on samples,
     0 on padding). Tested against `baseline_error_and_gradients` (autograd)."""
 
-    def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: BaselineConfig,
-                 dtype=np.float32, threads: int = 0):
+    def __init__(
+        self, vi, mo_target, concept_index, n_concepts: int, config: BaselineConfig, dtype=np.float32, threads: int = 0
+    ):
         if config.recurrent:
             raise ValueError("the blocked engine handles the feed-forward NNPB only")
         vi = np.asarray(vi, dtype=dtype)
@@ -54,7 +55,11 @@ class FirstOrderBlocked(BlockedGradients):
             d_pre[self._present] = np.add.reduceat(self.g_h_vi[:, :, 0], self._first_block, axis=0)
             g_u = two_s * d_pre @ w_h_in[:, 1 + c.n_vi : 1 + c.n_vi + c.n_pb]  # (n_c, N_PB)
             e = scale * self.squared_residuals()  # per block, added in block order
-        return e, (g_h_in.astype(self.dtype), g_vr_h.astype(self.dtype), g_mo_vr.astype(self.dtype)), g_u.astype(self.dtype)
+        return (
+            e,
+            (g_h_in.astype(self.dtype), g_vr_h.astype(self.dtype), g_mo_vr.astype(self.dtype)),
+            g_u.astype(self.dtype),
+        )
 
 
 class RecurrentEngine:
@@ -127,6 +132,8 @@ class RecurrentEngine:
         g_z = d @ self.z.T  # (N_H, N_X + n_c + N_H): one pass over the samples
         n_x = 1 + n_vi
         d_pb = g_z[:, n_x : n_x + self.n_concepts]  # (N_H, n_c) sum of dE/d(pre-act.) per concept
-        g_h_in = np.concatenate([g_z[:, :n_x], d_pb @ u.astype(dt), g_z[:, n_x + self.n_concepts :]], axis=1)  # (N_H, 1+N_VI+N_PB+N_H)
+        g_h_in = np.concatenate(
+            [g_z[:, :n_x], d_pb @ u.astype(dt), g_z[:, n_x + self.n_concepts :]], axis=1
+        )  # (N_H, 1+N_VI+N_PB+N_H)
         g_u = d_pb.T @ w_pb  # (n_c, N_PB)
         return e, (g_h_in.astype(dt), g_vr_h.astype(dt), g_mo_vr.astype(dt)), g_u.astype(dt)

@@ -25,7 +25,7 @@ class BaselineConfig(SetupSizes):
     """Layer sizes of a first-order baseline; the sNNPB's sizes where they apply."""
 
     model: str = "nnpb"  # 'nnpb' (first order, feed-forward) or 'rnnpb' (Elman, BPTT)
-    setup: str = "hue-linear"  # visual and motor code, as for the sNNPB 
+    setup: str = "hue-linear"  # visual and motor code, as for the sNNPB
     n_vi: int | None = None  # VI nodes; None: from the setup (27 hue, 36 RGB)
     n_h: int = 20  # H nodes, tanh (as the sNNPB); the RNNPB's context layer has as many
     n_vr: int = 12  # VR nodes, tanh (as the sNNPB)
@@ -58,7 +58,6 @@ class BaselineConfig(SetupSizes):
 
     def to_dict(self) -> dict:
         return asdict(self)
-
 
 
 # ---------------------------------------------------------------------------------------------
@@ -95,9 +94,14 @@ class Prepared:
         alive = [int((sl > t).sum()) for t in range(int(sl[0]))]
         order = np.concatenate([ss[:k] + t for t, k in enumerate(alive)])  # (S,)
         x = with_bias(torch.as_tensor(np.asarray(vi)[order], dtype=dtype))
-        return cls(x=x, target=torch.as_tensor(np.asarray(target)[order], dtype=dtype),
-                   row_concept=torch.as_tensor(concept_index[order]), seq_concept=torch.as_tensor(concept_index[ss]),
-                   alive=alive, order=order)
+        return cls(
+            x=x,
+            target=torch.as_tensor(np.asarray(target)[order], dtype=dtype),
+            row_concept=torch.as_tensor(concept_index[order]),
+            seq_concept=torch.as_tensor(concept_index[ss]),
+            alive=alive,
+            order=order,
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -115,7 +119,9 @@ class FirstOrderPB(nn.Module):
 
     kind = "baseline"
 
-    def __init__(self, config: BaselineConfig = BaselineConfig(), seed: int = 0, dtype=torch.float32, weights: dict | None = None):
+    def __init__(
+        self, config: BaselineConfig = BaselineConfig(), seed: int = 0, dtype=torch.float32, weights: dict | None = None
+    ):
         super().__init__()
         self.config = config
         weights = init_weights(config, seed, dtype) if weights is None else weights
@@ -190,7 +196,9 @@ class FirstOrderPB(nn.Module):
     def _as_input(self, vi) -> torch.Tensor:
         vi = torch.as_tensor(vi, dtype=self.w_h_in.dtype)
         if vi.dim() != 2 or vi.shape[1] != self.config.n_vi:
-            raise ValueError(f"VI must have shape (N, {self.config.n_vi}) for setup {self.config.setup!r}, got {tuple(vi.shape)}")
+            raise ValueError(
+                f"VI must have shape (N, {self.config.n_vi}) for setup {self.config.setup!r}, got {tuple(vi.shape)}"
+            )
         return vi
 
     def weights(self) -> dict[str, torch.Tensor]:

@@ -22,8 +22,10 @@ def baseline_recognition_config(model: str) -> RecognitionConfig:
     """The recognition of the shipped baseline evaluations: RecognitionConfig with their iterations."""
     return RecognitionConfig(iterations=BASELINE_RECOGNITION_ITERATIONS[model])
 
-def recognise_baseline(net: FirstOrderPB, dataset, config: RecognitionConfig | None = None, starts=None,
-                       start_iterations: int = 300) -> Recognition:
+
+def recognise_baseline(
+    net: FirstOrderPB, dataset, config: RecognitionConfig | None = None, starts=None, start_iterations: int = 300
+) -> Recognition:
     """Fit one concept vector per interaction of `dataset` with W frozen, u from zero.
 
     E_c(u_c) = mean over the steps of interaction c's examples of |MO - MO_hat|^2; all u_c are
@@ -61,7 +63,9 @@ def recognise_baseline(net: FirstOrderPB, dataset, config: RecognitionConfig | N
 
     def errors(u):  # (C,) E_c, by the torch forward pass
         with torch.no_grad():
-            per_sample = ((net.forward_prepared(data, torch.as_tensor(u, dtype=dtype), w) - data.target) ** 2).sum(-1)  # (S,)
+            per_sample = ((net.forward_prepared(data, torch.as_tensor(u, dtype=dtype), w) - data.target) ** 2).sum(
+                -1
+            )  # (S,)
             return torch.zeros(n_c, dtype=dtype).index_add(0, data.row_concept, per_sample) / counts_t
 
     def gradient(u):  # dE_c/du_c (C, N_PB)
@@ -73,16 +77,28 @@ def recognise_baseline(net: FirstOrderPB, dataset, config: RecognitionConfig | N
     method = momentum_method(config.iterations)
     with single_threaded_libraries():
         if starts is not None:
-            candidates = [np.zeros((n_c, cfg.n_pb), ndtype)] + [np.tile(np.asarray(v, ndtype), (n_c, 1)) for v in np.asarray(starts)]
+            candidates = [np.zeros((n_c, cfg.n_pb), ndtype)] + [
+                np.tile(np.asarray(v, ndtype), (n_c, 1)) for v in np.asarray(starts)
+            ]
             ends = [momentum_descent(gradient, c0, start_iterations, config.alpha, config.eta)[0] for c0 in candidates]
             errs = np.stack([errors(e).numpy() for e in ends])  # (K+1, C)
             chosen = errs.argmin(0)
             u0 = np.stack([candidates[k][c] for c, k in enumerate(chosen)])
-            method = (f"paper momentum rule, Eq. (13)-(14), {config.iterations} iterations from the best of u = 0 and "
-                      f"{len(candidates) - 1} starts ({start_iterations} iterations each; a deviation from the paper)")
-        u, curve, mark = momentum_descent(gradient, u0, config.iterations, config.alpha, config.eta, errors, config.curve_every)
+            method = (
+                f"paper momentum rule, Eq. (13)-(14), {config.iterations} iterations from the best of u = 0 and "
+                f"{len(candidates) - 1} starts ({start_iterations} iterations each; a deviation from the paper)"
+            )
+        u, curve, mark = momentum_descent(
+            gradient, u0, config.iterations, config.alpha, config.eta, errors, config.curve_every
+        )
         final = errors(u)
     engine.close()
-    return Recognition(concept_vectors=torch.as_tensor(u, dtype=dtype), error=final, error_before_last_tenth=mark,
-                       curve=curve, interactions=[ALL_INTERACTIONS[c] for c in present], method=method,
-                       chosen_start=chosen)
+    return Recognition(
+        concept_vectors=torch.as_tensor(u, dtype=dtype),
+        error=final,
+        error_before_last_tenth=mark,
+        curve=curve,
+        interactions=[ALL_INTERACTIONS[c] for c in present],
+        method=method,
+        chosen_start=chosen,
+    )

@@ -32,9 +32,9 @@ BASELINE_ALPHA = {"nnpb": 2.0, "rnnpb": 2.0}
 
 _ITERATIONS_NOTE = {
     "nnpb": "30,000 iterations, as the paper and the sNNPB (the blocked engine: ~3 ms per Block 3 and ~10 ms per "
-            "Block 4 iteration on one core)",
+    "Block 4 iteration on one core)",
     "rnnpb": "12,000 iterations (the paper: 30,000): one BPTT iteration over every sequence costs ~30 ms on a free core, "
-             "so a Block 4 network trains in about 6 minutes, the budget of issue 7",
+    "so a Block 4 network trains in about 6 minutes, the budget of issue 7",
 }
 
 
@@ -44,9 +44,17 @@ def baseline_train_config(model: str, setup: str = "hue-linear", **overrides) ->
     return TrainConfig(**{"alpha_w": alpha, "alpha_u": alpha, "iterations": BASELINE_ITERATIONS[model], **overrides})
 
 
-def train_baseline(vi, mo_target, concept_index, sequence_length, config: BaselineConfig,
-                   train_config: TrainConfig, n_concepts: int | None = None, labels=None,
-                   metadata: dict | None = None) -> TrainResult:
+def train_baseline(
+    vi,
+    mo_target,
+    concept_index,
+    sequence_length,
+    config: BaselineConfig,
+    train_config: TrainConfig,
+    n_concepts: int | None = None,
+    labels=None,
+    metadata: dict | None = None,
+) -> TrainResult:
     """Algorithm 1 for a baseline: W and every u_i by the paper's momentum rule, full batch.
 
     vi (S, N_VI), mo_target (S, N_MO), concept_index (S,): as for `learning.train`, with the
@@ -54,7 +62,9 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
     that order. Gradients by the fast engines (engine="blocked") or autograd (BPTT for the
     RNNPB), on one thread. Raises TrainingDiverged as `learning.train` does.
     """
-    cfg = train_config if train_config.engine != AUTO_ENGINE else replace(train_config, engine="blocked")  # their fast engine
+    cfg = (
+        train_config if train_config.engine != AUTO_ENGINE else replace(train_config, engine="blocked")
+    )  # their fast engine
     if cfg.optimiser != "paper":
         raise ValueError("the baselines are trained with the paper's rule only (optimiser='paper')")
     if cfg.engine == "fused":
@@ -65,7 +75,9 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
     concept_index = np.asarray(concept_index, np.int64)
     n_concepts = int(concept_index.max()) + 1 if n_concepts is None else int(n_concepts)
     if vi.dim() != 2 or vi.shape[1] != config.n_vi or tuple(mo_target.shape) != (len(vi), config.n_mo):
-        raise ValueError(f"vi must be (S, {config.n_vi}) and mo_target (S, {config.n_mo}), got {tuple(vi.shape)} and {tuple(mo_target.shape)}")
+        raise ValueError(
+            f"vi must be (S, {config.n_vi}) and mo_target (S, {config.n_mo}), got {tuple(vi.shape)} and {tuple(mo_target.shape)}"
+        )
     data = Prepared.build(vi, mo_target, concept_index, sequence_length, dtype)
     net = FirstOrderPB(config, seed=cfg.seed, dtype=dtype)
     scale = error_scale(len(vi), cfg.error_normalisation)
@@ -75,7 +87,9 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
     if blocked and config.recurrent:
         engine = RecurrentEngine(data, n_concepts, config, params[0].dtype)
     elif blocked:  # the NNPB on the sNNPB's fast blocked engine
-        engine = FirstOrderBlocked(vi.numpy(), mo_target.numpy(), concept_index, n_concepts, config, params[0].dtype, cfg.threads)
+        engine = FirstOrderBlocked(
+            vi.numpy(), mo_target.numpy(), concept_index, n_concepts, config, params[0].dtype, cfg.threads
+        )
 
     def gradients():
         if blocked:
@@ -87,16 +101,39 @@ def train_baseline(vi, mo_target, concept_index, sequence_length, config: Baseli
 
     try:  # the RNNPB's BPTT on one core (the budget above)
         with single_threaded_torch(), single_threaded_libraries() if blocked else contextlib.nullcontext():
-            curve_t, curve_e, e0, seconds = algorithm1(gradients, params, cfg, what=f"{config.model} training", label=config.model)
+            curve_t, curve_e, e0, seconds = algorithm1(
+                gradients, params, cfg, what=f"{config.model} training", label=config.model
+            )
     finally:
         if blocked:
             engine.close()
-    trained = FirstOrderPB(config, dtype=dtype, weights={k: torch.from_numpy(p.copy()) for k, p in zip(BASELINE_WEIGHT_NAMES, params[:3])})
-    meta = {"model": config.model, **training_metadata(
-        cfg, config, scale, len(vi), n_concepts, labels, curve_e, e0, seconds,
-        engine=("numpy BPTT" if config.recurrent else "blocked (first order)") if blocked else "autograd",
-        sequences=int(len(data.seq_concept)), longest_sequence=int(len(data.alive)),
-        ms_per_iteration=1000.0 * seconds / max(1, cfg.iterations + 1), iterations_choice=_ITERATIONS_NOTE[config.model])}
+    trained = FirstOrderPB(
+        config, dtype=dtype, weights={k: torch.from_numpy(p.copy()) for k, p in zip(BASELINE_WEIGHT_NAMES, params[:3])}
+    )
+    meta = {
+        "model": config.model,
+        **training_metadata(
+            cfg,
+            config,
+            scale,
+            len(vi),
+            n_concepts,
+            labels,
+            curve_e,
+            e0,
+            seconds,
+            engine=("numpy BPTT" if config.recurrent else "blocked (first order)") if blocked else "autograd",
+            sequences=int(len(data.seq_concept)),
+            longest_sequence=int(len(data.alive)),
+            ms_per_iteration=1000.0 * seconds / max(1, cfg.iterations + 1),
+            iterations_choice=_ITERATIONS_NOTE[config.model],
+        ),
+    }
     meta.update(metadata or {})
-    return TrainResult(model=trained, concept_vectors=torch.from_numpy(params[3].copy()),
-                       curve_iterations=curve_t, curve_error=curve_e, metadata=meta)
+    return TrainResult(
+        model=trained,
+        concept_vectors=torch.from_numpy(params[3].copy()),
+        curve_iterations=curve_t,
+        curve_error=curve_e,
+        metadata=meta,
+    )

@@ -70,9 +70,18 @@ class EpisodePlayback:
     steps: the steps shown, one per frame (see `frame_steps`).
     """
 
-    def __init__(self, scene: Scene, record: Record, episode: int, steps: np.ndarray,
-                 settings: EpisodeSettings = EpisodeSettings(), title: str = "", dpi: float = DPI,
-                 figsize=FIGSIZE, view_range: float = 140.0):
+    def __init__(
+        self,
+        scene: Scene,
+        record: Record,
+        episode: int,
+        steps: np.ndarray,
+        settings: EpisodeSettings = EpisodeSettings(),
+        title: str = "",
+        dpi: float = DPI,
+        figsize=FIGSIZE,
+        view_range: float = 140.0,
+    ):
         n_steps = record.speeds.shape[0]
         _check_episode(scene, record, episode)
         if steps.min() < 0 or steps.max() >= n_steps:
@@ -87,8 +96,9 @@ class EpisodePlayback:
 
         # fixed margins, no layout engine: an engine would lay the figure out again for every frame
         self.figure = fig = Figure(figsize=figsize, dpi=dpi)
-        grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1), left=0.1, right=0.98, bottom=0.13, top=0.91,
-                                wspace=0.2, hspace=0.85)
+        grid = fig.add_gridspec(
+            2, 2, width_ratios=(1.1, 1), left=0.1, right=0.98, bottom=0.13, top=0.91, wspace=0.2, hspace=0.85
+        )
         self.ax_world = ax = fig.add_subplot(grid[:, 0])
         self.ax_retina = fig.add_subplot(grid[0, 1])
         self.ax_speeds = fig.add_subplot(grid[1, 1])
@@ -96,8 +106,16 @@ class EpisodePlayback:
         # top view: objects (static), field of view, sector edges, trail, robot (moving)
         for k in range(scene.hues.shape[1]):
             if scene.present[e, k]:
-                ax.add_patch(Circle(tuple(scene.positions[e, k]), world.object_radius, facecolor=object_colour(scene.hues[e, k]),
-                                    edgecolor="k", lw=1.5 if k == 0 else 0.5, zorder=3))
+                ax.add_patch(
+                    Circle(
+                        tuple(scene.positions[e, k]),
+                        world.object_radius,
+                        facecolor=object_colour(scene.hues[e, k]),
+                        edgecolor="k",
+                        lw=1.5 if k == 0 else 0.5,
+                        zorder=3,
+                    )
+                )
         half = np.degrees(retina.field_of_view / 2)
         self.fov = Wedge((0.0, 0.0), view_range, -half, half, color="gold", alpha=0.15, zorder=1)
         ax.add_patch(self.fov)
@@ -174,10 +192,22 @@ class EpisodePlayback:
             text.set_text(f"{f:.2f}")
         self.cursor.set_xdata([t, t])
         self.dots.set_data([t, t], self.speeds[t])
-        self.clock.set_text(f"step {t}, distance to target {self.record.target_distance[t, self.episode]:.0f} cm, "
-                            f"bearing {np.degrees(self.record.target_bearing[t, self.episode]):+.0f}°")
-        return [self.robot, self.heading, self.fov, *self.sector_lines, self.trail, *self.bars, *self.values,
-                self.cursor, self.dots, self.clock]
+        self.clock.set_text(
+            f"step {t}, distance to target {self.record.target_distance[t, self.episode]:.0f} cm, "
+            f"bearing {np.degrees(self.record.target_bearing[t, self.episode]):+.0f}°"
+        )
+        return [
+            self.robot,
+            self.heading,
+            self.fov,
+            *self.sector_lines,
+            self.trail,
+            *self.bars,
+            *self.values,
+            self.cursor,
+            self.dots,
+            self.clock,
+        ]
 
 
 def _check_episode(scene: Scene, record: Record, episode: int) -> None:
@@ -187,9 +217,17 @@ def _check_episode(scene: Scene, record: Record, episode: int) -> None:
         raise ValueError(f"the scene has {len(scene)} rows but the record {record.pose.shape[1]} episodes")
 
 
-def animate_episode(scene: Scene, record: Record, episode: int = 0, every: int = EVERY, max_frames: int = MAX_FRAMES,
-                    interval: int = INTERVAL_MS, dpi: float = DPI, title: str = "",
-                    settings: EpisodeSettings = EpisodeSettings()) -> FuncAnimation:
+def animate_episode(
+    scene: Scene,
+    record: Record,
+    episode: int = 0,
+    every: int = EVERY,
+    max_frames: int = MAX_FRAMES,
+    interval: int = INTERVAL_MS,
+    dpi: float = DPI,
+    title: str = "",
+    settings: EpisodeSettings = EpisodeSettings(),
+) -> FuncAnimation:
     """A FuncAnimation replaying episode `episode` of `record` (scene: the scenes it ran in).
 
     One frame per shown step (`frame_steps(record.length[episode], every, max_frames)`); the
@@ -198,14 +236,23 @@ def animate_episode(scene: Scene, record: Record, episode: int = 0, every: int =
     _check_episode(scene, record, episode)
     steps = frame_steps(int(record.length[episode]), every, max_frames)
     playback = EpisodePlayback(scene, record, episode, steps, settings, title, dpi)
-    anim = FuncAnimation(playback.figure, playback.draw, frames=len(steps), init_func=lambda: playback.draw(0),
-                         interval=interval, blit=False, repeat=True)
+    anim = FuncAnimation(
+        playback.figure,
+        playback.draw,
+        frames=len(steps),
+        init_func=lambda: playback.draw(0),
+        interval=interval,
+        blit=False,
+        repeat=True,
+    )
     anim.playback = playback
     return anim
 
 
 _PLAYER_ID = re.compile(r'id="_anim_img([0-9a-f]{32})"')
-_CDN_LINK = re.compile(r'<link rel="stylesheet"\s+href="https?://[^"]*font-awesome[^"]*">\s*')  # to_jshtml's Font Awesome 4
+_CDN_LINK = re.compile(
+    r'<link rel="stylesheet"\s+href="https?://[^"]*font-awesome[^"]*">\s*'
+)  # to_jshtml's Font Awesome 4
 _FRAME_DATA = re.compile(r"data:image/[a-z]+;base64,[A-Za-z0-9+/=\\\n]+")  # base64, split by backslash-newlines
 
 
@@ -242,8 +289,10 @@ def _jshtml(anim: FuncAnimation, default_mode: str) -> str:
         return anim.to_jshtml(default_mode=default_mode)
     with TemporaryDirectory() as tmp:
         path = Path(tmp, "player.html")
-        anim.save(str(path), writer=_BlitHTMLWriter(playback, fps=1000 / anim._interval, embed_frames=True,
-                                                     default_mode=default_mode))
+        anim.save(
+            str(path),
+            writer=_BlitHTMLWriter(playback, fps=1000 / anim._interval, embed_frames=True, default_mode=default_mode),
+        )
         return path.read_text()
 
 
@@ -261,9 +310,13 @@ class _BlitHTMLWriter(HTMLWriter):
     def grab_frame(self, **savefig_kwargs):
         known = all(hasattr(self, a) for a in ("_saved_frames", "_total_bytes", "_bytes_limit", "_hit_limit"))
         fig = self.playback.figure
-        plain = (set(savefig_kwargs) <= {"facecolor", "transparent"} and not savefig_kwargs.get("transparent")
-                 and np.allclose(matplotlib.colors.to_rgba(savefig_kwargs.get("facecolor", fig.get_facecolor())),
-                                 fig.get_facecolor()))  # what Animation.save passes: the figure's own colour
+        plain = (
+            set(savefig_kwargs) <= {"facecolor", "transparent"}
+            and not savefig_kwargs.get("transparent")
+            and np.allclose(
+                matplotlib.colors.to_rgba(savefig_kwargs.get("facecolor", fig.get_facecolor())), fig.get_facecolor()
+            )
+        )  # what Animation.save passes: the figure's own colour
         if not (plain and known and self.embed_frames and self.frame_format == "png"):
             return super().grab_frame(**savefig_kwargs)
         if self._hit_limit:
@@ -293,7 +346,9 @@ def frame_png(rgba: np.ndarray, colours: int = PALETTE) -> bytes:
     from PIL import Image
 
     buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgba)).convert("RGB").quantize(colors=colours).save(buf, format="png", optimize=True)
+    Image.fromarray(np.ascontiguousarray(rgba)).convert("RGB").quantize(colors=colours).save(
+        buf, format="png", optimize=True
+    )
     return buf.getvalue()
 
 
@@ -316,8 +371,11 @@ def _layers_above(fig: Figure, moving: list) -> list:
             continue
         floor = min(a.get_zorder() for a in own)
         content = {id(a) for a in (*ax.patches, *ax.lines, *ax.texts, *ax.collections)}
-        drawn = [a for a in ax.get_children()  # the order Axes.draw sorts (stably) by zorder
-                 if id(a) in moving_ids or (id(a) in content and a.get_zorder() >= floor and a.get_visible())]
+        drawn = [
+            a
+            for a in ax.get_children()  # the order Axes.draw sorts (stably) by zorder
+            if id(a) in moving_ids or (id(a) in content and a.get_zorder() >= floor and a.get_visible())
+        ]
         layers += sorted(drawn, key=lambda a: a.get_zorder())
     return layers
 

@@ -103,8 +103,10 @@ def _npm_pack(package: NpmPackage, workdir: Path) -> bytes:
     """The package's tarball from the npm registry, checked against the pinned integrity."""
     npm = shutil.which("npm")
     if npm is None:
-        raise RuntimeError("`npm` is not on PATH: fetching the book's JavaScript needs Node's npm "
-                           "(the committed copy in book/_static/vendor/ needs nothing)")
+        raise RuntimeError(
+            "`npm` is not on PATH: fetching the book's JavaScript needs Node's npm "
+            "(the committed copy in book/_static/vendor/ needs nothing)"
+        )
     cmd = [npm, "pack", package.spec(), "--pack-destination", str(workdir), "--json", "--silent"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
@@ -113,8 +115,10 @@ def _npm_pack(package: NpmPackage, workdir: Path) -> bytes:
     data = (workdir / filename).read_bytes()
     got = _integrity(data)
     if got != package.integrity:
-        raise RuntimeError(f"{package.spec()}: the registry's tarball has integrity {got}, "
-                           f"the pinned one is {package.integrity}; refusing to use it")
+        raise RuntimeError(
+            f"{package.spec()}: the registry's tarball has integrity {got}, "
+            f"the pinned one is {package.integrity}; refusing to use it"
+        )
     return data
 
 
@@ -125,7 +129,7 @@ def _select(package: NpmPackage, tarball: Path) -> dict[str, bytes]:
         for member in tar.getmembers():
             if not member.isfile() or not member.name.startswith("package/"):
                 continue
-            rel = member.name[len("package/"):]
+            rel = member.name[len("package/") :]
             if ".." in Path(rel).parts:
                 raise RuntimeError(f"{package.spec()}: unsafe path {member.name!r} in the tarball")
             if any(fnmatch.fnmatchcase(rel, pattern) for pattern in package.files):
@@ -140,8 +144,10 @@ def fetch(vendor: Path = VENDOR, packages=PACKAGES) -> dict:
     """Re-create `vendor` from the npm registry; returns the manifest written into it."""
     vendor = Path(vendor)
     vendor.parent.mkdir(parents=True, exist_ok=True)
-    manifest = {"note": "written by `python -m snnpb.book.assets fetch`; checked by `python -m snnpb.book.assets check`",
-                "packages": []}
+    manifest = {
+        "note": "written by `python -m snnpb.book.assets fetch`; checked by `python -m snnpb.book.assets check`",
+        "packages": [],
+    }
     with tempfile.TemporaryDirectory(prefix=".vendor-", dir=vendor.parent) as tmp:
         tmp = Path(tmp)
         staging = tmp / "vendor"
@@ -156,9 +162,16 @@ def fetch(vendor: Path = VENDOR, packages=PACKAGES) -> dict:
                 out.parent.mkdir(parents=True, exist_ok=True)
                 out.write_bytes(data)
                 files[rel] = hashlib.sha256(data).hexdigest()
-            manifest["packages"].append({"name": package.name, "version": package.version,
-                                         "integrity": package.integrity, "license": package.license,
-                                         "folder": package.folder, "files": files})
+            manifest["packages"].append(
+                {
+                    "name": package.name,
+                    "version": package.version,
+                    "integrity": package.integrity,
+                    "license": package.license,
+                    "folder": package.folder,
+                    "files": files,
+                }
+            )
             size = sum(len(data) for data in selected.values())
             print(f"  {len(files)} files, {size / 1e6:.2f} MB -> {vendor / package.folder}")
         (staging / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
@@ -180,12 +193,16 @@ def check(vendor: Path = VENDOR, packages=PACKAGES) -> list[str]:
         manifest = json.loads(path.read_text())
         recorded = {p["name"]: p for p in manifest["packages"]}
         for p in recorded.values():
-            if not all(isinstance(p.get(k), str) for k in ("version", "integrity", "folder")) or not isinstance(p.get("files"), dict):
+            if not all(isinstance(p.get(k), str) for k in ("version", "integrity", "folder")) or not isinstance(
+                p.get("files"), dict
+            ):
                 raise TypeError(f"entry {p['name']!r} lacks version, integrity, folder or files")
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         return [f"{path} is not valid JSON ({getattr(e, 'msg', e)}): run `python -m snnpb.book.assets fetch`"]
     except (KeyError, TypeError, AttributeError) as e:
-        return [f"{path} is not a manifest of vendored packages ({type(e).__name__}: {e}): run `python -m snnpb.book.assets fetch`"]
+        return [
+            f"{path} is not a manifest of vendored packages ({type(e).__name__}: {e}): run `python -m snnpb.book.assets fetch`"
+        ]
     problems = []
     expected_files = {path.resolve()}
     for package in packages:
@@ -195,8 +212,10 @@ def check(vendor: Path = VENDOR, packages=PACKAGES) -> list[str]:
             continue
         for key in ("version", "integrity", "folder"):
             if entry[key] != getattr(package, key):
-                problems.append(f"{package.name}: {key} {entry[key]!r} in {path}, "
-                                f"{getattr(package, key)!r} pinned in snnpb/assets.py: run fetch")
+                problems.append(
+                    f"{package.name}: {key} {entry[key]!r} in {path}, "
+                    f"{getattr(package, key)!r} pinned in snnpb/assets.py: run fetch"
+                )
         for rel, digest in entry["files"].items():
             file = vendor / entry["folder"] / rel
             expected_files.add(file.resolve())

@@ -54,8 +54,10 @@ def show_setup(block: str, setup: str, results: dict, chance: dict) -> None:
     plot_seed_spread(block, setup, results)
     vs_paper = reproduction.against_paper(results, block, setup)
     if vs_paper:
-        print(f"{setup} against the paper (95%, {vs_paper['seeds']} seeds): {vs_paper['higher']} cells higher\n"
-              f"and {vs_paper['lower']} lower beyond the noise, {vs_paper['within']} within it")
+        print(
+            f"{setup} against the paper (95%, {vs_paper['seeds']} seeds): {vs_paper['higher']} cells higher\n"
+            f"and {vs_paper['lower']} lower beyond the noise, {vs_paper['within']} within it"
+        )
 
 
 def progress_bar(items, desc: str, **kwargs):
@@ -67,8 +69,9 @@ def progress_bar(items, desc: str, **kwargs):
     return tqdm(items, desc=desc, **kwargs)
 
 
-def imitation_table(policy_for, seed: int = 0, jobs: int = 1, desc: str = "imitation test", progress: bool = True,
-                    **kwargs) -> np.ndarray:
+def imitation_table(
+    policy_for, seed: int = 0, jobs: int = 1, desc: str = "imitation test", progress: bool = True, **kwargs
+) -> np.ndarray:
     """(6, 6) success of `imitation.imitation_test(policy_for, ...)`, run one row of the table
     after the other under a progress bar. Each interaction's scenes and episodes do not depend on
     which others run beside it, so the table equals that of one call over all 36. kwargs go to

@@ -43,10 +43,10 @@ import torch
 from matplotlib.figure import Figure
 from matplotlib.patches import Wedge
 
-from ..arithmetic import compose
 from ..analysis.behaviour import DIRECTIONS_DEG, HUES_40_DEG, MAP_DISTANCE, network_speeds
 from ..analysis.concepts import ConceptPCA, pca
 from ..analysis.network import AnalysedNetwork, load_network, pretrained_path
+from ..arithmetic import compose
 from ..episodes import EpisodeSettings, Record, TeacherPolicy, run_episodes
 from ..imitation import ImitationConfig, NetworkPolicy, SuccessMonitor
 from ..interactions import ALL_LABELS, OFFSETS_DEG, as_interaction
@@ -66,10 +66,18 @@ KINDS = ("moveto",) + tuple(f"orientto{o:+d}" for o in OFFSETS_DEG)  # the scene
 
 # A few scenes to drive the network in (robot frame, cm): two objects each, both in view.
 PRESET_SCENES = {
-    "green left, cyan right": dict(target_xy=(70.0, 30.0), target_colour="green", dummy_xy=(65.0, -35.0), dummy_colour="cyan"),
-    "cyan left, green right": dict(target_xy=(70.0, 30.0), target_colour="cyan", dummy_xy=(65.0, -35.0), dummy_colour="green"),
-    "blue ahead, magenta left": dict(target_xy=(90.0, -5.0), target_colour="blue", dummy_xy=(60.0, 55.0), dummy_colour="magenta"),
-    "yellow right, orange left": dict(target_xy=(75.0, -40.0), target_colour="yellow", dummy_xy=(80.0, 35.0), dummy_colour="orange"),
+    "green left, cyan right": dict(
+        target_xy=(70.0, 30.0), target_colour="green", dummy_xy=(65.0, -35.0), dummy_colour="cyan"
+    ),
+    "cyan left, green right": dict(
+        target_xy=(70.0, 30.0), target_colour="cyan", dummy_xy=(65.0, -35.0), dummy_colour="green"
+    ),
+    "blue ahead, magenta left": dict(
+        target_xy=(90.0, -5.0), target_colour="blue", dummy_xy=(60.0, 55.0), dummy_colour="magenta"
+    ),
+    "yellow right, orange left": dict(
+        target_xy=(75.0, -40.0), target_colour="yellow", dummy_xy=(80.0, 35.0), dummy_colour="orange"
+    ),
     "cyan alone, ahead": dict(target_xy=(85.0, 10.0), target_colour="cyan"),
 }
 
@@ -155,8 +163,9 @@ def blend(u_a, u_b, w: float) -> np.ndarray:
 # Episodes driven by arbitrary PB vectors
 
 
-def pb_episodes(net: AnalysedNetwork, vectors, scene: Scene, steps: int = STEPS,
-                settings: EpisodeSettings = EpisodeSettings()) -> Record:
+def pb_episodes(
+    net: AnalysedNetwork, vectors, scene: Scene, steps: int = STEPS, settings: EpisodeSettings = EpisodeSettings()
+) -> Record:
     """Run the network closed-loop with each PB vector (E, N_PB) in scene row 0 (or in each of the
     scene's E rows), driven by the imitation test's own policy (`imitation.NetworkPolicy`, Eq. 7-9);
     returns the Record of the E episodes."""
@@ -181,14 +190,16 @@ class _WithTeacher:
         return np.where(rows, self.teacher(obs), self.network(obs))
 
 
-def pb_episode(net: AnalysedNetwork, u, scene: Scene, steps: int = STEPS,
-               settings: EpisodeSettings = EpisodeSettings()) -> Record:
+def pb_episode(
+    net: AnalysedNetwork, u, scene: Scene, steps: int = STEPS, settings: EpisodeSettings = EpisodeSettings()
+) -> Record:
     """The network driven by one PB vector u (N_PB,) in a one-row scene: its Record (E = 1)."""
     return pb_episodes(net, np.asarray(u, float)[None], scene.subset([0]), steps, settings)
 
 
-def blend_episodes(space: ConceptSpace, label_a: str, label_b: str, weights, scene: Scene,
-                   steps: int = STEPS) -> Record:
+def blend_episodes(
+    space: ConceptSpace, label_a: str, label_b: str, weights, scene: Scene, steps: int = STEPS
+) -> Record:
     """One episode per blend weight w: the network with blend(u_a, u_b, w), all in scene row 0."""
     ua, ub = space.vector(label_a), space.vector(label_b)
     return pb_episodes(space.net, np.stack([blend(ua, ub, w) for w in np.atleast_1d(weights)]), scene, steps)
@@ -201,8 +212,9 @@ def object_distances(record: Record, scene: Scene, episode: int = 0, step: int =
     return np.where(scene.present[episode], d, np.nan)
 
 
-def hue_direction_speeds(net: AnalysedNetwork, u, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG,
-                         distance: float = MAP_DISTANCE) -> np.ndarray:
+def hue_direction_speeds(
+    net: AnalysedNetwork, u, hues_deg=HUES_40_DEG, directions_deg=DIRECTIONS_DEG, distance: float = MAP_DISTANCE
+) -> np.ndarray:
     """(n_hue, n_dir, 2) network (vL, vR) with PB vector u for one object of each hue at each
     direction, `distance` cm away: `analysis.behaviour.hue_direction_map` (Fig. 10) for any PB
     vector, not only a recognised one."""
@@ -229,12 +241,19 @@ def clip_to_arena(xy, name: str = "object", world: WorldConfig = WorldConfig()) 
     cx, cy = float(np.clip(x, x_lo, x_hi)), float(np.clip(y, y_lo, y_hi))
     if (cx, cy) == (x, y):
         return (x, y), ""
-    return (cx, cy), (f"the {name} was asked for at ({x:g}, {y:g}) cm and is placed at ({cx:g}, {cy:g}): {ARENA_RULE} "
-                      f"(its centre within x {x_lo:g} to {x_hi:g} cm, y {y_lo:g} to {y_hi:g} cm)")
+    return (cx, cy), (
+        f"the {name} was asked for at ({x:g}, {y:g}) cm and is placed at ({cx:g}, {cy:g}): {ARENA_RULE} "
+        f"(its centre within x {x_lo:g} to {x_hi:g} cm, y {y_lo:g} to {y_hi:g} cm)"
+    )
 
 
-def edited_scene(target_colour: str = "green", target_xy=(70.0, 30.0), dummy_colour: str | None = "cyan",
-                 dummy_xy=(65.0, -35.0), world: WorldConfig = WorldConfig()) -> Scene:
+def edited_scene(
+    target_colour: str = "green",
+    target_xy=(70.0, 30.0),
+    dummy_colour: str | None = "cyan",
+    dummy_xy=(65.0, -35.0),
+    world: WorldConfig = WorldConfig(),
+) -> Scene:
     """The scene editor's scene: a target and an optional dummy (dummy_colour None or 'none') at
     the given positions (robot frame, cm; the robot starts at the origin facing +x).
 
@@ -248,11 +267,15 @@ def edited_scene(target_colour: str = "green", target_xy=(70.0, 30.0), dummy_col
     objects = [("target", target_xy)] + ([("dummy", dummy_xy)] if dummy_colour is not None else [])
     for name, xy in objects:
         if np.hypot(*xy) < reach:
-            raise ValueError(f"the {name} at {tuple(np.round(xy, 1))} overlaps the robot's start position "
-                             f"(its centre must be at least {reach:.1f} cm from the origin)")
+            raise ValueError(
+                f"the {name} at {tuple(np.round(xy, 1))} overlaps the robot's start position "
+                f"(its centre must be at least {reach:.1f} cm from the origin)"
+            )
     if dummy_colour is not None and np.hypot(*np.subtract(target_xy, dummy_xy)) < 2 * world.object_radius:
         raise ValueError(f"target and dummy overlap (centres closer than {2 * world.object_radius:.0f} cm)")
-    return single_scene(tuple(target_xy), target_colour, None if dummy_colour is None else tuple(dummy_xy), dummy_colour)
+    return single_scene(
+        tuple(target_xy), target_colour, None if dummy_colour is None else tuple(dummy_xy), dummy_colour
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -312,8 +335,9 @@ def explorer_parts(space: ConceptSpace, u, scene: Scene, steps: int, k_nearest: 
     axes = fig.subplot_mosaic([["scene", "near"], ["map", "map"]], width_ratios=(1.25, 1), height_ratios=(1.2, 1))
     ax_scene, ax_map, ax_near = axes["scene"], axes["map"], axes["near"]
     record = pb_episode(space.net, u, scene, steps)
-    draw_scene(ax_scene, scene, pose=record.pose[-1, 0], trail=record.pose[:, 0, :2], calibration=None,
-               show_sectors=False)
+    draw_scene(
+        ax_scene, scene, pose=record.pose[-1, 0], trail=record.pose[:, 0, :2], calibration=None, show_sectors=False
+    )
     parts = _robot_artists(ax_scene, 0, 0)
     parts["trail"] = ax_scene.lines[0]
     ax_scene.set_title(explorer_title(scene, record, steps, title), fontsize=9)
@@ -325,8 +349,9 @@ def explorer_parts(space: ConceptSpace, u, scene: Scene, steps: int, k_nearest: 
     return fig, parts
 
 
-def explorer_figure(space: ConceptSpace, u, scene: Scene, steps: int = STEPS, k_nearest: int = 6,
-                    title: str = "") -> Figure:
+def explorer_figure(
+    space: ConceptSpace, u, scene: Scene, steps: int = STEPS, k_nearest: int = 6, title: str = ""
+) -> Figure:
     """The PB explorer's view of PB vector u (N_PB,): the robot's trajectory in `scene` driven by
     the network with u (Eq. 7-9, closed loop), a hue x direction map for one object 90 cm away
     as in Fig. 10 but of the turning speed vR - vL (Fig. 10 shows vR; for orientto, which turns
@@ -346,8 +371,9 @@ class BlendSweep:
     record: Record  # the W episodes
 
 
-def blend_sweep(space: ConceptSpace, label_a: str, label_b: str, scene: Scene, weights=np.linspace(0, 1, 11),
-                steps: int = STEPS) -> BlendSweep:
+def blend_sweep(
+    space: ConceptSpace, label_a: str, label_b: str, scene: Scene, weights=np.linspace(0, 1, 11), steps: int = STEPS
+) -> BlendSweep:
     """Run the network with blend(u_a, u_b, w) for every w in `weights` in scene row 0."""
     weights = np.asarray(weights, float)
     record = blend_episodes(space, label_a, label_b, weights, scene, steps)
@@ -362,8 +388,16 @@ def sweep_end(sweep: BlendSweep, w: float) -> np.ndarray | None:
     return sweep.record.pose[:, k[0]] if len(k) else None
 
 
-def blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scene: Scene, steps: int,
-                 sweep_weights, sweep: BlendSweep | None = None):
+def blend_parts(
+    space: ConceptSpace,
+    label_a: str,
+    label_b: str,
+    w: float,
+    scene: Scene,
+    steps: int,
+    sweep_weights,
+    sweep: BlendSweep | None = None,
+):
     """blend_figure and the artists that change with w: (fig, {name: artist}, sweep)."""
     fig = ViewFigure(figsize=(VIEW_WIDTH, 6.4), layout="constrained")
     axes = fig.subplot_mosaic([["scene", "pca"], ["sweep", "sweep"]], width_ratios=(1.15, 1), height_ratios=(1.3, 1))
@@ -377,10 +411,16 @@ def blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scene
     draw_scene(ax_scene, scene, pose=pose[-1], calibration=None, show_sectors=False)
     parts = _robot_artists(ax_scene, 0, 0)
     n_lines = len(ax_scene.lines)
-    plot_trails(ax_scene, [ends[0], ends[1], pose], colours=["0.55", "0.2", "crimson"],
-                styles=[":", "--", "-"], labels=[f"w = 0: {label_a}", f"w = 1: {label_b}", f"w = {w:.2f}"],
-                start=False, heading_ray=45.0)
-    parts["trail"], parts["end"], parts["ray"] = ax_scene.lines[n_lines + 6: n_lines + 9]
+    plot_trails(
+        ax_scene,
+        [ends[0], ends[1], pose],
+        colours=["0.55", "0.2", "crimson"],
+        styles=[":", "--", "-"],
+        labels=[f"w = 0: {label_a}", f"w = 1: {label_b}", f"w = {w:.2f}"],
+        start=False,
+        heading_ray=45.0,
+    )
+    parts["trail"], parts["end"], parts["ray"] = ax_scene.lines[n_lines + 6 : n_lines + 9]
     parts["legend"] = ax_scene.get_legend()
     # two lines each, so the titles of the two upper panels never run into each other
     ax_scene.set_title(f"u = (1 - w) u[{label_a}]\n+ w u[{label_b}], {steps} steps", fontsize=9)
@@ -388,8 +428,14 @@ def blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scene
     ax_sweep.plot(sweep.weights, sweep.heading_deg, "o-", color="k", ms=3, label="final heading [deg]")
     for k, name in enumerate(sweep.objects):
         if not np.isnan(sweep.distances[:, k]).all():
-            ax_sweep.plot(sweep.weights, sweep.distances[:, k], "s-", ms=3, color=object_colour(scene.hues[0, k]),
-                          label=f"final distance to {name} [cm]")
+            ax_sweep.plot(
+                sweep.weights,
+                sweep.distances[:, k],
+                "s-",
+                ms=3,
+                color=object_colour(scene.hues[0, k]),
+                label=f"final distance to {name} [cm]",
+            )
     parts["mark"] = ax_sweep.axvline(w, color="crimson", lw=1)
     ax_sweep.axhline(0, color="0.7", lw=0.5)
     ax_sweep.set_xlabel("blend weight w")
@@ -406,8 +452,15 @@ def blend_parts(space: ConceptSpace, label_a: str, label_b: str, w: float, scene
     return fig, parts, sweep
 
 
-def blend_figure(space: ConceptSpace, label_a: str, label_b: str, w: float, scene: Scene,
-                 steps: int = STEPS, sweep_weights=np.linspace(0, 1, 11)) -> Figure:
+def blend_figure(
+    space: ConceptSpace,
+    label_a: str,
+    label_b: str,
+    w: float,
+    scene: Scene,
+    steps: int = STEPS,
+    sweep_weights=np.linspace(0, 1, 11),
+) -> Figure:
     """The concept blender's view of the blend (1 - w) u_a + w u_b: the trajectories and final
     headings with u_a (w = 0), u_b (w = 1) and the blend in `scene`; the final heading and
     distances for a sweep of w (the current w marked); and where the blend lies on the first two
@@ -430,9 +483,14 @@ def editor_runs(space: ConceptSpace, label: str, scene: Scene, steps: int):
 def editor_scene_panel(ax, scene: Scene, label: str, record: Record, net_hold: int, teacher_hold: int):
     need = ImitationConfig().hold_steps
     draw_scene(ax, scene, pose=record.pose[-1, 0], calibration=None)
-    plot_trails(ax, [record.pose[:, 0, :2], record.pose[:, 1, :2]], colours=["crimson", "0.3"],
-                styles=["-", "--"], start=False,
-                labels=[f"network: condition held {net_hold} steps", f"teacher: held {teacher_hold} steps"])
+    plot_trails(
+        ax,
+        [record.pose[:, 0, :2], record.pose[:, 1, :2]],
+        colours=["crimson", "0.3"],
+        styles=["-", "--"],
+        start=False,
+        labels=[f"network: condition held {net_hold} steps", f"teacher: held {teacher_hold} steps"],
+    )
     verdict = "passes" if net_hold >= need else "fails"
     ax.set_title(f"{label}: the network {verdict} (needs {need} steps in a row)", fontsize=9)
 
@@ -456,9 +514,15 @@ def editor_parts(space: ConceptSpace, kind: str, target_colour: str, target_xy, 
     return fig, {"scene": ax_scene, "retina": ax_retina}
 
 
-def scene_editor_figure(space: ConceptSpace, kind: str = "moveto", target_colour: str = "green",
-                        target_xy=(70.0, 30.0), dummy_colour: str | None = "cyan", dummy_xy=(65.0, -35.0),
-                        steps: int = STEPS) -> Figure:
+def scene_editor_figure(
+    space: ConceptSpace,
+    kind: str = "moveto",
+    target_colour: str = "green",
+    target_xy=(70.0, 30.0),
+    dummy_colour: str | None = "cyan",
+    dummy_xy=(65.0, -35.0),
+    steps: int = STEPS,
+) -> Figure:
     """The scene editor's view: in the edited scene, the network with the recognised vector of
     `kind`-`target_colour` (solid) against the teacher of the same interaction (dashed), the
     longest run of steps each kept the imitation test's condition (book/choices.md, Imitation test), and the retina
@@ -470,7 +534,7 @@ def editor_label(kind: str, target_colour: str) -> str:
     """The interaction label of a scene-editor kind ('moveto' or 'orientto+18') and colour."""
     if kind not in KINDS:
         raise ValueError(f"unknown kind {kind!r}; choose one of {', '.join(KINDS)}")
-    return f"moveto-{target_colour}" if kind == "moveto" else f"orientto-{target_colour}{kind[len('orientto'):]}"
+    return f"moveto-{target_colour}" if kind == "moveto" else f"orientto-{target_colour}{kind[len('orientto') :]}"
 
 
 def scored_run(scene: Scene, policy, label: str, steps: int) -> tuple[Record, int]:
@@ -499,8 +563,17 @@ def figure_png(fig: Figure, dpi: float = FIGURE_DPI) -> bytes:
     return buf.getvalue()
 
 
-def composition_runs(net, concepts: dict, base: str, plus: str | None, minus: str | None, weight: float,
-                      scene: str, compare: str | None, steps: int):
+def composition_runs(
+    net,
+    concepts: dict,
+    base: str,
+    plus: str | None,
+    minus: str | None,
+    weight: float,
+    scene: str,
+    compare: str | None,
+    steps: int,
+):
     """The composed vector's episode (and `compare`'s) in a preset scene: (scene, Record, names)."""
     sc = preset_scene(scene)
     vecs = [compose(concepts, base, plus, minus, weight)]
@@ -514,12 +587,26 @@ def composition_runs(net, concepts: dict, base: str, plus: str | None, minus: st
 def composition_panel(ax, sc: Scene, record: Record, names: list) -> None:
     """What composition_figure shows inside its Axes (the live view redraws only this)."""
     draw_scene(ax, sc, pose=record.pose[-1, 0], calibration=None, show_sectors=False)
-    plot_trails(ax, [record.pose[:, e, :3] for e in range(len(names))], labels=names,
-                styles=["-", "--"][: len(names)], heading_ray=25.0)
+    plot_trails(
+        ax,
+        [record.pose[:, e, :3] for e in range(len(names))],
+        labels=names,
+        styles=["-", "--"][: len(names)],
+        heading_ray=25.0,
+    )
 
 
-def composition_figure(net, concepts: dict, base: str, plus: str | None, minus: str | None, weight: float = 1.0,
-                       scene: str = "green left, cyan right", compare: str | None = None, steps: int = 250):
+def composition_figure(
+    net,
+    concepts: dict,
+    base: str,
+    plus: str | None,
+    minus: str | None,
+    weight: float = 1.0,
+    scene: str = "green left, cyan right",
+    compare: str | None = None,
+    steps: int = 250,
+):
     """The robot driven by the composed vector (solid) and, for comparison, by the trained or
     recognised vector of `compare` (dashed), in one of the preset scenes (`PRESET_SCENES`).
     net: an `analysis.AnalysedNetwork`. Returns a matplotlib Figure."""

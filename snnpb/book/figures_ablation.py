@@ -29,8 +29,10 @@ def untrained_orientto_block4() -> np.ndarray:
     return ~trained_mask("4")
 
 
-GROUPS = (("3", untrained_moveto_block3, "moveto"),  # (block, mask, its untrained cells) of chapter 13
-          ("4", untrained_orientto_block4, "orientto"))
+GROUPS = (
+    ("3", untrained_moveto_block3, "moveto"),  # (block, mask, its untrained cells) of chapter 13
+    ("4", untrained_orientto_block4, "orientto"),
+)
 
 
 def group_rows(results: dict, block: str, mask, models=MODELS) -> list[dict]:
@@ -60,8 +62,15 @@ def group_table(rows: list[dict]):
     """Mean with its seed interval, and every network, per model."""
     return markdown_table(
         ["network", "mean % (95% interval over seeds)", "networks (%)"],
-        [[r["label"].replace("\n", " "), intervals.format_interval(r["summary"].mean, r["summary"].seed_lo, r["summary"].seed_hi),
-          per_network(r["summary"])] for r in rows])
+        [
+            [
+                r["label"].replace("\n", " "),
+                intervals.format_interval(r["summary"].mean, r["summary"].seed_lo, r["summary"].seed_hi),
+                per_network(r["summary"]),
+            ]
+            for r in rows
+        ],
+    )
 
 
 def differences(results: dict, block: str, mask, baselines=("nnpb", "rnnpb")) -> list[dict]:
@@ -84,14 +93,23 @@ def difference_table(rows: list[dict]):
     """The differences of `differences` as a table, in points."""
     return markdown_table(
         ["difference", "points (95% interval)", "beyond the noise", "method"],
-        [[f"sNNPB - {r['model']}", intervals.format_interval(r["d"], r["lo"], r["hi"]), "yes" if r["beyond"] else "no",
-          f"{r['method']}, {r['n'][0]} vs {r['n'][1]} networks"] for r in rows],
-        align="lrcl")
+        [
+            [
+                f"sNNPB - {r['model']}",
+                intervals.format_interval(r["d"], r["lo"], r["hi"]),
+                "yes" if r["beyond"] else "no",
+                f"{r['method']}, {r['n'][0]} vs {r['n'][1]} networks",
+            ]
+            for r in rows
+        ],
+        align="lrcl",
+    )
 
 
 def summary_table(results: dict, restarts: dict):
     """Each kind's mean over its networks on each group of `GROUPS` [%], their number in brackets:
     recognised from zero (results) and, for the baselines, with restarts (restarts)."""
+
     def mean(per_model, m, block, mask):
         t = seed_tables(per_model[m], block, "hue-linear")
         return f"{100 * intervals.group_means(t, mask).mean():.0f}% ({len(t)})"

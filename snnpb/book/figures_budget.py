@@ -12,6 +12,7 @@ import numpy as np
 from ..paper import paper_table
 from ..recognition_budget import BUDGETS, CONVERGED, CRITERIA, finding_metrics
 
+
 def budget_values(tables: dict, setup: str = "hue-linear", budgets=BUDGETS) -> dict:
     """{criterion name: (len(budgets),) mean over seeds at each N} (NaN where a budget has not run)."""
     out = {}
@@ -19,7 +20,9 @@ def budget_values(tables: dict, setup: str = "hue-linear", budgets=BUDGETS) -> d
         values = []
         for n in budgets:
             seeds = tables.get((c.block, setup, n))
-            values.append(finding_metrics(np.mean(list(seeds.values()), axis=0), c.block)[c.metric] if seeds else np.nan)
+            values.append(
+                finding_metrics(np.mean(list(seeds.values()), axis=0), c.block)[c.metric] if seeds else np.nan
+            )
         out[c.name] = np.array(values)
     return out
 
@@ -37,7 +40,9 @@ def plot_budget_curves(tables: dict, setup: str = "hue-linear", budgets=BUDGETS)
             colour = f"C{k}"
             v = values[c.name]
             met = np.array([c.met(x) if np.isfinite(x) else False for x in v])
-            ax.plot(budgets, v, "-", color=colour, label=c.short.split(" ", 1)[1])  # "B1 trained cell" -> "trained cell"
+            ax.plot(
+                budgets, v, "-", color=colour, label=c.short.split(" ", 1)[1]
+            )  # "B1 trained cell" -> "trained cell"
             ax.plot(np.array(budgets)[met], v[met], "o", color=colour, ms=5)
             ax.plot(np.array(budgets)[~met], v[~met], "o", mfc="white", color=colour, ms=5)
             ax.axhline(paper[c.metric], color=colour, ls="--", lw=1)
@@ -53,5 +58,8 @@ def plot_budget_curves(tables: dict, setup: str = "hue-linear", budgets=BUDGETS)
         ax.minorticks_off()
     for ax in axes[:, 0]:
         ax.set_ylabel("success [%]", fontsize=9)
-    fig.suptitle("Findings over the recognition budget\n(filled: criterion met; dotted: its threshold; dashed: the paper)", fontsize=10)
+    fig.suptitle(
+        "Findings over the recognition budget\n(filled: criterion met; dotted: its threshold; dashed: the paper)",
+        fontsize=10,
+    )
     return fig

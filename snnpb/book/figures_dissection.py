@@ -13,8 +13,9 @@ from .figures_world import label_colour
 OFFSET_MARKERS = {-30: "v", -18: "<", 0: "o", 18: ">", 30: "^", None: "s"}  # orientto offsets; None = moveto
 
 
-def plot_behaviour_map(ax, bm, wheel: int = 1, extrapolation=None, title: str | None = None,
-                       legend_ncol: int = 1, legend_loc: str = "best"):
+def plot_behaviour_map(
+    ax, bm, wheel: int = 1, extrapolation=None, title: str | None = None, legend_ncol: int = 1, legend_loc: str = "best"
+):
     """Fig. 9: wheel speed against direction, one line per distance; network solid, teacher dashed.
     bm: analysis.BehaviourMap; wheel 1 = vR; extrapolation: (directions_deg, v) drawn dotted."""
     cmap = plt.get_cmap("viridis")
@@ -30,15 +31,23 @@ def plot_behaviour_map(ax, bm, wheel: int = 1, extrapolation=None, title: str | 
     ax.set_xlabel("target direction [deg] (+ = left)")
     ax.set_ylabel("vR [cm/step]" if wheel == 1 else "vL [cm/step]")
     ax.set_title(bm.label if title is None else title)
-    ax.legend(fontsize=9, title="solid: network, dashed: teacher", title_fontsize=9,
-              ncol=legend_ncol, loc=legend_loc)
+    ax.legend(fontsize=9, title="solid: network, dashed: teacher", title_fontsize=9, ncol=legend_ncol, loc=legend_loc)
     return ax
 
 
-def plot_hue_direction_map(ax, speeds, hues_deg, directions_deg, title: str = "", wheel: int = 1, target_hue=None, vmax: float = 0.6):
+def plot_hue_direction_map(
+    ax, speeds, hues_deg, directions_deg, title: str = "", wheel: int = 1, target_hue=None, vmax: float = 0.6
+):
     """Fig. 10: wheel speed (colour) over object hue (x) and direction (y). speeds (n_hue, n_dir, 2)."""
-    im = ax.imshow(speeds[..., wheel].T, origin="lower", aspect="auto", cmap="RdBu_r", vmin=-vmax, vmax=vmax,
-                   extent=[hues_deg[0], hues_deg[-1], directions_deg[0], directions_deg[-1]])
+    im = ax.imshow(
+        speeds[..., wheel].T,
+        origin="lower",
+        aspect="auto",
+        cmap="RdBu_r",
+        vmin=-vmax,
+        vmax=vmax,
+        extent=[hues_deg[0], hues_deg[-1], directions_deg[0], directions_deg[-1]],
+    )
     if target_hue is not None:
         ax.axvline(target_hue, color="k", ls="--", lw=1)
     ax.set_xlabel("object hue [deg]")
@@ -52,8 +61,13 @@ def plot_offset_maps(ax, maps: dict, directions_deg, trained=(), wheel: int = 1)
     cmap = plt.get_cmap("coolwarm")
     for k, (off, (net_v, teach_v)) in enumerate(sorted(maps.items())):
         col = cmap(k / max(len(maps) - 1, 1))
-        ax.plot(directions_deg, net_v[:, wheel], color=col, lw=2 if off in trained else 1.2,
-                label=f"{off:+d}" + (" (trained)" if off in trained else ""))
+        ax.plot(
+            directions_deg,
+            net_v[:, wheel],
+            color=col,
+            lw=2 if off in trained else 1.2,
+            label=f"{off:+d}" + (" (trained)" if off in trained else ""),
+        )
         ax.plot(directions_deg, teach_v[:, wheel], color=col, lw=1, ls="--")
     ax.axhline(0, color="0.6", lw=0.5)
     ax.set_xlabel("target direction [deg]")
@@ -68,11 +82,24 @@ def plot_concept_pca(ax, scores, labels, dims=(0, 1), annotate: bool = False, ti
 
     for lab, s in zip(labels, scores):
         it = as_interaction(lab)
-        ax.scatter(s[dims[0]], s[dims[1]], color=label_colour(lab), marker=OFFSET_MARKERS[it.offset_deg],
-                   edgecolor="k", linewidth=0.5, s=55, zorder=3)
+        ax.scatter(
+            s[dims[0]],
+            s[dims[1]],
+            color=label_colour(lab),
+            marker=OFFSET_MARKERS[it.offset_deg],
+            edgecolor="k",
+            linewidth=0.5,
+            s=55,
+            zorder=3,
+        )
         if annotate:
-            ax.annotate(lab.replace("orientto-", "").replace("moveto-", "m-"), (s[dims[0]], s[dims[1]]), fontsize=9,
-                        xytext=(3, 3), textcoords="offset points")
+            ax.annotate(
+                lab.replace("orientto-", "").replace("moveto-", "m-"),
+                (s[dims[0]], s[dims[1]]),
+                fontsize=9,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
     ax.set_xlabel(f"PC{dims[0] + 1}")
     ax.set_ylabel(f"PC{dims[1] + 1}")
     ax.set_title(title)
@@ -83,8 +110,11 @@ def concept_pca_legend(ax, with_moveto: bool = True):
     """Marker legend for plot_concept_pca."""
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], marker=m, ls="", color="0.5", markeredgecolor="k", label=("moveto" if o is None else f"{o:+d}"))
-               for o, m in OFFSET_MARKERS.items() if with_moveto or o is not None]
+    handles = [
+        Line2D([], [], marker=m, ls="", color="0.5", markeredgecolor="k", label=("moveto" if o is None else f"{o:+d}"))
+        for o, m in OFFSET_MARKERS.items()
+        if with_moveto or o is not None
+    ]
     ax.legend(handles=handles, fontsize=9, title="offset", title_fontsize=9, loc="best")
 
 
@@ -114,7 +144,9 @@ def plot_sc_parameters(axes, fits, roles=None, wheel: int = 1):
         axes[0].plot(nodes, fits.a[g, wheel, 1:], **kw)
         axes[1].plot(nodes, np.degrees(fits.b[g, wheel, 1:]), **kw)
         axes[2].plot(nodes, fits.c[g, wheel, 1:], **kw)
-    axes[2].plot(nodes, fits.c[-1, 1 - wheel, 1:], color="k", marker="s", ms=4, lw=1, ls=":", label="moveto, other wheel")
+    axes[2].plot(
+        nodes, fits.c[-1, 1 - wheel, 1:], color="k", marker="s", ms=4, lw=1, ls=":", label="moveto, other wheel"
+    )
     for ax, name in zip(axes, ("amplitude a", "phase b [deg]", "function offset c")):
         ax.set_ylabel(name)
         ax.set_xticks(nodes)
@@ -143,8 +175,13 @@ def plot_sc_over_hue(ax, fits, node: int, wheel: int = 1):
     for g, name in enumerate(GROUPS):
         col = "k" if name == "moveto" else cmap(g / 4)
         ax.scatter(fits.hues_deg[order], fits.sc[g, order, wheel, j], color=col, s=14, zorder=3)
-        ax.plot(psi, sinusoid(np.radians(psi), fits.a[g, wheel, j], fits.b[g, wheel, j], fits.c[g, wheel, j]),
-                color=col, lw=1, label=f"{name} (R {fits.r[g, wheel, j]:.2f})")
+        ax.plot(
+            psi,
+            sinusoid(np.radians(psi), fits.a[g, wheel, j], fits.b[g, wheel, j], fits.c[g, wheel, j]),
+            color=col,
+            lw=1,
+            label=f"{name} (R {fits.r[g, wheel, j]:.2f})",
+        )
     ax.set_xlabel("target hue [deg]")
     ax.set_ylabel(f"sC[{'R' if wheel == 1 else 'L'}, node {node}]")
     ax.set_title(f"VR node {node}")
@@ -159,8 +196,12 @@ def plot_offset_lines(ax, fits, nodes, wheel: int = 1):
     phi = np.array(OFFSETS_DEG, float)
     for k in nodes:
         line = ax.plot(phi, fits.c[: len(phi), wheel, k + 1], "o", ms=5)[0]
-        ax.plot(phi, fits.A[wheel, k + 1] * phi + fits.B[wheel, k + 1], color=line.get_color(),
-                label=f"node {k}: A = {fits.A[wheel, k + 1]:+.4f}/deg")
+        ax.plot(
+            phi,
+            fits.A[wheel, k + 1] * phi + fits.B[wheel, k + 1],
+            color=line.get_color(),
+            label=f"node {k}: A = {fits.A[wheel, k + 1]:+.4f}/deg",
+        )
     ax.set_xlabel("offset phi [deg]")
     ax.set_ylabel("function offset c")
     ax.legend(fontsize=9, loc="center left", bbox_to_anchor=(1.01, 0.5))  # beside the panel
@@ -173,8 +214,15 @@ def plot_vr_hue_direction(axes, activity, hues_deg, directions_deg, nodes=None):
     nodes = range(activity.shape[-1]) if nodes is None else nodes
     im = None
     for ax, k in zip(axes, nodes):
-        im = ax.imshow(activity[..., k].T, origin="lower", aspect="auto", cmap="RdBu_r", vmin=-1, vmax=1,
-                       extent=[hues_deg[0], hues_deg[-1], directions_deg[0], directions_deg[-1]])
+        im = ax.imshow(
+            activity[..., k].T,
+            origin="lower",
+            aspect="auto",
+            cmap="RdBu_r",
+            vmin=-1,
+            vmax=1,
+            extent=[hues_deg[0], hues_deg[-1], directions_deg[0], directions_deg[-1]],
+        )
         ax.set_title(f"VR node {k}", fontsize=10)
         ax.tick_params(labelsize=9)
     return im
@@ -185,7 +233,9 @@ def plot_distance_profiles(ax, coding, nodes, hue_index=None):
     thin: each hue straight ahead. coding: analysis.DistanceCoding."""
     mid = coding.profiles.shape[1] // 2  # the middle direction (0 deg for the default directions)
     for k in nodes:
-        line = ax.plot(coding.distances, coding.mean_profile[:, k], lw=2.2, label=f"node {k} (share {coding.share[k]:.2f})")[0]
+        line = ax.plot(
+            coding.distances, coding.mean_profile[:, k], lw=2.2, label=f"node {k} (share {coding.share[k]:.2f})"
+        )[0]
         hues = range(coding.profiles.shape[2]) if hue_index is None else [hue_index]
         for h in hues:
             ax.plot(coding.distances, coding.profiles[:, mid, h, k], color=line.get_color(), lw=0.5, alpha=0.6)

@@ -39,8 +39,9 @@ def grid_table(rows: list[dict], columns=None):
     return markdown_table(header, body)
 
 
-def plot_model_grid(block, results_by_model: dict, chance: dict | None = None, setup: str = "hue-linear",
-                    width: float = 6.8):
+def plot_model_grid(
+    block, results_by_model: dict, chance: dict | None = None, setup: str = "hue-linear", width: float = 6.8
+):
     """The mean success tables of up to three kinds of network for one block, on a 2 x 2 grid at
     the book's column width, with the paper's table (of the sNNPB) in the last panel; pale
     cells: not more than 5 points above the robot that never moves. results_by_model:
@@ -55,7 +56,7 @@ def plot_model_grid(block, results_by_model: dict, chance: dict | None = None, s
         title = short.get(model, model) + ("" if tables is None else f", {len(tables)} seeds (%)")
         plot_mean_table(ax, block, setup, results, chance, title=title)
     plot_paper_table(axes.flat[len(results_by_model)], block, setup, title="sNNPB, paper (%)")
-    for ax in axes.flat[len(results_by_model) + 1:]:
+    for ax in axes.flat[len(results_by_model) + 1 :]:
         ax.set_visible(False)
     return fig
 
@@ -77,10 +78,17 @@ def plot_column_profiles(ax, columns: dict, title: str = "", offsets=None):
     return ax
 
 
-def plot_variant_findings(ax, rows: list[dict], block, metrics: list[str], paper: dict, title: str = "",
-                          labels: dict | None = None,
-                          xlabel: str = "success [%] (marker: mean over seeds; bar: min-max; dashed: paper)",
-                          legend_room: float = 0.0):
+def plot_variant_findings(
+    ax,
+    rows: list[dict],
+    block,
+    metrics: list[str],
+    paper: dict,
+    title: str = "",
+    labels: dict | None = None,
+    xlabel: str = "success [%] (marker: mean over seeds; bar: min-max; dashed: paper)",
+    legend_room: float = 0.0,
+):
     """The "what it takes" grid for one block: one line per variant (rows of
     sensitivity.grid_rows), for each metric the mean over seeds (marker) and the min-max over
     seeds (bar); the paper's value of each metric as a dashed vertical line. Percent.
@@ -100,7 +108,15 @@ def plot_variant_findings(ax, rows: list[dict], block, metrics: list[str], paper
             mean, lo, hi = f[metric]
             dy = (m - (len(metrics) - 1) / 2) * 0.22
             ax.plot([lo, hi], [y + dy, y + dy], color=colour, lw=1.5, alpha=0.7)
-            ax.plot(mean, y + dy, marker=markers[m % 3], color=colour, ms=5, ls="none", label=(labels or {}).get(metric, metric) if y == 0 else None)
+            ax.plot(
+                mean,
+                y + dy,
+                marker=markers[m % 3],
+                color=colour,
+                ms=5,
+                ls="none",
+                label=(labels or {}).get(metric, metric) if y == 0 else None,
+            )
         ax.axvline(paper[metric], color=colour, ls="--", lw=1)
     ax.set_yticks(range(len(rows)), names, fontsize=9)
     ax.invert_yaxis()
@@ -122,8 +138,14 @@ def plot_nearest_concepts(ax, labels, distances, title: str = "nearest interacti
 
     n = len(labels)
     for k, (lab, d) in enumerate(zip(labels, distances)):
-        ax.barh(n - 1 - k, d, color=label_colour(lab), edgecolor="k", lw=0.5,
-                hatch="//" if as_interaction(lab).is_moveto else None)
+        ax.barh(
+            n - 1 - k,
+            d,
+            color=label_colour(lab),
+            edgecolor="k",
+            lw=0.5,
+            hatch="//" if as_interaction(lab).is_moveto else None,
+        )
         ax.text(d, n - 1 - k, f" {d:.2f}", va="center", fontsize=8)
     ax.set_yticks(range(n), list(labels)[::-1], fontsize=8)
     ax.set_xlim(0, 1.25 * max(max(distances, default=0.0), 1e-9))
@@ -141,11 +163,20 @@ def plot_trails(ax, trails, labels=None, colours=None, styles=None, start: bool 
         trail = np.asarray(trail)
         colour = cmap(n % 10) if colours is None else colours[n]
         ls = "-" if styles is None else styles[n]
-        ax.plot(trail[:, 0], trail[:, 1], color=colour, lw=1.5, ls=ls, label=None if labels is None else labels[n], zorder=6)
+        ax.plot(
+            trail[:, 0], trail[:, 1], color=colour, lw=1.5, ls=ls, label=None if labels is None else labels[n], zorder=6
+        )
         ax.plot(*trail[-1, :2], "o", color=colour, ms=3.5, zorder=6)
         if heading_ray > 0 and trail.shape[1] >= 3:
             x, y, h = trail[-1, :3]
-            ax.plot([x, x + heading_ray * np.cos(h)], [y, y + heading_ray * np.sin(h)], color=colour, lw=1.5, ls=ls, zorder=6)
+            ax.plot(
+                [x, x + heading_ray * np.cos(h)],
+                [y, y + heading_ray * np.sin(h)],
+                color=colour,
+                lw=1.5,
+                ls=ls,
+                zorder=6,
+            )
     if start:
         ax.add_patch(Circle((0, 0), WorldConfig().robot_radius, facecolor="none", edgecolor="k", ls="--", zorder=2))
     if labels is not None:

@@ -39,12 +39,28 @@ def locality_table(block: str, setups=SETUPS, folder=None, budget_folder=None):
         paper = paper_table(block, setup)
         paper_figures = figures(block, paper) if paper is not None else {}
         for name, f in summarise(block, tables).items():
-            rows.append([SETUP_TITLES[setup], str(len(seeds)), name, _pct(f.mean),
-                         f"{_pct(max(f.seed_lo, 0.0))}-{_pct(min(f.seed_hi, 1.0))}", f"{_pct(f.seed_min)}-{_pct(f.seed_max)}",
-                         " / ".join(_pct(m) for m in f.test_seed_means),
-                         _pct(paper_figures[name]) if name in paper_figures else "–"])
-    header = ["setup", "networks", "figure", "ours, %", "95% interval over seeds", "lowest-highest network",
-              "test seed K / K+100", "paper, %"]
+            rows.append(
+                [
+                    SETUP_TITLES[setup],
+                    str(len(seeds)),
+                    name,
+                    _pct(f.mean),
+                    f"{_pct(max(f.seed_lo, 0.0))}-{_pct(min(f.seed_hi, 1.0))}",
+                    f"{_pct(f.seed_min)}-{_pct(f.seed_max)}",
+                    " / ".join(_pct(m) for m in f.test_seed_means),
+                    _pct(paper_figures[name]) if name in paper_figures else "–",
+                ]
+            )
+    header = [
+        "setup",
+        "networks",
+        "figure",
+        "ours, %",
+        "95% interval over seeds",
+        "lowest-highest network",
+        "test seed K / K+100",
+        "paper, %",
+    ]
     return markdown_table(header, rows, "llll" + "r" * 4)
 
 
@@ -62,9 +78,30 @@ def ordering_table(blocks=("1", "2"), setups=SETUPS, folder=None, budget_folder=
             o = ordering_holds(block, tables)
             paper = paper_table(block, setup)
             paper_diff = _pct(figures(block, paper)[high] - figures(block, paper)[low]) if paper is not None else "–"
-            rows.append([block, SETUP_TITLES[setup], f"{high} − {low}", str(len(seeds)), _pct(o["difference"]),
-                         f"{_pct(o['lo'])} to {_pct(o['hi'])}", _pct(margin), "yes" if o["holds"] else "no", paper_diff])
-    header = ["block", "setup", "ordering", "networks", "difference, points", "95% interval", "margin", "holds", "paper"]
+            rows.append(
+                [
+                    block,
+                    SETUP_TITLES[setup],
+                    f"{high} − {low}",
+                    str(len(seeds)),
+                    _pct(o["difference"]),
+                    f"{_pct(o['lo'])} to {_pct(o['hi'])}",
+                    _pct(margin),
+                    "yes" if o["holds"] else "no",
+                    paper_diff,
+                ]
+            )
+    header = [
+        "block",
+        "setup",
+        "ordering",
+        "networks",
+        "difference, points",
+        "95% interval",
+        "margin",
+        "holds",
+        "paper",
+    ]
     return markdown_table(header, rows, "lll" + "r" * 5 + "r")
 
 
@@ -90,11 +127,23 @@ def plot_locality(blocks=("1", "2"), setups=SETUPS, folder=None, budget_folder=N
                 x = i + (k - (len(setups) - 1) / 2) * width
                 v = 100 * values.get(name, np.array([]))
                 if v.size:
-                    ax.bar(x, v.mean(), width * 0.9, color=colours[setup], alpha=0.35, label=SETUP_TITLES[setup] if i == 0 else None)
+                    ax.bar(
+                        x,
+                        v.mean(),
+                        width * 0.9,
+                        color=colours[setup],
+                        alpha=0.35,
+                        label=SETUP_TITLES[setup] if i == 0 else None,
+                    )
                     ax.plot(np.full(v.size, x), v, "o", ms=3, color=colours[setup])
                 if paper is not None:
-                    ax.plot([x - width * 0.45, x + width * 0.45], [100 * figures(block, paper)[name]] * 2, "k-", lw=2,
-                            label="paper" if i == 0 and k == 0 else None)
+                    ax.plot(
+                        [x - width * 0.45, x + width * 0.45],
+                        [100 * figures(block, paper)[name]] * 2,
+                        "k-",
+                        lw=2,
+                        label="paper" if i == 0 and k == 0 else None,
+                    )
         ax.set_xticks(range(len(names)), names)
         ax.set_ylim(0, 100)
         ax.set_ylabel("success, %")
@@ -112,8 +161,16 @@ def moveto_leak_table(outcomes):
         parts = () if d is None else (d.speed, d.bias_at_zero + d.bias_from_u, d.bias_from_u, d.nodes.sum())
         drive = [_digits(v, 2) for v in parts] if d is not None else ["–"] * 4
         rows.append([o.name, _pct(o.success), _pct(o.touching_at_end), f"{o.median_final_distance:.0f}", *drive])
-    header = ["policy", "success, %", "touching at the end, %", "median final distance, cm", "forward speed",
-              "bias column", "of it from u", "VR nodes"]
+    header = [
+        "policy",
+        "success, %",
+        "touching at the end, %",
+        "median final distance, cm",
+        "forward speed",
+        "bias column",
+        "of it from u",
+        "VR nodes",
+    ]
     return markdown_table(header, rows)
 
 
@@ -133,7 +190,9 @@ def plot_moveto_leak(outcomes, contact_cm: float, zone_cm: float, figsize=(9.5, 
     ax.set_xlabel("% of test scenes (right: median final distance)")
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16))
     drives = [o for o in outcomes if o.drive is not None]
-    parts = np.array([[o.drive.bias_at_zero, o.drive.bias_from_u, *o.drive.nodes] for o in drives])  # (policies, 2 + N_VR)
+    parts = np.array(
+        [[o.drive.bias_at_zero, o.drive.bias_from_u, *o.drive.nodes] for o in drives]
+    )  # (policies, 2 + N_VR)
     labels = ["bias column at u = 0", "bias column: from u"] + [f"VR node {j + 1}" for j in range(parts.shape[1] - 2)]
     big = np.abs(parts).max(0) >= 0.03  # the parts worth a colour; the rest summed
     yb = np.arange(len(drives))
@@ -149,13 +208,20 @@ def plot_moveto_leak(outcomes, contact_cm: float, zone_cm: float, figsize=(9.5, 
     bx.axvline(0, color="grey", lw=0.8)
     bx.set_xlabel("commanded forward speed, cm/step")
     bx.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
-    fig.suptitle(f"moveto scored within {zone_cm:.0f} cm of the target's centre, not touching (contact at {contact_cm:.1f} cm)",
-                 fontsize=9)
+    fig.suptitle(
+        f"moveto scored within {zone_cm:.0f} cm of the target's centre, not touching (contact at {contact_cm:.1f} cm)",
+        fontsize=9,
+    )
     return fig
 
 
-def moveto_leak(network: str = "block1-hue-linear-seed0", label: str = "moveto-green", held_back: int = 300,
-                folder=None, scenes: int = 280):
+def moveto_leak(
+    network: str = "block1-hue-linear-seed0",
+    label: str = "moveto-green",
+    held_back: int = 300,
+    folder=None,
+    scenes: int = 280,
+):
     """`analysis.moveto_leak.moveto_outcomes` for one shipped Block 1 network and moveto interaction
     at the recognition budget's test seed: the concept vector recognition finds after `held_back`
     iterations, the converged one (10,000), u = 0, the trained vector, and the teacher's orientto.
@@ -172,10 +238,12 @@ def moveto_leak(network: str = "block1-hue-linear-seed0", label: str = "moveto-g
     early = read_json(result_path(folder / "recognition-budget", network, held_back))
     late = read_json(result_path(folder / "recognition-budget", network, 10_000))
     trained = next(name for name, cell in late["cells"].items() if cell["trained"])
-    vectors = {f"held back (N = {held_back:,})": early["concept_vectors"][label],
-               "converged (N = 10,000)": late["concept_vectors"][label],
-               "u = 0": [0.0] * net.config.n_pb,
-               f"trained u ({trained})": late["concept_vectors"][trained]}
+    vectors = {
+        f"held back (N = {held_back:,})": early["concept_vectors"][label],
+        "converged (N = 10,000)": late["concept_vectors"][label],
+        "u = 0": [0.0] * net.config.n_pb,
+        f"trained u ({trained})": late["concept_vectors"][trained],
+    }
     outcomes = moveto_outcomes(net, label, vectors, scenes=scenes, seed=early["eval_seed"])
     return outcomes, (ROBOT_DIAMETER_CM + OBJECT_DIAMETER_CM) / 2, MOVETO_RADIUS_CM
 
@@ -192,10 +260,100 @@ def moveto_row_by_budget(block: str = "1", setups=SETUPS, seeds=(0, 1, 2), budge
     rows = []
     for setup in setups:
         for n in budgets or BUDGETS:
-            cells = [c for k in seeds for label, c in read_json(result_path(folder, network_name(block, setup, k), n))["cells"].items()
-                     if label.startswith("moveto")]
-            rows.append([SETUP_TITLES[setup], f"{n:,}", _pct(np.mean([c["success"] for c in cells])),
-                         _pct(np.mean([c["touching_at_end"] for c in cells])),
-                         f"{np.median([c['median_final_distance_cm'] for c in cells]):.0f}"])
-    header = ["setup", "recognition iterations N", "moveto success, %", "ending in contact, %", "median final distance, cm"]
+            cells = [
+                c
+                for k in seeds
+                for label, c in read_json(result_path(folder, network_name(block, setup, k), n))["cells"].items()
+                if label.startswith("moveto")
+            ]
+            rows.append(
+                [
+                    SETUP_TITLES[setup],
+                    f"{n:,}",
+                    _pct(np.mean([c["success"] for c in cells])),
+                    _pct(np.mean([c["touching_at_end"] for c in cells])),
+                    f"{np.median([c['median_final_distance_cm'] for c in cells]):.0f}",
+                ]
+            )
+    header = [
+        "setup",
+        "recognition iterations N",
+        "moveto success, %",
+        "ending in contact, %",
+        "median final distance, cm",
+    ]
     return markdown_table(header, rows, "lrrrr")
+
+
+def _criterion_cell(score) -> str:
+    """'77 (64-90) ✗': the mean over networks [%], its 95% interval and whether it meets the finding."""
+    if score is None:
+        return "–"
+    lo, hi = max(score.lo, 0.0), min(score.hi, 100.0)  # a t-interval of success rates, shown within 0-100
+    interval = f" ({_digits(lo, 0)}-{_digits(hi, 0)})" if np.isfinite(score.lo) else ""
+    return f"{_digits(score.value, 0)}{interval} {'✓' if score.met else '✗'}"
+
+
+def _ordering_cell(o) -> str:
+    """'0 (-4 to 5) ✗': an ordering's difference [points], its 95% interval and whether it holds."""
+    if o is None:
+        return "–"
+    return f"{_pct(o['difference'])} ({_pct(o['lo'])} to {_pct(o['hi'])}) {'✓' if o['holds'] else '✗'}"
+
+
+def variant_scores(variants, folder=None) -> dict:
+    """{variant: analysis.locality.variant_score} for 'shipped' and the grid's variants."""
+    from ..analysis.locality import variant_score
+
+    return {v: variant_score(v, folder) for v in variants}
+
+
+def variant_score_table(scores: dict):
+    """One row per variant: the two locality orderings and the seven declared findings (hue +
+    linear; mean over networks and two test seeds, 95% interval over networks, ✓ where the mean
+    meets the finding, for an ordering where it clears the margin with its interval above 0), and
+    how many of the nine hold."""
+    from ..findings import CRITERIA
+
+    rows = []
+    for name, s in scores.items():
+        orderings = [s["orderings"].get(b) for b in ("1", "2")]
+        criteria = [s["criteria"].get(c.name) for c in CRITERIA]
+        met = sum(bool(o and o["holds"]) for o in orderings) + sum(bool(c and c.met) for c in criteria)
+        known = sum(o is not None for o in orderings) + sum(c is not None for c in criteria)
+        rows.append([name, *map(_ordering_cell, orderings), *map(_criterion_cell, criteria), f"{met} of {known}"])
+    header = ["variant", "B1 ±18° − ±30°", "B2 near − far", *[c.short for c in CRITERIA], "holds"]
+    return markdown_table(header, rows, "l" + "r" * (len(header) - 1))
+
+
+def plot_variant_orderings(scores: dict, figsize=(9.0, 3.4)):
+    """The two orderings of locality per variant: the mean difference over networks with its 95%
+    interval, the declared margin (dashed) and the paper's difference (hue + linear, black tick)."""
+    fig, axes = plt.subplots(1, 2, figsize=figsize, sharey=True, layout="constrained")
+    names = list(scores)
+    y = np.arange(len(names))[::-1]
+    paper = paper_table("1", "hue-linear"), paper_table("2", "hue-linear")
+    for ax, block, table in zip(axes, ("1", "2"), paper):
+        high, low, margin = LOCALITY_CRITERIA[block]
+        for yi, name in zip(y, names):
+            o = scores[name]["orderings"].get(block)
+            if o is None:
+                continue
+            colour = "tab:green" if o["holds"] else "tab:grey"
+            ax.errorbar(
+                100 * o["difference"],
+                yi,
+                xerr=[[100 * (o["difference"] - o["lo"])], [100 * (o["hi"] - o["difference"])]],
+                fmt="o",
+                color=colour,
+                capsize=3,
+            )
+        f = figures(block, table)
+        ax.axvline(100 * (f[high] - f[low]), color="black", lw=2, label="paper")
+        ax.axvline(100 * margin, color="tab:red", ls="--", lw=1, label=f"margin ({_pct(margin)} points)")
+        ax.axvline(0, color="0.6", lw=0.8)
+        ax.set_title(f"Block {block}: {high} − {low}", fontsize=10)
+        ax.set_xlabel("difference, points (95% interval over networks)")
+    axes[0].set_yticks(y, names)
+    axes[1].legend(fontsize=8, loc="lower right")
+    return fig

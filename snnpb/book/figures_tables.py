@@ -23,7 +23,9 @@ SETUP_TITLES = {"hue-linear": "hue + linear", "rgb-linear": "RGB + linear", "hue
 CHANCE_MARGIN = 0.05  # "above chance": the mean beats the still robot's mean by more than 5 points
 
 
-def plot_success_table(ax, success: np.ndarray, trained: np.ndarray | None = None, title: str = "", cmap: str = "viridis"):
+def plot_success_table(
+    ax, success: np.ndarray, trained: np.ndarray | None = None, title: str = "", cmap: str = "viridis"
+):
     """A 6 x 6 success table as in Figs. 5-8: percent in each cell, trained cells framed."""
     pct = 100 * np.asarray(success, dtype=float)
     return _table_heatmap(ax, pct, 0, 100, cmap, "{:.0f}", lambda v: v < 60, trained, title)
@@ -37,14 +39,21 @@ def _table_heatmap(ax, values, vmin, vmax, cmap, fmt, dark, trained, title: str)
         for c in range(6):
             v = values[r, c]
             text = "–" if np.isnan(v) else fmt(v) if callable(fmt) else fmt.format(v)
-            ax.text(c, r, text, ha="center", va="center", fontsize=9, color="white" if not np.isnan(v) and dark(v) else "black")
+            ax.text(
+                c,
+                r,
+                text,
+                ha="center",
+                va="center",
+                fontsize=9,
+                color="white" if not np.isnan(v) and dark(v) else "black",
+            )
             if trained is not None and trained[r, c]:
                 ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, fill=False, edgecolor="black", lw=2.5))
     ax.set_xticks(range(6), COLOURS, rotation=45, ha="right")
     ax.set_yticks(range(6), ROW_NAMES)
     ax.set_title(title)
     return ax
-
 
 
 def above_chance(success, chance_table, margin: float = CHANCE_MARGIN):
@@ -99,13 +108,23 @@ def signed_points(v: float) -> str:
     return "0" if round(v) == 0 else f"{v:+.0f}"
 
 
-def plot_mean_table(ax, block, setup: str, results: dict, chance: dict | None = None, margin: float = CHANCE_MARGIN, title: str | None = None):
+def plot_mean_table(
+    ax,
+    block,
+    setup: str,
+    results: dict,
+    chance: dict | None = None,
+    margin: float = CHANCE_MARGIN,
+    title: str | None = None,
+):
     """Our mean table of one (block, setup), trained cells framed, cells not above chance washed out."""
     from ..interactions import trained_mask
 
     tables = seed_tables(results, block, setup)
     if title is None:
-        title = SETUP_TITLES[setup] if tables is None else f"{SETUP_TITLES[setup]}: ours, mean of {len(tables)} seeds (%)"
+        title = (
+            SETUP_TITLES[setup] if tables is None else f"{SETUP_TITLES[setup]}: ours, mean of {len(tables)} seeds (%)"
+        )
     if tables is None:
         return _blank_panel(ax, f"Block {block}, {SETUP_TITLES[setup]}:\nnot yet trained", title)
     plot_success_table(ax, tables.mean(0), trained_mask(block), title)
@@ -127,8 +146,9 @@ def plot_paper_table(ax, block, setup: str, title: str | None = None):
     return plot_success_table(ax, paper, trained_mask(block), title)
 
 
-def plot_block_comparison(block, setup: str, results: dict, chance: dict | None = None, margin: float = CHANCE_MARGIN,
-                          figsize=(6.8, 7.4)):
+def plot_block_comparison(
+    block, setup: str, results: dict, chance: dict | None = None, margin: float = CHANCE_MARGIN, figsize=(6.8, 7.4)
+):
     """One (block, setup) as in Figs. 5-8, in four panels: our mean table (pale: not more than
     `margin` above chance), the paper's, the chance floor, and ours minus the paper's; where the
     paper has no table for the setup, only ours and the chance floor, with a title that says so. The default
@@ -145,8 +165,11 @@ def plot_block_comparison(block, setup: str, results: dict, chance: dict | None 
         axes[1].set_yticklabels([])
         for ax in axes:
             ax.title.set_fontsize(10)
-        fig.suptitle(f"Block {block}, {SETUP_TITLES[setup]}: framed cells trained; pale cells: not more\n"
-                     f"than {100 * margin:.0f} points above chance. The paper shows no table for this setup.", fontsize=10)
+        fig.suptitle(
+            f"Block {block}, {SETUP_TITLES[setup]}: framed cells trained; pale cells: not more\n"
+            f"than {100 * margin:.0f} points above chance. The paper shows no table for this setup.",
+            fontsize=10,
+        )
         return fig
     fig, axes = plt.subplots(2, 2, figsize=figsize, layout="constrained")
     plot_mean_table(axes[0, 0], block, setup, results, chance, margin, title="ours: mean over seeds (%)")
@@ -181,10 +204,11 @@ def plot_seed_spread(block, setup: str, results: dict, ncols: int = 2, panel_siz
     panels = len(seeds) + 1
     ncols = max(1, min(ncols, panels))
     nrows = -(-panels // ncols)
-    fig, grid = plt.subplots(nrows, ncols, figsize=(panel_size[0] * ncols, panel_size[1] * nrows + 0.3),
-                             layout="constrained", squeeze=False)
+    fig, grid = plt.subplots(
+        nrows, ncols, figsize=(panel_size[0] * ncols, panel_size[1] * nrows + 0.3), layout="constrained", squeeze=False
+    )
     axes = grid.ravel()
-    for n, (ax, seed, table) in enumerate(zip(axes, seeds, tables)):
+    for ax, seed, table in zip(axes, seeds, tables):
         plot_success_table(ax, table, mask, f"seed {seed} (%)")
     plot_success_table(axes[panels - 1], tables.max(0) - tables.min(0), mask, "range over seeds (points)", cmap="magma")
     for n, ax in enumerate(axes):
@@ -200,12 +224,23 @@ def plot_seed_spread(block, setup: str, results: dict, ncols: int = 2, panel_siz
     return fig
 
 
-def plot_setup_overview(block, results: dict, chance: dict | None = None, setups=tuple(SETUP_TITLES), margin: float = CHANCE_MARGIN,
-                        panel_size=(3.4, 3.3)):
+def plot_setup_overview(
+    block,
+    results: dict,
+    chance: dict | None = None,
+    setups=tuple(SETUP_TITLES),
+    margin: float = CHANCE_MARGIN,
+    panel_size=(3.4, 3.3),
+):
     """One block under every setup, one row per setup: our mean table (left) beside the paper's
     (right); two columns fit the book's column with 9-pt numbers."""
-    fig, axes = plt.subplots(len(setups), 2, figsize=(2 * panel_size[0], panel_size[1] * len(setups) + 0.4),
-                             layout="constrained", squeeze=False)
+    fig, axes = plt.subplots(
+        len(setups),
+        2,
+        figsize=(2 * panel_size[0], panel_size[1] * len(setups) + 0.4),
+        layout="constrained",
+        squeeze=False,
+    )
     from ..paper import paper_table
 
     missing = []
@@ -254,8 +289,9 @@ def transfer_profile(success, colour: str = "cyan", offset_deg: int = 0, exclude
     return by_hue, by_offset
 
 
-def plot_transfer_profiles(axes, profiles: dict, chance_profile=None, colour: str = "cyan", offset_deg: int = 0,
-                           legend_below: bool = False):
+def plot_transfer_profiles(
+    axes, profiles: dict, chance_profile=None, colour: str = "cyan", offset_deg: int = 0, legend_below: bool = False
+):
     """Two panels from `transfer_profile`: success against hue distance and against offset distance. profiles:
     {label: (by_hue, by_offset)} from `transfer_profile`; a label naming a setup ('hue + linear')
     takes that setup's colour, and one containing 'paper' is drawn dashed. legend_below: one legend
@@ -263,12 +299,20 @@ def plot_transfer_profiles(axes, profiles: dict, chance_profile=None, colour: st
     cmap = plt.get_cmap("tab10")
     for n, (label, (by_hue, by_offset)) in enumerate(profiles.items()):
         line_colour = next((cmap(k) for k, t in enumerate(SETUP_TITLES.values()) if t in label), cmap(n))
-        style = dict(ls="--", marker="s", mfc="none", color=line_colour) if "paper" in label else dict(ls="-", marker="o", color=line_colour)
+        style = (
+            dict(ls="--", marker="s", mfc="none", color=line_colour)
+            if "paper" in label
+            else dict(ls="-", marker="o", color=line_colour)
+        )
         axes[0].plot(list(by_hue), [100 * v for v in by_hue.values()], label=label, **style)
         axes[1].plot(list(by_offset), [100 * v for v in by_offset.values()], label=label, **style)
     if chance_profile is not None:
-        axes[0].plot(list(chance_profile[0]), [100 * v for v in chance_profile[0].values()], color="0.5", ls=":", label="chance")
-        axes[1].plot(list(chance_profile[1]), [100 * v for v in chance_profile[1].values()], color="0.5", ls=":", label="chance")
+        axes[0].plot(
+            list(chance_profile[0]), [100 * v for v in chance_profile[0].values()], color="0.5", ls=":", label="chance"
+        )
+        axes[1].plot(
+            list(chance_profile[1]), [100 * v for v in chance_profile[1].values()], color="0.5", ls=":", label="chance"
+        )
     hue_ticks = sorted({d for by_hue, _ in profiles.values() for d in by_hue})
     offset_ticks = sorted({d for _, by_offset in profiles.values() for d in by_offset})
     axes[0].set_xticks(hue_ticks, [f"{d:.0f}" for d in hue_ticks])
@@ -304,14 +348,35 @@ def plot_cells_by_setup(ax, block, cells, results: dict, chance: dict | None = N
         xs = np.arange(len(cells)) + (n - (len(setups) - 1) / 2) * width
         for x, (r, c) in zip(xs, cells):
             if tables is not None:
-                ax.bar(x, 100 * tables[:, r, c].mean(), width * 0.9, color=cmap(n), alpha=0.75, label=SETUP_TITLES[setup] if (r, c) == cells[0] else None)
+                ax.bar(
+                    x,
+                    100 * tables[:, r, c].mean(),
+                    width * 0.9,
+                    color=cmap(n),
+                    alpha=0.75,
+                    label=SETUP_TITLES[setup] if (r, c) == cells[0] else None,
+                )
                 ax.plot(np.full(len(tables), x), 100 * tables[:, r, c], "o", ms=3.5, color="k", alpha=0.7)
             if paper is not None:
-                ax.plot([x - width / 2, x + width / 2], [100 * paper[r, c]] * 2, color="k", lw=2.5, label="paper" if (n, r, c) == (0, *cells[0]) else None)
+                ax.plot(
+                    [x - width / 2, x + width / 2],
+                    [100 * paper[r, c]] * 2,
+                    color="k",
+                    lw=2.5,
+                    label="paper" if (n, r, c) == (0, *cells[0]) else None,
+                )
             if floor is not None:
-                ax.plot([x - width / 2, x + width / 2], [100 * floor[r, c]] * 2, color="0.55", lw=2, label="chance" if (n, r, c) == (0, *cells[0]) else None)
+                ax.plot(
+                    [x - width / 2, x + width / 2],
+                    [100 * floor[r, c]] * 2,
+                    color="0.55",
+                    lw=2,
+                    label="chance" if (n, r, c) == (0, *cells[0]) else None,
+                )
     labels = [ALL_INTERACTIONS[6 * r + c].label for r, c in cells]
-    ax.set_xticks(range(len(cells)), labels, rotation=20 if len(cells) > 3 else 0, ha="right" if len(cells) > 3 else "center")
+    ax.set_xticks(
+        range(len(cells)), labels, rotation=20 if len(cells) > 3 else 0, ha="right" if len(cells) > 3 else "center"
+    )
     ax.set_ylabel("success (%)")
     ax.set_ylim(0, 122)
     ax.set_yticks(range(0, 101, 20))
@@ -330,8 +395,16 @@ def plot_bearing_error_table(ax, error_deg, trained=None, title: str = "", toler
     for r in range(5):
         for c in range(6):
             v = err[r, c]
-            ax.text(c, r, "–" if np.isnan(v) else f"{v:.1f}", ha="center", va="center", fontsize=9,
-                    color="white" if not np.isnan(v) and v > 10 else "black", fontweight="bold" if v > tolerance_deg else "normal")
+            ax.text(
+                c,
+                r,
+                "–" if np.isnan(v) else f"{v:.1f}",
+                ha="center",
+                va="center",
+                fontsize=9,
+                color="white" if not np.isnan(v) and v > 10 else "black",
+                fontweight="bold" if v > tolerance_deg else "normal",
+            )
             if trained is not None and trained[r + 1, c]:
                 ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, fill=False, edgecolor="black", lw=2.5))
     ax.set_xticks(range(6), COLOURS, rotation=45, ha="right")
@@ -375,10 +448,18 @@ def block_summary(results: dict, chance: dict | None = None, margin: float = CHA
                 continue
             mean, mask, paper = tables.mean(0), trained_mask(block), paper_table(block, setup)
             weak = above_chance(mean, floor, margin)
-            rows.append({"block": block, "setup": setup, "seeds": len(tables), "trained": float(mean[mask].mean()),
-                         "untrained": float(mean[~mask].mean()), "untrained_min": float(mean[~mask].min()),
-                         "above_chance": None if weak is None else float(weak[~mask].mean()),
-                         "paper_untrained": None if paper is None else float(paper[~mask].mean())})
+            rows.append(
+                {
+                    "block": block,
+                    "setup": setup,
+                    "seeds": len(tables),
+                    "trained": float(mean[mask].mean()),
+                    "untrained": float(mean[~mask].mean()),
+                    "untrained_min": float(mean[~mask].min()),
+                    "above_chance": None if weak is None else float(weak[~mask].mean()),
+                    "paper_untrained": None if paper is None else float(paper[~mask].mean()),
+                }
+            )
     return rows
 
 
@@ -391,10 +472,23 @@ def plot_block_summary(ax, rows: list[dict]):
     for row in rows:
         n = setups.index(row["setup"])
         x = int(row["block"]) - 1 + (n - 1) * width
-        ax.bar(x, 100 * row["untrained"], width * 0.9, color=cmap(n), alpha=0.8, label=None if row["setup"] in seen else SETUP_TITLES[row["setup"]])
+        ax.bar(
+            x,
+            100 * row["untrained"],
+            width * 0.9,
+            color=cmap(n),
+            alpha=0.8,
+            label=None if row["setup"] in seen else SETUP_TITLES[row["setup"]],
+        )
         seen.add(row["setup"])
         if row["paper_untrained"] is not None:
-            ax.plot([x - width / 2, x + width / 2], [100 * row["paper_untrained"]] * 2, color="k", lw=2.5, label=None if "paper" in seen else "paper")
+            ax.plot(
+                [x - width / 2, x + width / 2],
+                [100 * row["paper_untrained"]] * 2,
+                color="k",
+                lw=2.5,
+                label=None if "paper" in seen else "paper",
+            )
             seen.add("paper")
     ax.set_xticks(range(4), [f"Block {b}" for b in "1234"])
     ax.set_ylabel("mean success of the untrained cells (%)")
@@ -411,7 +505,14 @@ def plot_learning_curves(ax, curves: dict, scale: str = "log"):
     for n, (label, group) in enumerate(curves.items()):
         colour = next((cmap(k) for k, t in enumerate(SETUP_TITLES.values()) if t in label), cmap(n))
         for k, curve in enumerate(group):
-            ax.plot(np.asarray(curve["iteration"]), np.asarray(curve["error"]), color=colour, lw=1.2, alpha=0.85, label=label if k == 0 else None)
+            ax.plot(
+                np.asarray(curve["iteration"]),
+                np.asarray(curve["error"]),
+                color=colour,
+                lw=1.2,
+                alpha=0.85,
+                label=label if k == 0 else None,
+            )
     ax.set_yscale(scale)
     ax.set_xlabel("learning iteration T")
     ax.set_ylabel("error E (mean over samples)")
@@ -420,12 +521,21 @@ def plot_learning_curves(ax, curves: dict, scale: str = "log"):
     return ax
 
 
+MODEL_TITLES = {
+    "snnpb": "sNNPB (second order)",
+    "nnpb": "NNPB (first order)",
+    "rnnpb": "RNNPB (first order, recurrent)",
+}
 
-MODEL_TITLES = {"snnpb": "sNNPB (second order)", "nnpb": "NNPB (first order)", "rnnpb": "RNNPB (first order, recurrent)"}
 
-
-def plot_model_tables(block, results_by_model: dict, chance: dict | None = None, setup: str = "hue-linear",
-                      margin: float = CHANCE_MARGIN, titles: dict | None = None):
+def plot_model_tables(
+    block,
+    results_by_model: dict,
+    chance: dict | None = None,
+    setup: str = "hue-linear",
+    margin: float = CHANCE_MARGIN,
+    titles: dict | None = None,
+):
     """One mean table per model for a block, side by side (pale: not more than `margin` above
     the still robot). results_by_model: {model: reproduction.load_results(model=...)}."""
     titles = titles or MODEL_TITLES
@@ -446,10 +556,26 @@ def plot_group_intervals(ax, rows: list[dict], chance: float | None = None, titl
         s = row["summary"]
         ax.bar(x, 100 * s.mean, color="0.8", width=0.6)
         if np.isfinite(s.seed_lo):
-            ax.errorbar(x, 100 * s.mean, yerr=[[100 * (s.mean - s.seed_lo)], [100 * (s.seed_hi - s.mean)]], color="k", capsize=6, lw=2)
+            ax.errorbar(
+                x,
+                100 * s.mean,
+                yerr=[[100 * (s.mean - s.seed_lo)], [100 * (s.seed_hi - s.mean)]],
+                color="k",
+                capsize=6,
+                lw=2,
+            )
         offsets = np.linspace(-0.15, 0.15, len(s.per_network)) if len(s.per_network) > 1 else [0.0]
         for dx, v, lo, hi in zip(offsets, s.per_network, s.scene_lo, s.scene_hi):
-            ax.errorbar(x + dx, 100 * v, yerr=[[100 * (v - lo)], [100 * (hi - v)]], fmt="o", color="tab:blue", ms=4, capsize=2, lw=1)
+            ax.errorbar(
+                x + dx,
+                100 * v,
+                yerr=[[100 * (v - lo)], [100 * (hi - v)]],
+                fmt="o",
+                color="tab:blue",
+                ms=4,
+                capsize=2,
+                lw=1,
+            )
     if chance is not None:
         ax.axhline(100 * chance, color="0.4", ls=":", lw=1.2, label=f"robot that never moves ({100 * chance:.0f}%)")
         ax.legend(fontsize=fontsize, loc="upper right")
@@ -483,7 +609,9 @@ class MarkdownTable:
             return f'<{tag} style="text-align: {side}">{text}</{tag}>'
 
         head = "".join(cell("th", h, a) for h, a in zip(self.header, self.align))
-        body = "".join("<tr>" + "".join(cell("td", v, a) for v, a in zip(row, self.align)) + "</tr>" for row in self.rows)
+        body = "".join(
+            "<tr>" + "".join(cell("td", v, a) for v, a in zip(row, self.align)) + "</tr>" for row in self.rows
+        )
         return f'<table class="snnpb-table"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
     def __repr__(self) -> str:

@@ -16,7 +16,6 @@ from ..vision import Retina, RetinaConfig, hue_to_rgb
 from ..world import Scene, WorldConfig
 
 
-
 def object_colour(hue: float):
     """Matplotlib colour of an object of this hue [rad]."""
     return tuple(hue_to_rgb(np.array([hue]))[0])
@@ -45,21 +44,63 @@ def draw_scene(
     x, y, heading = pose
     if calibration is not None:
         c = calibration
-        ax.add_patch(Rectangle((c.area_near, -c.area_width / 2), c.area_depth, c.area_width, fill=True, color="0.93", zorder=0, label="placement area"))
+        ax.add_patch(
+            Rectangle(
+                (c.area_near, -c.area_width / 2),
+                c.area_depth,
+                c.area_width,
+                fill=True,
+                color="0.93",
+                zorder=0,
+                label="placement area",
+            )
+        )
     half = np.degrees(retina.field_of_view / 2)
-    ax.add_patch(Wedge((x, y), view_range, np.degrees(heading) - half, np.degrees(heading) + half, color="gold", alpha=0.15, zorder=1))
+    ax.add_patch(
+        Wedge(
+            (x, y),
+            view_range,
+            np.degrees(heading) - half,
+            np.degrees(heading) + half,
+            color="gold",
+            alpha=0.15,
+            zorder=1,
+        )
+    )
     if show_sectors:
         for edge in np.linspace(-retina.field_of_view / 2, retina.field_of_view / 2, retina.n_sectors + 1):
             a = heading + edge
-            ax.plot([x, x + view_range * np.cos(a)], [y, y + view_range * np.sin(a)], color="goldenrod", lw=0.5, alpha=0.6, zorder=1)
+            ax.plot(
+                [x, x + view_range * np.cos(a)],
+                [y, y + view_range * np.sin(a)],
+                color="goldenrod",
+                lw=0.5,
+                alpha=0.6,
+                zorder=1,
+            )
     if trail is not None:
         ax.plot(trail[:, 0], trail[:, 1], color="0.3", lw=1.2, zorder=2)
     for k in range(scene.hues.shape[1]):
         if scene.present[index, k]:
             px, py = scene.positions[index, k]
-            ax.add_patch(Circle((px, py), world.object_radius, facecolor=object_colour(scene.hues[index, k]), edgecolor="k", lw=1.5 if k == 0 else 0.5, zorder=3))
+            ax.add_patch(
+                Circle(
+                    (px, py),
+                    world.object_radius,
+                    facecolor=object_colour(scene.hues[index, k]),
+                    edgecolor="k",
+                    lw=1.5 if k == 0 else 0.5,
+                    zorder=3,
+                )
+            )
     ax.add_patch(Circle((x, y), world.robot_radius, facecolor="white", edgecolor="k", zorder=4))
-    ax.plot([x, x + world.robot_radius * np.cos(heading)], [y, y + world.robot_radius * np.sin(heading)], color="k", lw=2, zorder=5)
+    ax.plot(
+        [x, x + world.robot_radius * np.cos(heading)],
+        [y, y + world.robot_radius * np.sin(heading)],
+        color="k",
+        lw=2,
+        zorder=5,
+    )
     ax.set_aspect("equal")
     ax.set_xlim(-75, 140)
     ax.set_ylim(-95, 95)
@@ -77,7 +118,9 @@ def draw_retina(ax, retina: Retina, index: int = 0, config: RetinaConfig = Retin
         ax.add_patch(Rectangle((s, 0), 1, 1, facecolor="white", edgecolor="0.6", lw=0.8))
         f = retina.fraction[index, s]
         if f > 0:
-            ax.add_patch(Rectangle((s, 0.5 - f / 2), 1, f, facecolor=object_colour(retina.hue[index, s]), edgecolor="none"))
+            ax.add_patch(
+                Rectangle((s, 0.5 - f / 2), 1, f, facecolor=object_colour(retina.hue[index, s]), edgecolor="none")
+            )
         ax.text(s + 0.5, -0.12, f"{100 * f:.0f}", ha="center", va="top", fontsize=9)
     ax.set_xlim(0, n)
     ax.set_ylim(-0.3, 1.05)
@@ -96,7 +139,16 @@ def plot_trajectories(ax, scene: Scene, poses: np.ndarray, episodes, labels=None
         ax.plot(*poses[-1, e, :2], "o", color=cmap(n % 10), ms=3)
         for k in range(scene.hues.shape[1]):
             if scene.present[e, k]:
-                ax.add_patch(Circle(scene.positions[e, k], world.object_radius, facecolor=object_colour(scene.hues[e, k]), edgecolor=cmap(n % 10), lw=1.5 if k == 0 else 0.5, alpha=0.9))
+                ax.add_patch(
+                    Circle(
+                        scene.positions[e, k],
+                        world.object_radius,
+                        facecolor=object_colour(scene.hues[e, k]),
+                        edgecolor=cmap(n % 10),
+                        lw=1.5 if k == 0 else 0.5,
+                        alpha=0.9,
+                    )
+                )
     ax.add_patch(Circle((0, 0), world.robot_radius, facecolor="none", edgecolor="k", ls="--"))
     ax.set_aspect("equal")
     ax.set_xlabel("x [cm]")
@@ -152,7 +204,12 @@ def draw_architecture(ax, config=None):
         ax.add_patch(Rectangle((x - 1.1, y - 0.45), 2.2, 0.9, facecolor="0.85" if grey else "white", edgecolor="k"))
         ax.text(x, y, label, ha="center", va="center", fontsize=9)
     arrow = dict(arrowstyle="->", lw=1.5)
-    for a, b, text in (("VI", "H", "Eq. (7)"), ("H", "VR", "Eq. (7)"), ("VR", "MO", "Eq. (8)"), ("PB", "sC", "Eq. (9)")):
+    for a, b, text in (
+        ("VI", "H", "Eq. (7)"),
+        ("H", "VR", "Eq. (7)"),
+        ("VR", "MO", "Eq. (8)"),
+        ("PB", "sC", "Eq. (9)"),
+    ):
         (x0, y0, _), (x1, y1, _) = boxes[a], boxes[b]
         ax.annotate("", xy=(x1, y1 - 0.45), xytext=(x0, y0 + 0.45), arrowprops=arrow)
         ax.text(x0 - 0.12, (y0 + y1) / 2, text, fontsize=9, color="0.3", va="center", ha="right")
@@ -170,7 +227,7 @@ def draw_architecture(ax, config=None):
 def plot_second_order_weights(axes, weights: dict, titles: list[str]):
     """Heatmaps of sC (N_MO, 1 + N_VR) for several concept vectors, on one colour scale."""
     vmax = max(float(np.abs(w).max()) for w in weights.values())
-    for ax, (name, w), title in zip(axes, weights.items(), titles):
+    for ax, w, title in zip(axes, weights.values(), titles):
         im = ax.imshow(np.asarray(w), cmap="RdBu_r", vmin=-vmax, vmax=vmax, aspect="auto")
         ax.set_yticks(range(w.shape[0]), ["vL", "vR"] if w.shape[0] == 2 else [f"MO{i}" for i in range(w.shape[0])])
         ax.set_xticks(range(w.shape[1]), ["bias"] + [str(j) for j in range(1, w.shape[1])], fontsize=9)
@@ -189,4 +246,3 @@ def plot_learning_curve(ax, iterations: np.ndarray, error: np.ndarray, label: st
     if label:
         ax.legend()
     return ax
-

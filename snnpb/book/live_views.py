@@ -17,12 +17,30 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from ..world import Scene
-from .concept_views import (FIGURE_DPI, STEPS, ConceptSpace, blend_parts, composition_panel, composition_runs,
-                            editor_parts, editor_retina_panel, editor_runs, editor_scene_panel, explorer_parts,
-                            explorer_title, move_robot, sweep_end, turn_map, blend, blend_episodes,
-                            composition_figure, edited_scene, editor_label, pb_episode)
+from .concept_views import (
+    FIGURE_DPI,
+    STEPS,
+    ConceptSpace,
+    blend,
+    blend_episodes,
+    blend_parts,
+    composition_figure,
+    composition_panel,
+    composition_runs,
+    edited_scene,
+    editor_label,
+    editor_parts,
+    editor_retina_panel,
+    editor_runs,
+    editor_scene_panel,
+    explorer_parts,
+    explorer_title,
+    move_robot,
+    pb_episode,
+    sweep_end,
+    turn_map,
+)
 from .figures_explore import plot_nearest_concepts
-
 
 
 def png_bytes(rgba: np.ndarray, compress_level: int = 1) -> bytes:
@@ -234,8 +252,9 @@ class CompositionView(LiveView):
         return fig, {"ax": fig.axes[0]}
 
     def _update(self, base, plus, minus, weight, scene, compare):
-        sc, record, names = composition_runs(self.net, self.concepts, base, plus, minus, weight, scene, compare,
-                                              self.steps)
+        sc, record, names = composition_runs(
+            self.net, self.concepts, base, plus, minus, weight, scene, compare, self.steps
+        )
         ax = self.parts["ax"]
         _clear_contents(ax)
         composition_panel(ax, sc, record, names)
@@ -244,7 +263,9 @@ class CompositionView(LiveView):
 def _contents(ax) -> list:
     """What an Axes shows inside its frame (patches, lines, texts, images, legend), by zorder."""
     legend = ax.get_legend()
-    return sorted([*ax.patches, *ax.lines, *ax.texts, *ax.images, *([legend] if legend else [])], key=lambda a: a.get_zorder())
+    return sorted(
+        [*ax.patches, *ax.lines, *ax.texts, *ax.images, *([legend] if legend else [])], key=lambda a: a.get_zorder()
+    )
 
 
 def _clear_contents(ax) -> None:

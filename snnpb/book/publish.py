@@ -68,31 +68,40 @@ def validate(url: str) -> str:
 def install_cell(url: str) -> str:
     """The source of every chapter's first code cell, for the address `url` ("" for none)."""
     if url:
-        return "\n".join([
-            f"{MARK} where it is missing, as on Colab, this installs it",
-            "# from the kit's repository (repository: url: in _config.yml); elsewhere it does nothing.",
-            "import importlib.util, subprocess, sys",
-            f'KIT = "{url}"',
+        return "\n".join(
+            [
+                f"{MARK} where it is missing, as on Colab, this installs it",
+                "# from the kit's repository (repository: url: in _config.yml); elsewhere it does nothing.",
+                "import importlib.util, subprocess, sys",
+                f'KIT = "{url}"',
+                'if importlib.util.find_spec("snnpb") is None:',
+                '    subprocess.run([sys.executable, "-m", "pip", "install", "-q", f"snnpb[notebooks] @ git+{KIT}"], check=True)',
+                "%matplotlib inline",
+            ]
+        )
+    return "\n".join(
+        [
+            f"{MARK} this checks that it is installed for this kernel;",
+            "# where it is not, it says how to install it from your copy of the kit.",
+            "import importlib.util",
             'if importlib.util.find_spec("snnpb") is None:',
-            '    subprocess.run([sys.executable, "-m", "pip", "install", "-q", f"snnpb[notebooks] @ git+{KIT}"], check=True)',
+            "    raise ModuleNotFoundError(",
+            '        "the kit (snnpb) is not installed for this kernel. In a terminal, in the folder of your copy "',
+            '        "of the kit (the one with README.md), run  python -m pip install -e \\".[notebooks]\\"  "',
+            '        "then restart the kernel and run the notebook again.")',
             "%matplotlib inline",
-        ])
-    return "\n".join([
-        f"{MARK} this checks that it is installed for this kernel;",
-        "# where it is not, it says how to install it from your copy of the kit.",
-        "import importlib.util",
-        'if importlib.util.find_spec("snnpb") is None:',
-        "    raise ModuleNotFoundError(",
-        '        "the kit (snnpb) is not installed for this kernel. In a terminal, in the folder of your copy "',
-        '        "of the kit (the one with README.md), run  python -m pip install -e \\".[notebooks]\\"  "',
-        '        "then restart the kernel and run the notebook again.")',
-        "%matplotlib inline",
-    ])
+        ]
+    )
 
 
-def live_links(url: str, notebook: str, branch_name: str = "main", setup_href: str = f"{SETUP_PAGE}.html#set-up",
-               binderhub: str | None = "https://mybinder.org",
-               colab: str | None = "https://colab.research.google.com") -> list:
+def live_links(
+    url: str,
+    notebook: str,
+    branch_name: str = "main",
+    setup_href: str = f"{SETUP_PAGE}.html#set-up",
+    binderhub: str | None = "https://mybinder.org",
+    colab: str | None = "https://colab.research.google.com",
+) -> list:
     """[(label, href)] of the ways to run `notebook` (a path in the repository, book/NN_x.ipynb)
     live: Binder and Colab where the address is set (and their services are configured), and
     always the reader's own JupyterLab (the set-up section)."""
@@ -101,8 +110,9 @@ def live_links(url: str, notebook: str, branch_name: str = "main", setup_href: s
     if parts and parts.netloc == "github.com":
         owner, repo = [p for p in parts.path.split("/") if p]
         if binderhub:
-            links.append(("on Binder", f"{binderhub.rstrip('/')}/v2/gh/{owner}/{repo}/{branch_name}"
-                                       f"?urlpath=lab/tree/{notebook}"))
+            links.append(
+                ("on Binder", f"{binderhub.rstrip('/')}/v2/gh/{owner}/{repo}/{branch_name}?urlpath=lab/tree/{notebook}")
+            )
         if colab:
             links.append(("on Colab", f"{colab.rstrip('/')}/github/{owner}/{repo}/blob/{branch_name}/{notebook}"))
     links.append(("in JupyterLab on your machine", setup_href))
@@ -135,14 +145,18 @@ def mismatches(url: str | None = None, book: Path = BOOK) -> list:
     for nb in chapters(book):
         text = book / "text" / f"{nb.stem}.md"
         if stored_cell(nb) != want:
-            found.append(f"book/{nb.name}: its first cell is not the install cell for "
-                         f"{url or 'no public address'}: run python -m snnpb.book.publish")
+            found.append(
+                f"book/{nb.name}: its first cell is not the install cell for "
+                f"{url or 'no public address'}: run python -m snnpb.book.publish"
+            )
         if text.exists():
             body = text.read_text()
             start, end = _cell_block(body)
             if body[start:end].rstrip("\n") != want:
-                found.append(f"book/text/{text.name}: its first cell is not the install cell for "
-                             f"{url or 'no public address'}: run python -m snnpb.book.publish")
+                found.append(
+                    f"book/text/{text.name}: its first cell is not the install cell for "
+                    f"{url or 'no public address'}: run python -m snnpb.book.publish"
+                )
     return found
 
 
@@ -172,8 +186,13 @@ def write_cells(url: str, book: Path = BOOK) -> list:
 def set_config_url(url: str, config: Path = CONFIG) -> None:
     """Set `repository: url:` in _config.yml, keeping the rest of the file (comments included)."""
     text = Path(config).read_text()
-    new, n = re.subn(r'(^repository:\n(?:[ \t]+#[^\n]*\n|[ \t]+\w+:[^\n]*\n)*?[ \t]+url:)[^\n]*',
-                     lambda m: m.group(1) + (f" {url}" if url else ' ""'), text, count=1, flags=re.M)
+    new, n = re.subn(
+        r"(^repository:\n(?:[ \t]+#[^\n]*\n|[ \t]+\w+:[^\n]*\n)*?[ \t]+url:)[^\n]*",
+        lambda m: m.group(1) + (f" {url}" if url else ' ""'),
+        text,
+        count=1,
+        flags=re.M,
+    )
     if not n:
         raise SystemExit(f"{config}: no 'url:' under 'repository:'")
     Path(config).write_text(new)
@@ -187,8 +206,12 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.check:
         found = mismatches()
-        print("\n".join(found) if found else f"{len(chapters())} chapters: first cells agree with _config.yml "
-                                             f"({repository_url() or 'no public address'})")
+        print(
+            "\n".join(found)
+            if found
+            else f"{len(chapters())} chapters: first cells agree with _config.yml "
+            f"({repository_url() or 'no public address'})"
+        )
         return 1 if found else 0
     if args.url and args.unset:
         p.error("give an address or --unset, not both")
@@ -200,8 +223,10 @@ def main(argv=None) -> int:
         set_config_url(url)
     url = repository_url()
     changed = write_cells(url)
-    print(f"repository address: {url or 'none (buttons left out, chapters install from the local copy)'}; "
-          f"{len(changed)} chapter files rewritten")
+    print(
+        f"repository address: {url or 'none (buttons left out, chapters install from the local copy)'}; "
+        f"{len(changed)} chapter files rewritten"
+    )
     return 0
 
 

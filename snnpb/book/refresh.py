@@ -60,7 +60,9 @@ def execute(notebook: Path, timeout: int = TIMEOUT_S) -> None:
     from nbclient import NotebookClient
 
     nb = nbformat.read(notebook, as_version=4)
-    NotebookClient(nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(notebook.parent)}}).execute()
+    NotebookClient(
+        nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(notebook.parent)}}
+    ).execute()
     for i, cell in enumerate(nb.cells):  # stable ids keep diffs small
         cell["id"] = f"cell-{i:02d}"
         cell.get("metadata", {}).pop("execution", None)
@@ -76,8 +78,12 @@ def coalesce_streams(cell) -> None:
         return
     merged = []
     for out in cell.get("outputs", []):
-        if merged and out.get("output_type") == "stream" and merged[-1].get("output_type") == "stream" \
-                and merged[-1].get("name") == out.get("name"):
+        if (
+            merged
+            and out.get("output_type") == "stream"
+            and merged[-1].get("output_type") == "stream"
+            and merged[-1].get("name") == out.get("name")
+        ):
             merged[-1]["text"] = merged[-1]["text"] + out["text"]
         else:
             merged.append(out)
@@ -111,7 +117,9 @@ def check(book: Path = BOOK, config: Path = CONFIG) -> list[str]:
             sync(copy / "book" / "text" / f"{s}.md")
             for rel in (f"{s}.ipynb", f"text/{s}.md"):
                 if (copy / "book" / rel).read_bytes() != (book / rel).read_bytes():
-                    found.append(f"book/{rel} changes under `jupytext --sync`: run python -m snnpb.book.refresh book/text/{s}.md")
+                    found.append(
+                        f"book/{rel} changes under `jupytext --sync`: run python -m snnpb.book.refresh book/text/{s}.md"
+                    )
     from .publish import mismatches
 
     return found + mismatches(book=book)
@@ -121,11 +129,15 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m snnpb.book.refresh", description=__doc__.split("\n\n")[0])
     parser.add_argument("chapters", nargs="*", help="book/text/NN_x.md or book/NN_x.ipynb")
     parser.add_argument("--no-execute", action="store_true", help="only jupytext --sync, keep the stored outputs")
-    parser.add_argument("--check", action="store_true", help="change nothing; fail if a text file and its notebook disagree")
+    parser.add_argument(
+        "--check", action="store_true", help="change nothing; fail if a text file and its notebook disagree"
+    )
     args = parser.parse_args(argv)
     if args.check:
         found = check()
-        print("\n".join(found) if found else f"{len(list(BOOK.glob('*.ipynb')))} chapters: text files and notebooks agree")
+        print(
+            "\n".join(found) if found else f"{len(list(BOOK.glob('*.ipynb')))} chapters: text files and notebooks agree"
+        )
         return 1 if found else 0
     if not args.chapters:
         parser.error("name the chapters to refresh (or --check)")

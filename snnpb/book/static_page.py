@@ -26,7 +26,7 @@ STORED_BUDGET = 1_000_000  # bytes: the most figures one widget stores for the s
 
 def _refs(value):
     if isinstance(value, str) and value.startswith(REF):
-        yield value[len(REF):]
+        yield value[len(REF) :]
     elif isinstance(value, (list, tuple)):
         for v in value:
             yield from _refs(v)
@@ -39,10 +39,33 @@ def _models(state: dict) -> dict:
     return state.get("state", state)
 
 
-CONTROLS = {f"{name}Model" for name in (
-    "FloatSlider", "IntSlider", "FloatRangeSlider", "IntRangeSlider", "FloatLogSlider", "SelectionSlider",
-    "SelectionRangeSlider", "Dropdown", "Select", "SelectMultiple", "RadioButtons", "ToggleButtons", "ToggleButton",
-    "Button", "Checkbox", "Text", "Textarea", "FloatText", "IntText", "BoundedFloatText", "BoundedIntText", "Play")}
+CONTROLS = {
+    f"{name}Model"
+    for name in (
+        "FloatSlider",
+        "IntSlider",
+        "FloatRangeSlider",
+        "IntRangeSlider",
+        "FloatLogSlider",
+        "SelectionSlider",
+        "SelectionRangeSlider",
+        "Dropdown",
+        "Select",
+        "SelectMultiple",
+        "RadioButtons",
+        "ToggleButtons",
+        "ToggleButton",
+        "Button",
+        "Checkbox",
+        "Text",
+        "Textarea",
+        "FloatText",
+        "IntText",
+        "BoundedFloatText",
+        "BoundedIntText",
+        "Play",
+    )
+}
 
 
 def is_control(model: dict) -> bool:
@@ -85,11 +108,15 @@ def static_note(state: dict, model_id: str, links: list) -> str:
     working = [c for c in controls if works_offline(c)]
     if working:
         names = ", ".join(f"“{html.escape(str(c['state'].get('description', '')).rstrip(': '))}”" for c in working)
-        head = (f"<strong>On this page</strong> the {names} {'slider works' if len(working) == 1 else 'controls work'}: "
-                "the figure of each of its steps is stored with the page. The greyed-out controls need Python "
-                "running behind the page.")
+        head = (
+            f"<strong>On this page</strong> the {names} {'slider works' if len(working) == 1 else 'controls work'}: "
+            "the figure of each of its steps is stored with the page. The greyed-out controls need Python "
+            "running behind the page."
+        )
     else:
-        head = ("<strong>On this page</strong> the controls are greyed out: they need Python running behind "
-                "the page, and the figure shows their starting values.")
+        head = (
+            "<strong>On this page</strong> the controls are greyed out: they need Python running behind "
+            "the page, and the figure shows their starting values."
+        )
     routes = " · ".join(f'<a href="{html.escape(href)}">{html.escape(label)}</a>' for label, href in links)
     return f'<div class="snnpb-static-widget">{head} Run it live: {routes}.</div>'

@@ -19,9 +19,25 @@ from matplotlib.figure import Figure
 from ..episodes import Record
 from ..interactions import COLOURS
 from ..world import Scene
-from .concept_views import (KINDS, PRESET_SCENES, STEPS, ConceptSpace, blend, blend_figure, composition_figure,
-                            edited_scene, editor_label, explorer_figure, figure_png, pb_episode, preset_scene,
-                            scene_editor_figure, ARENA_RULE, clip_to_arena, object_bounds)
+from .concept_views import (
+    ARENA_RULE,
+    KINDS,
+    PRESET_SCENES,
+    STEPS,
+    ConceptSpace,
+    blend,
+    blend_figure,
+    clip_to_arena,
+    composition_figure,
+    edited_scene,
+    editor_label,
+    explorer_figure,
+    figure_png,
+    object_bounds,
+    pb_episode,
+    preset_scene,
+    scene_editor_figure,
+)
 from .live_views import BlendView, CompositionView, EditorView, ExplorerView
 
 SLIDER_STEPS = 50  # a slider's step is 1/50 of its range: each arrow-key press moves the robot visibly
@@ -136,8 +152,14 @@ class PBExplorer(_LiveFigure):
     PLAY = "▶ play the episode"
     PLAYING = "⏳ making the animation…"
 
-    def __init__(self, space: ConceptSpace, concept: str = "moveto-green", scene: str = "green left, cyan right",
-                 steps: int = STEPS, render: bool = True):
+    def __init__(
+        self,
+        space: ConceptSpace,
+        concept: str = "moveto-green",
+        scene: str = "green left, cyan right",
+        steps: int = STEPS,
+        render: bool = True,
+    ):
         import ipywidgets as w
 
         self.space, self.steps = space, steps
@@ -146,12 +168,26 @@ class PBExplorer(_LiveFigure):
         self.pc_labels = [f"PC{k + 1} ({100 * ratio[k]:.0f}%)" for k in range(space.n_pb)]
         self.pb_labels = [f"PB {k + 1}" for k in range(space.n_pb)]
         style = {"description_width": "80px"}
-        self.sliders = [w.FloatSlider(value=0.0, min=-1.0, max=1.0, step=2.0 / SLIDER_STEPS, readout_format=".2f",
-                                      description=d, continuous_update=False, style=style,
-                                      layout=w.Layout(width=SLIDER_WIDTH, max_width="100%"))  # narrower on a phone
-                        for d in self.pc_labels]
-        self.mode = w.ToggleButtons(options=["principal components", "raw PB dimensions"], value="principal components",
-                                    description="sliders", style={"button_width": "190px", "description_width": "80px"})
+        self.sliders = [
+            w.FloatSlider(
+                value=0.0,
+                min=-1.0,
+                max=1.0,
+                step=2.0 / SLIDER_STEPS,
+                readout_format=".2f",
+                description=d,
+                continuous_update=False,
+                style=style,
+                layout=w.Layout(width=SLIDER_WIDTH, max_width="100%"),
+            )  # narrower on a phone
+            for d in self.pc_labels
+        ]
+        self.mode = w.ToggleButtons(
+            options=["principal components", "raw PB dimensions"],
+            value="principal components",
+            description="sliders",
+            style={"button_width": "190px", "description_width": "80px"},
+        )
         self.concept = w.Dropdown(options=[self.CUSTOM, *space.labels], value=concept, description="concept")
         self.scene = w.Dropdown(options=list(PRESET_SCENES), value=scene, description="scene")
         self.play = w.Button(description=self.PLAY)  # no icon: icons load fonts the static page lacks
@@ -171,9 +207,16 @@ class PBExplorer(_LiveFigure):
         import ipywidgets as w
 
         half = (len(self.sliders) + 1) // 2
-        return [_row([self.concept, self.scene]), self.mode,
-                _row([w.VBox(self.sliders[:half], layout=w.Layout(max_width="100%")),
-                      w.VBox(self.sliders[half:], layout=w.Layout(max_width="100%"))])]
+        return [
+            _row([self.concept, self.scene]),
+            self.mode,
+            _row(
+                [
+                    w.VBox(self.sliders[:half], layout=w.Layout(max_width="100%")),
+                    w.VBox(self.sliders[half:], layout=w.Layout(max_width="100%")),
+                ]
+            ),
+        ]
 
     @property
     def raw(self) -> bool:
@@ -287,8 +330,16 @@ class ConceptBlender(_LiveFigure):
     title = "concept blender"
     BLEND_STEPS = 20  # w = 0, 0.05, ..., 1: each step is a stored figure on the static page
 
-    def __init__(self, space: ConceptSpace, a: str = "orientto-cyan+0", b: str = "orientto-green+0",
-                 w: float = 0.5, scene: str = "green left, cyan right", steps: int = STEPS, render: bool = True):
+    def __init__(
+        self,
+        space: ConceptSpace,
+        a: str = "orientto-cyan+0",
+        b: str = "orientto-green+0",
+        w: float = 0.5,
+        scene: str = "green left, cyan right",
+        steps: int = STEPS,
+        render: bool = True,
+    ):
         import ipywidgets as wd
 
         self.space, self.steps = space, steps
@@ -296,10 +347,14 @@ class ConceptBlender(_LiveFigure):
         self.a = wd.Dropdown(options=list(space.labels), value=a, description="from (w = 0):", style=wide)
         self.b = wd.Dropdown(options=list(space.labels), value=b, description="to (w = 1):", style=wide)
         n = self.BLEND_STEPS
-        self.w = wd.SelectionSlider(options=[(f"{k / n:.2f}", k / n) for k in range(n + 1)],
-                                    value=round(float(w) * n) / n, description="blend weight w:",
-                                    continuous_update=False, style=wide,
-                                    layout=wd.Layout(width=SLIDER_WIDTH, max_width="100%"))
+        self.w = wd.SelectionSlider(
+            options=[(f"{k / n:.2f}", k / n) for k in range(n + 1)],
+            value=round(float(w) * n) / n,
+            description="blend weight w:",
+            continuous_update=False,
+            style=wide,
+            layout=wd.Layout(width=SLIDER_WIDTH, max_width="100%"),
+        )
         self.scene = wd.Dropdown(options=list(PRESET_SCENES), value=scene, description="scene")
         self.view = BlendView(space, steps)
         self.stored = None  # the Stack of stored figures, one per step of w (store_steps)
@@ -326,10 +381,14 @@ class ConceptBlender(_LiveFigure):
         from .static_page import OFFLINE
 
         scene = preset_scene(self.scene.value)
-        pngs = [palette_png(self.view.png(label_a=self.a.value, label_b=self.b.value, w=value, scene=scene), colours)
-                for _, value in self.w.options]
-        self.stored = wd.Stack([wd.Image(value=p, format="png", layout=wd.Layout(max_width="100%")) for p in pngs],
-                               selected_index=self.w.index)
+        pngs = [
+            palette_png(self.view.png(label_a=self.a.value, label_b=self.b.value, w=value, scene=scene), colours)
+            for _, value in self.w.options
+        ]
+        self.stored = wd.Stack(
+            [wd.Image(value=p, format="png", layout=wd.Layout(max_width="100%")) for p in pngs],
+            selected_index=self.w.index,
+        )
         self._link = wd.jslink((self.w, "index"), (self.stored, "selected_index"))
         self.w.add_class(OFFLINE)
         self.widget.children = tuple(self.stored if c is self.image else c for c in self.widget.children)
@@ -350,11 +409,14 @@ class ConceptBlender(_LiveFigure):
         return blend(self.space.vector(self.a.value), self.space.vector(self.b.value), self.w.value)
 
     def figure(self) -> Figure:
-        return blend_figure(self.space, self.a.value, self.b.value, self.w.value, preset_scene(self.scene.value), self.steps)
+        return blend_figure(
+            self.space, self.a.value, self.b.value, self.w.value, preset_scene(self.scene.value), self.steps
+        )
 
     def png(self) -> bytes:
-        return self.view.png(label_a=self.a.value, label_b=self.b.value, w=self.w.value,
-                             scene=preset_scene(self.scene.value))
+        return self.view.png(
+            label_a=self.a.value, label_b=self.b.value, w=self.w.value, scene=preset_scene(self.scene.value)
+        )
 
 
 def palette_png(png: bytes, colours: int = 64) -> bytes:
@@ -379,8 +441,17 @@ class SceneEditor(_LiveFigure):
     title = "scene editor"
     POSITION_STEP = 2.0  # cm per arrow-key press
 
-    def __init__(self, space: ConceptSpace, kind: str = "moveto", target_colour: str = "green", target_xy=(70.0, 30.0),
-                 dummy_colour: str = "cyan", dummy_xy=(65.0, -35.0), steps: int = STEPS, render: bool = True):
+    def __init__(
+        self,
+        space: ConceptSpace,
+        kind: str = "moveto",
+        target_colour: str = "green",
+        target_xy=(70.0, 30.0),
+        dummy_colour: str = "cyan",
+        dummy_xy=(65.0, -35.0),
+        steps: int = STEPS,
+        render: bool = True,
+    ):
         import ipywidgets as w
 
         self.space, self.steps = space, steps
@@ -397,15 +468,28 @@ class SceneEditor(_LiveFigure):
         self.dummy_y = w.FloatSlider(value=dy, min=y_lo, max=y_hi, description="dummy y", **pos)
         self.view = EditorView(space, steps)
         self._clip_notes = [n for n in (t_note, d_note) if n]
-        super().__init__([self.kind, self.target_colour, self.target_x, self.target_y,
-                          self.dummy_colour, self.dummy_x, self.dummy_y], render=False)
+        super().__init__(
+            [
+                self.kind,
+                self.target_colour,
+                self.target_x,
+                self.target_y,
+                self.dummy_colour,
+                self.dummy_x,
+                self.dummy_y,
+            ],
+            render=False,
+        )
         self._explain()
         if render:
             self.render()
 
     def _control_rows(self):
-        return [_row([self.kind]), _row([self.target_colour, self.target_x, self.target_y]),
-                _row([self.dummy_colour, self.dummy_x, self.dummy_y])]
+        return [
+            _row([self.kind]),
+            _row([self.target_colour, self.target_x, self.target_y]),
+            _row([self.dummy_colour, self.dummy_x, self.dummy_y]),
+        ]
 
     def _changed(self, change=None):
         self._clip_notes = []
@@ -439,14 +523,22 @@ class SceneEditor(_LiveFigure):
         return editor_label(self.kind.value, self.target_colour.value)
 
     def _state(self) -> dict:
-        return dict(kind=self.kind.value, target_colour=self.target_colour.value,
-                    target_xy=(self.target_x.value, self.target_y.value), dummy_colour=self.dummy_colour.value,
-                    dummy_xy=(self.dummy_x.value, self.dummy_y.value))
+        return dict(
+            kind=self.kind.value,
+            target_colour=self.target_colour.value,
+            target_xy=(self.target_x.value, self.target_y.value),
+            dummy_colour=self.dummy_colour.value,
+            dummy_xy=(self.dummy_x.value, self.dummy_y.value),
+        )
 
     def scene(self) -> Scene:
         """The edited scene (ValueError if impossible, see edited_scene)."""
-        return edited_scene(self.target_colour.value, (self.target_x.value, self.target_y.value),
-                            self.dummy_colour.value, (self.dummy_x.value, self.dummy_y.value))
+        return edited_scene(
+            self.target_colour.value,
+            (self.target_x.value, self.target_y.value),
+            self.dummy_colour.value,
+            (self.dummy_x.value, self.dummy_y.value),
+        )
 
     def figure(self) -> Figure:
         return scene_editor_figure(self.space, steps=self.steps, **self._state())
@@ -467,8 +559,17 @@ class Composer:
     and a scene menu; every change redraws `composition_figure` (an ipywidgets Image, as the
     other widgets here, so the static book shows it too), in place (`live_views.CompositionView`)."""
 
-    def __init__(self, net, concepts: dict, base="moveto-blue", plus="orientto-green+0", minus="orientto-blue+0",
-                 compare="moveto-green", scene="green left, cyan right", render: bool = True):
+    def __init__(
+        self,
+        net,
+        concepts: dict,
+        base="moveto-blue",
+        plus="orientto-green+0",
+        minus="orientto-blue+0",
+        compare="moveto-green",
+        scene="green left, cyan right",
+        render: bool = True,
+    ):
         import ipywidgets as w
 
         self.net, self.concepts = net, concepts
@@ -476,7 +577,9 @@ class Composer:
         self.base = w.Dropdown(options=labels, value=base, description="u(base)")
         self.plus = w.Dropdown(options=labels, value=plus, description="+ u(...)")
         self.minus = w.Dropdown(options=labels, value=minus, description="- u(...)")
-        self.weight = w.FloatSlider(value=1.0, min=-0.5, max=2.0, step=0.05, description="weight", continuous_update=False)
+        self.weight = w.FloatSlider(
+            value=1.0, min=-0.5, max=2.0, step=0.05, description="weight", continuous_update=False
+        )
         self.compare = w.Dropdown(options=["(none)", *labels], value=compare or "(none)", description="compare")
         self.scene = w.Dropdown(options=list(PRESET_SCENES), value=scene, description="scene")
         self.live = CompositionView(net, concepts)
@@ -495,8 +598,14 @@ class Composer:
         self.widget = self.view.widget
 
     def _state(self) -> dict:
-        return dict(base=self.base.value, plus=self.plus.value, minus=self.minus.value, weight=self.weight.value,
-                    scene=self.scene.value, compare=None if self.compare.value == "(none)" else self.compare.value)
+        return dict(
+            base=self.base.value,
+            plus=self.plus.value,
+            minus=self.minus.value,
+            weight=self.weight.value,
+            scene=self.scene.value,
+            compare=None if self.compare.value == "(none)" else self.compare.value,
+        )
 
     def figure(self):
         return composition_figure(self.net, self.concepts, **self._state())

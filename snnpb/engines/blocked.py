@@ -46,7 +46,6 @@ def choose_block_size(counts: np.ndarray, lo: int = 768, hi: int = 1664, step: i
     return best
 
 
-
 class BlockLayout:
     """The training data cut into blocks of C samples of one concept, and what an engine does with
     the per-block partial results (`error_and_gradients`); the engines differ only in
@@ -67,8 +66,17 @@ class BlockLayout:
     blocks out among its `threads`, no bit of the results changes.
     """
 
-    def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
-                 dtype=np.float32, threads: int = 0, block_size: int = 0):
+    def __init__(
+        self,
+        vi,
+        mo_target,
+        concept_index,
+        n_concepts: int,
+        config: ModelConfig,
+        dtype=np.float32,
+        threads: int = 0,
+        block_size: int = 0,
+    ):
         vi = np.asarray(vi, dtype=dtype)
         mo_target = np.asarray(mo_target, dtype=dtype)
         concept_index = np.asarray(concept_index, dtype=np.int64)
@@ -80,9 +88,9 @@ class BlockLayout:
         blocks = []  # (concept, sample indices)
         start = 0
         for i, n in enumerate(counts):
-            idx = order[start:start + n]
+            idx = order[start : start + n]
             start += n
-            blocks += [(i, idx[a:a + c]) for a in range(0, n, c)]
+            blocks += [(i, idx[a : a + c]) for a in range(0, n, c)]
         p = len(blocks)
         self.block_size, self.n_blocks = c, p
         self.padded_samples = p * c
@@ -160,7 +168,9 @@ class BlockLayout:
         sc = (pbb @ w_sc_pb.T).reshape(-1, cfg.n_mo, 1 + cfg.n_vr)  # (n_c, N_MO, 1+N_VR)  Eq. (9)
         if cfg.f_sc == "tanh":
             sc = np.tanh(sc)  # f_sC, Eq. (9)
-        np.take(sc.astype(self.dtype, copy=False), self.concept, axis=0, out=self.sc_blocks)  # (P, N_MO, 1+N_VR)  sC of each block's concept
+        np.take(
+            sc.astype(self.dtype, copy=False), self.concept, axis=0, out=self.sc_blocks
+        )  # (P, N_MO, 1+N_VR)  sC of each block's concept
         self.sc_t_blocks[...] = self.sc_blocks[:, :, 1:].transpose(0, 2, 1)  # (P, N_VR, N_MO)
         w_vr_h_t = np.ascontiguousarray(w_vr_h[:, 1:].T)  # (N_H, N_VR), bias column dropped
         args = (w_h_vi, w_vr_h, w_vr_h_t)
@@ -176,7 +186,7 @@ class BlockLayout:
             g_sc_pb = g_sc.T @ pbb  # (N_MO*(1+N_VR), 1+N_PB)   through Eq. (9)
             g_u = g_sc @ w_sc_pb[:, 1:]  # (n_c, N_PB)                  dE/du_i
             if cfg.pb_transfer == "tanh":
-                g_u = g_u * (1.0 - pb ** 2)  # d tanh(u)/du = 1 - tanh(u)^2
+                g_u = g_u * (1.0 - pb**2)  # d tanh(u)/du = 1 - tanh(u)^2
             e = scale * self.squared_residuals()
         grads = [g_h_vi.astype(self.dtype), g_vr_h.astype(self.dtype), g_sc_pb.astype(self.dtype)]
         for name, index in absent_bias_entries(cfg).items():
@@ -199,8 +209,18 @@ class BlockedGradients(BlockLayout):
     Its speed, measured: book/choices.md, The two training engines.
     """
 
-    def __init__(self, vi, mo_target, concept_index, n_concepts: int, config: ModelConfig,
-                 dtype=np.float32, threads: int = 0, block_size: int = 0, blocks_per_pass: int = 0):
+    def __init__(
+        self,
+        vi,
+        mo_target,
+        concept_index,
+        n_concepts: int,
+        config: ModelConfig,
+        dtype=np.float32,
+        threads: int = 0,
+        block_size: int = 0,
+        blocks_per_pass: int = 0,
+    ):
         super().__init__(vi, mo_target, concept_index, n_concepts, config, dtype, threads, block_size)
         p = self.n_blocks
         self._cuts = np.linspace(0, p, self.threads + 1).round().astype(int)  # each thread's contiguous run of blocks
@@ -259,18 +279,34 @@ class _Worker:
         self.passes = []
         for a, b in zip(cuts[:-1], cuts[1:]):
             n = b - a
-            v = dict(x=lay.x[a:b], t=lay.t[a:b],  # (n, 1+N_VI, C), (n, N_MO, C)
-                     hb=hb[:n], vrb=vrb[:n], h=hb[:n, 1:], vr=vrb[:n, 1:],  # h, vr: views below the bias row
-                     r=r[:n], d_vr=d_vr[:n], d_h=d_h[:n],
-                     r_row=r[:n].reshape(n, 1, -1), r_col=r[:n].reshape(n, -1, 1),  # each block's residuals as a row / a column
-                     sc=lay.sc_blocks[a:b], sc_t=lay.sc_t_blocks[a:b],  # this pass's sC, refreshed per iteration
-                     e=lay.e_blocks[a:b],  # its blocks' squared-residual sums
-                     g_sc=lay.g_sc[a:b], g_vr_h=lay.g_vr_h[a:b], g_h_vi=lay.g_h_vi[a:b],  # its partial gradients
-                     # blocks with padding columns: (residual view, mask) each, the rest need no mask (r * 1 = r)
-                     pad=[(r[j - a], lay.mask[j]) for j in range(a, b) if lay.padded[j]])
+            v = dict(
+                x=lay.x[a:b],
+                t=lay.t[a:b],  # (n, 1+N_VI, C), (n, N_MO, C)
+                hb=hb[:n],
+                vrb=vrb[:n],
+                h=hb[:n, 1:],
+                vr=vrb[:n, 1:],  # h, vr: views below the bias row
+                r=r[:n],
+                d_vr=d_vr[:n],
+                d_h=d_h[:n],
+                r_row=r[:n].reshape(n, 1, -1),
+                r_col=r[:n].reshape(n, -1, 1),  # each block's residuals as a row / a column
+                sc=lay.sc_blocks[a:b],
+                sc_t=lay.sc_t_blocks[a:b],  # this pass's sC, refreshed per iteration
+                e=lay.e_blocks[a:b],  # its blocks' squared-residual sums
+                g_sc=lay.g_sc[a:b],
+                g_vr_h=lay.g_vr_h[a:b],
+                g_h_vi=lay.g_h_vi[a:b],  # its partial gradients
+                # blocks with padding columns: (residual view, mask) each, the rest need no mask (r * 1 = r)
+                pad=[(r[j - a], lay.mask[j]) for j in range(a, b) if lay.padded[j]],
+            )
             # torch views of the same memory, for torch's fused tanh backward g * (1 - y^2)
-            v.update(t_h=torch.from_numpy(v["h"]), t_vr=torch.from_numpy(v["vr"]),
-                     t_d_h=torch.from_numpy(v["d_h"]), t_d_vr=torch.from_numpy(v["d_vr"]))
+            v.update(
+                t_h=torch.from_numpy(v["h"]),
+                t_vr=torch.from_numpy(v["vr"]),
+                t_d_h=torch.from_numpy(v["d_h"]),
+                t_d_vr=torch.from_numpy(v["d_vr"]),
+            )
             self.passes.append(v)
 
     def run(self, w_h_vi, w_vr_h, w_vr_h_t):
@@ -351,10 +387,20 @@ def calibration_key(engine: BlockedGradients) -> str:
     """What the best blocks per call depends on: the machine and its libraries, the threads, the
     block size, the layer sizes, the float type and how many blocks each thread has."""
     cfg = engine.config
-    return "|".join([_cpu_name(), f"cpus={os.cpu_count()}", f"numpy={np.__version__}", _blas_name(),
-                     f"torch={torch.__version__}", f"threads={engine.threads}", f"C={engine.block_size}",
-                     f"sizes={1 + cfg.n_vi},{cfg.n_h},{cfg.n_vr},{cfg.n_mo}", f"dtype={engine.dtype.name}",
-                     f"blocks_per_thread={engine.blocks_per_thread}"])
+    return "|".join(
+        [
+            _cpu_name(),
+            f"cpus={os.cpu_count()}",
+            f"numpy={np.__version__}",
+            _blas_name(),
+            f"torch={torch.__version__}",
+            f"threads={engine.threads}",
+            f"C={engine.block_size}",
+            f"sizes={1 + cfg.n_vi},{cfg.n_h},{cfg.n_vr},{cfg.n_mo}",
+            f"dtype={engine.dtype.name}",
+            f"blocks_per_thread={engine.blocks_per_thread}",
+        ]
+    )
 
 
 def _candidates(engine: BlockedGradients) -> list[int]:
@@ -412,8 +458,16 @@ def calibrated_blocks_per_pass(engine: BlockedGradients) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     choice, timings = calibrate(engine, candidates)
     _calibrations[key] = choice
-    _write_calibration(path, key, {"blocks_per_pass": choice, "min_ms": timings, "load_average": load,
-                                   "calibrated": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+    _write_calibration(
+        path,
+        key,
+        {
+            "blocks_per_pass": choice,
+            "min_ms": timings,
+            "load_average": load,
+            "calibrated": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        },
+    )
     return choice
 
 
@@ -429,8 +483,12 @@ def calibrate(engine: BlockedGradients, candidates: list[int], rounds: int = 7, 
 
     cfg, dt = engine.config, engine.dtype
     rng = np.random.default_rng(0)
-    w_h_vi, w_vr_h = [(rng.standard_normal(s) / np.sqrt(s[1])).astype(dt) for s in ((cfg.n_h, 1 + cfg.n_vi), (cfg.n_vr, 1 + cfg.n_h))]
-    engine.sc_blocks[...] = rng.standard_normal(engine.sc_blocks.shape[1:]).astype(dt)  # every iteration refreshes these
+    w_h_vi, w_vr_h = [
+        (rng.standard_normal(s) / np.sqrt(s[1])).astype(dt) for s in ((cfg.n_h, 1 + cfg.n_vi), (cfg.n_vr, 1 + cfg.n_h))
+    ]
+    engine.sc_blocks[...] = rng.standard_normal(engine.sc_blocks.shape[1:]).astype(
+        dt
+    )  # every iteration refreshes these
     engine.sc_t_blocks[...] = engine.sc_blocks[:, :, 1:].transpose(0, 2, 1)
     args = (w_h_vi, w_vr_h, np.ascontiguousarray(w_vr_h[:, 1:].T))
     order = [1] + [k for k in candidates if k != 1]
@@ -457,5 +515,7 @@ def calibrate(engine: BlockedGradients, candidates: list[int], rounds: int = 7, 
             for k in order:
                 if k in ok:
                     timed(k)
-    fastest = {k: float(np.min(times[k][1:] or times[k])) * 1e3 for k in order if k in ok}  # the first run of each is its warm-up
+    fastest = {
+        k: float(np.min(times[k][1:] or times[k])) * 1e3 for k in order if k in ok
+    }  # the first run of each is its warm-up
     return min(fastest, key=fastest.get), {str(k): round(v, 3) for k, v in fastest.items()}

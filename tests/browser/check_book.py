@@ -46,9 +46,16 @@ from urllib.parse import urlsplit
 
 ROOT = Path(__file__).resolve().parents[2]
 CHROMIUM_ARGS = [  # headless Chromium that stays on this machine (--headless is Playwright's)
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--disable-default-apps", "--disable-extensions", "--no-pings",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--no-pings",
     "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
 ]
 WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
@@ -132,7 +139,7 @@ PAGE_FACTS_JS = r"""
 """
 HINTS = {  # what to do about a blocked request, by a part of its URL
     "font-awesome/4.4.0": "matplotlib's to_jshtml() links Font Awesome 4 from a CDN: drop that <link> from the "
-                          "player's HTML (the book theme ships Font Awesome, the buttons keep their icons)",
+    "player's HTML (the book theme ships Font Awesome, the buttons keep their icons)",
     "thebe": "sphinx-thebe loads thebe from a CDN only when 'Live Code' is clicked; it was loaded on page load",
     "jsdelivr.net/npm/@jupyter-widgets": "a widget module not bundled in html-manager: vendor it (snnpb/book/assets.py)",
 }
@@ -146,9 +153,11 @@ RAW_TEX = [
 
 def serve(folder: Path):
     """A quiet static server for `folder` on 127.0.0.1 (a free port), in a daemon thread."""
+
     class Quiet(http.server.SimpleHTTPRequestHandler):
         def log_message(self, *args):
             pass
+
     handler = functools.partial(Quiet, directory=str(folder))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     threading.Thread(target=server.serve_forever, daemon=True).start()
@@ -195,8 +204,13 @@ class Checker:
         try:
             with sync_playwright() as p:
                 context = p.chromium.launch_persistent_context(
-                    profile, executable_path=self.browser_path, headless=True, args=CHROMIUM_ARGS,
-                    viewport={"width": 1280, "height": 900}, service_workers="block")
+                    profile,
+                    executable_path=self.browser_path,
+                    headless=True,
+                    args=CHROMIUM_ARGS,
+                    viewport={"width": 1280, "height": 900},
+                    service_workers="block",
+                )
                 try:
                     for mode in modes:
                         for path in pages:
@@ -233,7 +247,9 @@ class Checker:
             self.problem(rel, mode, f"did not load: {exc}")
             page.close()
             return
-        if re.search(r'http-equiv="refresh"', source, re.IGNORECASE):  # index.html forwards to the first page: follow it
+        if re.search(
+            r'http-equiv="refresh"', source, re.IGNORECASE
+        ):  # index.html forwards to the first page: follow it
             try:
                 page.wait_for_url(lambda u: u != url, timeout=10_000)
                 page.wait_for_load_state("load")
@@ -249,7 +265,9 @@ class Checker:
         }""")
         if page.evaluate("() => document.querySelectorAll('.math').length") > 0:
             try:
-                page.wait_for_function("() => window.MathJax && MathJax.startup && MathJax.startup.promise", timeout=MATH_TIMEOUT_MS)
+                page.wait_for_function(
+                    "() => window.MathJax && MathJax.startup && MathJax.startup.promise", timeout=MATH_TIMEOUT_MS
+                )
                 page.evaluate("() => MathJax.startup.promise")
             except Exception:  # noqa: BLE001 - reported below as untypeset math
                 pass
@@ -258,7 +276,8 @@ class Checker:
                 page.wait_for_function(
                     "() => document.querySelectorAll('.jupyter-widgets').length >= "
                     "document.querySelectorAll('script[type=\"application/vnd.jupyter.widget-view+json\"]').length",
-                    timeout=WIDGET_TIMEOUT_MS)
+                    timeout=WIDGET_TIMEOUT_MS,
+                )
             except Exception:  # noqa: BLE001 - reported below
                 pass
         page.wait_for_timeout(200)  # let late requests (fonts) start, so they are seen
@@ -288,14 +307,17 @@ class Checker:
         for pattern, name in RAW_TEX:
             hit = pattern.search(facts["text"])
             if hit:
-                context = facts["text"][max(0, hit.start() - 40): hit.end() + 40].replace("\n", " ")
+                context = facts["text"][max(0, hit.start() - 40) : hit.end() + 40].replace("\n", " ")
                 self.problem(rel, mode, f"raw TeX ({name}) in the text: ...{context}...")
         if has_widgets:
             if facts["widget_views"] == 0:
                 self.problem(rel, mode, "widget state saved but no widget view in the page")
             if facts["widget_elements"] < facts["widget_views"]:
-                self.problem(rel, mode, f"{facts['widget_views']} saved widget views, "
-                                        f"{facts['widget_elements']} widget elements drawn")
+                self.problem(
+                    rel,
+                    mode,
+                    f"{facts['widget_views']} saved widget views, {facts['widget_elements']} widget elements drawn",
+                )
             if facts["widget_errors"]:
                 self.problem(rel, mode, f"{facts['widget_errors']} widgets drawn as errors")
         if facts["animations"] and facts["animation_frames_shown"] < facts["animations"]:
@@ -305,31 +327,52 @@ class Checker:
                 if not r["ok"]:
                     self.problem(rel, mode, f"a control that works offline did not change its figure: {r['what']!r}")
             if offline["enabled_elsewhere"]:
-                self.problem(rel, mode, f"{offline['enabled_elsewhere']} widget controls look live on the static page "
-                                        "but do nothing (not disabled)")
+                self.problem(
+                    rel,
+                    mode,
+                    f"{offline['enabled_elsewhere']} widget controls look live on the static page "
+                    "but do nothing (not disabled)",
+                )
         if PLACEHOLDER.search(source):
             self.problem(rel, mode, "names the placeholder repository github.com/EXAMPLE")
         if phone and phone["width"] > PHONE["width"]:
-            self.problem(rel, mode, f"{phone['width']} px wide at a {PHONE['width']}-px phone screen: "
-                                    + "; ".join(phone["wide"]))
+            self.problem(
+                rel,
+                mode,
+                f"{phone['width']} px wide at a {PHONE['width']}-px phone screen: " + "; ".join(phone["wide"]),
+            )
 
-        self.report["pages"].append({
-            "page": rel, "mode": mode, "seconds": round(seconds, 2), "title": facts["title"],
-            "images": len(facts["images"]), "images_loaded": sum(i["ok"] for i in facts["images"]),
-            "math_elements": facts["math_elements"], "mjx_containers": facts["mjx_containers"],
-            "mathjax_version": facts["mathjax_version"], "widget_state": has_widgets,
-            "widget_views": facts["widget_views"], "widget_elements": facts["widget_elements"],
-            "animations": facts["animations"], "errors": len(errors), "failed_requests": len(failed),
-            "phone_scroll_width": phone["width"] if phone else None,
-            "offline_controls": len(offline["results"]) if offline else 0,
-        })
+        self.report["pages"].append(
+            {
+                "page": rel,
+                "mode": mode,
+                "seconds": round(seconds, 2),
+                "title": facts["title"],
+                "images": len(facts["images"]),
+                "images_loaded": sum(i["ok"] for i in facts["images"]),
+                "math_elements": facts["math_elements"],
+                "mjx_containers": facts["mjx_containers"],
+                "mathjax_version": facts["mathjax_version"],
+                "widget_state": has_widgets,
+                "widget_views": facts["widget_views"],
+                "widget_elements": facts["widget_elements"],
+                "animations": facts["animations"],
+                "errors": len(errors),
+                "failed_requests": len(failed),
+                "phone_scroll_width": phone["width"] if phone else None,
+                "offline_controls": len(offline["results"]) if offline else 0,
+            }
+        )
 
     def check_phone(self, context, url: str, rel: str, mode: str, has_widgets: bool, forwards: bool = False):
         """The page at a phone's width: its document scroll width and what sticks out (a page
         that forwards, index.html: the page it forwards to)."""
         page = context.new_page()
         page.set_viewport_size(PHONE)
-        page.route("**/*", lambda r: r.continue_() if is_local(r.request.url, urlsplit(url).port) else r.abort("blockedbyclient"))
+        page.route(
+            "**/*",
+            lambda r: r.continue_() if is_local(r.request.url, urlsplit(url).port) else r.abort("blockedbyclient"),
+        )
         try:
             page.goto(url, wait_until="load", timeout=60_000)
             if forwards:
@@ -340,7 +383,8 @@ class Checker:
                     page.wait_for_function(
                         "() => document.querySelectorAll('.jupyter-widgets').length >= "
                         "document.querySelectorAll('script[type=\"application/vnd.jupyter.widget-view+json\"]').length",
-                        timeout=WIDGET_TIMEOUT_MS)
+                        timeout=WIDGET_TIMEOUT_MS,
+                    )
                 except Exception:  # noqa: BLE001 - the 1280-px pass reports widgets that do not draw
                     pass
             page.wait_for_timeout(300)
@@ -377,10 +421,18 @@ class Checker:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--html", default=str(ROOT / "_build" / "html"), help="the built book (default: %(default)s)")
-    parser.add_argument("--browser", default=shutil.which("chromium") or "/usr/bin/chromium",
-                        help="the Chromium executable (default: %(default)s)")
-    parser.add_argument("--modes", nargs="+", choices=("http", "file"), default=["http", "file"],
-                        help="open the pages from a local server, as files, or both (default)")
+    parser.add_argument(
+        "--browser",
+        default=shutil.which("chromium") or "/usr/bin/chromium",
+        help="the Chromium executable (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--modes",
+        nargs="+",
+        choices=("http", "file"),
+        default=["http", "file"],
+        help="open the pages from a local server, as files, or both (default)",
+    )
     parser.add_argument("--json", help="write the full report (every page, every blocked request) here")
     args = parser.parse_args(argv)
     if not Path(args.browser).exists():
@@ -398,18 +450,27 @@ def main(argv=None) -> int:
     if args.json:
         sys.path.insert(0, str(ROOT))
         from snnpb.atomic import atomic_open
+
         with atomic_open(args.json, "w") as f:
             json.dump(checker.report, f, indent=1)
     for mode, s in summary.items():
-        widgets = (f"{len(s['widget_pages'])} with saved widgets ({s['widget_elements']} widget elements drawn)"
-                   if s["widget_pages"] else "no widget pages")
+        widgets = (
+            f"{len(s['widget_pages'])} with saved widgets ({s['widget_elements']} widget elements drawn)"
+            if s["widget_pages"]
+            else "no widget pages"
+        )
         anims = f"{len(s['animation_pages'])} with animations" if s["animation_pages"] else "no animation pages"
-        print(f"{mode:4s}: {s['pages']} pages in {s['seconds']} s; images {s['images_loaded']}/{s['images']} loaded; "
-              f"{s['math_pages']} pages with math ({s['mjx_containers']} equations typeset); {widgets}; {anims}; "
-              f"{s['requests_blocked']} non-local requests blocked"
-              + (f"; {s['phone_pages']} pages at {PHONE['width']} px, the widest {s['phone_widest']} px"
-                 if s["phone_pages"] else "")
-              + (f"; {s['offline_controls']} offline controls moved" if s["offline_controls"] else ""))
+        print(
+            f"{mode:4s}: {s['pages']} pages in {s['seconds']} s; images {s['images_loaded']}/{s['images']} loaded; "
+            f"{s['math_pages']} pages with math ({s['mjx_containers']} equations typeset); {widgets}; {anims}; "
+            f"{s['requests_blocked']} non-local requests blocked"
+            + (
+                f"; {s['phone_pages']} pages at {PHONE['width']} px, the widest {s['phone_widest']} px"
+                if s["phone_pages"]
+                else ""
+            )
+            + (f"; {s['offline_controls']} offline controls moved" if s["offline_controls"] else "")
+        )
     for b in checker.blocked[:20]:
         hint = next((h for part, h in HINTS.items() if part in b["url"]), "")
         print(f"  blocked [{b['mode']}] {b['page']}: {b['url']}" + (f"\n    hint: {hint}" if hint else ""))
