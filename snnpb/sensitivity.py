@@ -90,9 +90,7 @@ class Variant:
 
 
 SHIPPED = Variant(
-    "shipped",
-    "the shipped reproduction (snnpb/pretrained, every seed shipped: 10 for Blocks 3 and 4, 3 for Blocks 1 and 2; "
-    "280 scenes)",
+    "shipped", "the shipped reproduction (snnpb/pretrained, every seed shipped: 10 per block; 280 scenes)"
 )
 VARIANTS = (
     Variant(
@@ -146,7 +144,23 @@ VARIANTS = (
         "recognition bounded in the box |u_k| <= 1, the projected momentum rule (shipped: unbounded)",
         recognition={"box": 1.0},
     ),
+    Variant(
+        "no-bias-tanh-pb",
+        "the two readings that narrowed transfer most in Blocks 1-2 together: no-hidden-bias and tanh-pb",
+        model={"vi_bias": False, "h_bias": False, "vr_bias": False, "pb_transfer": "tanh"},
+    ),
 )
+STRUCTURAL = ("no-vr-bias", "no-hidden-bias", "tanh-sc", "tanh-pb", "box-1", "no-bias-tanh-pb")  # page 15.7
+STRUCTURAL_BLOCKS = {  # the blocks each structural reading has shipped results of (page 15.7) ...
+    "no-vr-bias": ("1", "2"),  # no narrower transfer in Blocks 1-2: not run further
+    "no-hidden-bias": ("1", "2", "3"),
+    "tanh-sc": ("1", "2"),  # no narrower transfer in Blocks 1-2: not run further
+    "tanh-pb": ("1", "2", "3"),
+    "box-1": ("1", "2", "3"),
+    "no-bias-tanh-pb": ("1", "2", "3"),
+}
+STRUCTURAL_SEEDS = (0, 1, 2)  # ... with three seeds ...
+STRUCTURAL_SCENES = TEST_SCENES  # ... on the shipped tables' 280 scenes, at test seeds K and K + 100
 HARD = Variant(
     "block4-hard",
     "Block 4 with every orientto-blue withheld (book/choices.md, Interactions and blocks), shipped settings",
@@ -267,10 +281,18 @@ def grid_item(
 
 
 def status(
-    v: Variant, block_name, seed: int, scenes: int, folder=DEFAULT_OUT, recognition_iterations: int | None = None
+    v: Variant,
+    block_name,
+    seed: int,
+    scenes: int,
+    folder=DEFAULT_OUT,
+    recognition_iterations: int | None = None,
+    test_offset: int = 0,
 ):
-    """(done, notes, stale) of one grid network in `folder` (`sweep.plan`)."""
-    action, notes, stale = sweep.plan(grid_item(v, block_name, seed, scenes, folder, recognition_iterations))
+    """(done, notes, stale) of one grid network in `folder` (`sweep.plan`), at test seed seed + test_offset."""
+    action, notes, stale = sweep.plan(
+        grid_item(v, block_name, seed, scenes, folder, recognition_iterations, test_offset)
+    )
     return action == "done", notes, stale
 
 

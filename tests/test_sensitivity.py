@@ -169,18 +169,27 @@ def test_the_shipped_grid_is_read_from_the_package_and_new_runs_write_elsewhere(
         assert inspect.signature(run).parameters["folder"].default == S.DEFAULT_OUT
 
 
-NOT_SHIPPED_YET = {
-    "no-vr-bias",
-    "no-hidden-bias",
-    "tanh-sc",
-    "tanh-pb",
-    "box-1",
-}  # declared (issue 33, item 3), no results shipped yet
+NOT_SHIPPED_YET = set()  # variants declared without shipped results (none now)
 
 
 def shipped_variants():
     assert {v.name for v in S.VARIANTS if not (S.RESULTS / v.name).is_dir()} == NOT_SHIPPED_YET
-    return [v for v in S.VARIANTS if v.name not in NOT_SHIPPED_YET]
+    return [v for v in S.VARIANTS if v.name not in NOT_SHIPPED_YET and v.name not in S.STRUCTURAL]
+
+
+def test_every_shipped_structural_result_counts_as_done_at_both_test_seeds():
+    """The structural readings (page 15.7) ship seeds 0-2 at 280 scenes, each network at test seeds
+    K and K + 100, on the blocks of STRUCTURAL_BLOCKS: a resumed run with their settings would redo nothing."""
+    assert set(S.STRUCTURAL_BLOCKS) == set(S.STRUCTURAL)
+    for name in S.STRUCTURAL:
+        v = S.variant(name)
+        for b in S.STRUCTURAL_BLOCKS[name]:
+            for k in S.STRUCTURAL_SEEDS:
+                for offset in (0, 100):
+                    done = S.status(v, b, k, S.STRUCTURAL_SCENES, S.RESULTS, test_offset=offset)
+                    assert done == (True, [], []), (name, b, k, offset)
+    done, _, stale = S.status(S.variant("tanh-pb"), "1", 0, 140, S.RESULTS)
+    assert not done and "scenes 280 (asked for now: 140)" in stale[0]
 
 
 def test_every_shipped_grid_result_counts_as_done_with_its_own_settings():

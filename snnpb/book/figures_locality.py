@@ -112,7 +112,7 @@ def locality_values(block: str, setup: str, folder=None, budget_folder=None) -> 
     return {name: np.array([np.mean([p[name] for p in net]) for net in per]) for name in (per[0][0] if per else {})}
 
 
-def plot_locality(blocks=("1", "2"), setups=SETUPS, folder=None, budget_folder=None, figsize=(9.0, 3.6)):
+def plot_locality(blocks=("1", "2"), setups=SETUPS, folder=None, budget_folder=None, figsize=(6.8, 3.4)):
     """Each network's locality figures (dots, mean over its two test seeds), our mean (bar) and
     the paper's (black tick), one panel per block."""
     fig, axes = plt.subplots(1, len(blocks), figsize=figsize, squeeze=False, constrained_layout=True)
@@ -144,11 +144,11 @@ def plot_locality(blocks=("1", "2"), setups=SETUPS, folder=None, budget_folder=N
                         lw=2,
                         label="paper" if i == 0 and k == 0 else None,
                     )
-        ax.set_xticks(range(len(names)), names)
+        ax.set_xticks(range(len(names)), [n.replace(" ", "\n") for n in names], fontsize=8)
         ax.set_ylim(0, 100)
         ax.set_ylabel("success, %")
-        ax.set_title(f"Block {block}: trained on {'orientto-cyan+0' if block == '1' else 'moveto-cyan'}")
-    axes[0][0].legend(fontsize=8, loc="upper right")
+        ax.set_title(f"Block {block}: {'orientto-cyan+0' if block == '1' else 'moveto-cyan'}", fontsize=10)
+    axes[0][0].legend(fontsize=7, loc="upper right")
     return fig
 
 
@@ -174,10 +174,12 @@ def moveto_leak_table(outcomes):
     return markdown_table(header, rows)
 
 
-def plot_moveto_leak(outcomes, contact_cm: float, zone_cm: float, figsize=(9.5, 4.6)):
-    """Left: success and contact at the end for each policy. Right: the forward speed of each
+def plot_moveto_leak(outcomes, contact_cm: float, zone_cm: float, figsize=(6.8, 6.8)):
+    """Top: success and contact at the end for each policy. Bottom: the forward speed of each
     network policy, split into the bias column at u = 0, what u adds to it, and each VR node."""
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=figsize, constrained_layout=True, gridspec_kw={"width_ratios": [1.1, 1]})
+    fig, (ax, bx) = plt.subplots(
+        2, 1, figsize=figsize, constrained_layout=True, gridspec_kw={"height_ratios": [1.2, 1]}
+    )
     names = [o.name for o in outcomes]
     y = np.arange(len(outcomes))
     ax.barh(y - 0.2, [100 * o.success for o in outcomes], 0.4, label="success (within the zone, not touching)")
@@ -188,7 +190,7 @@ def plot_moveto_leak(outcomes, contact_cm: float, zone_cm: float, figsize=(9.5, 
     ax.invert_yaxis()
     ax.set_xlim(0, 118)
     ax.set_xlabel("% of test scenes (right: median final distance)")
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16))
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
     drives = [o for o in outcomes if o.drive is not None]
     parts = np.array(
         [[o.drive.bias_at_zero, o.drive.bias_from_u, *o.drive.nodes] for o in drives]
@@ -207,7 +209,7 @@ def plot_moveto_leak(outcomes, contact_cm: float, zone_cm: float, figsize=(9.5, 
     bx.invert_yaxis()
     bx.axvline(0, color="grey", lw=0.8)
     bx.set_xlabel("commanded forward speed, cm/step")
-    bx.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+    bx.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=3)
     fig.suptitle(
         f"moveto scored within {zone_cm:.0f} cm of the target's centre, not touching (contact at {contact_cm:.1f} cm)",
         fontsize=9,
@@ -326,9 +328,10 @@ def variant_score_table(scores: dict):
     return markdown_table(header, rows, "l" + "r" * (len(header) - 1))
 
 
-def plot_variant_orderings(scores: dict, figsize=(9.0, 3.4)):
+def plot_variant_orderings(scores: dict, figsize=(6.8, 4.0), xlim=(-60.0, 100.0)):
     """The two orderings of locality per variant: the mean difference over networks with its 95%
-    interval, the declared margin (dashed) and the paper's difference (hue + linear, black tick)."""
+    interval (green where the ordering holds; an interval beyond `xlim` runs to the edge), the
+    declared margin (dashed) and the paper's difference (hue + linear, black line)."""
     fig, axes = plt.subplots(1, 2, figsize=figsize, sharey=True, layout="constrained")
     names = list(scores)
     y = np.arange(len(names))[::-1]
@@ -350,10 +353,11 @@ def plot_variant_orderings(scores: dict, figsize=(9.0, 3.4)):
             )
         f = figures(block, table)
         ax.axvline(100 * (f[high] - f[low]), color="black", lw=2, label="paper")
-        ax.axvline(100 * margin, color="tab:red", ls="--", lw=1, label=f"margin ({_pct(margin)} points)")
+        ax.axvline(100 * margin, color="tab:red", ls="--", lw=1, label="declared margin")
         ax.axvline(0, color="0.6", lw=0.8)
+        ax.set_xlim(*xlim)
         ax.set_title(f"Block {block}: {high} − {low}", fontsize=10)
-        ax.set_xlabel("difference, points (95% interval over networks)")
     axes[0].set_yticks(y, names)
-    axes[1].legend(fontsize=8, loc="lower right")
+    fig.supxlabel("difference, points (95% interval over networks)", fontsize=10)
+    fig.legend(*axes[1].get_legend_handles_labels(), fontsize=8, loc="outside upper center", ncol=2)
     return fig
