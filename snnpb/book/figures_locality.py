@@ -310,21 +310,30 @@ def variant_scores(variants, folder=None) -> dict:
     return {v: variant_score(v, folder) for v in variants}
 
 
-def variant_score_table(scores: dict):
-    """One row per variant: the two locality orderings and the seven declared findings (hue +
-    linear; mean over networks and two test seeds, 95% interval over networks, ✓ where the mean
-    meets the finding, for an ordering where it clears the margin with its interval above 0), and
-    how many of the nine hold."""
+def variant_score_table(scores: dict, part: str = "locality"):
+    """One row per variant (hue + linear; mean over networks and two test seeds, 95% interval over
+    networks; ✓ where the mean meets the finding, for an ordering where it clears the margin with
+    its interval above 0). part "locality": the two orderings and the findings of Blocks 1 and 2
+    about transfer; "learning": the trained cells, Blocks 3 and 4, and how many of all nine hold."""
     from ..findings import CRITERIA
 
+    transfer = [c for c in CRITERIA if c.block in ("1", "2") and c.metric != "trained"]
+    learning = [c for c in CRITERIA if c not in transfer]
     rows = []
     for name, s in scores.items():
         orderings = [s["orderings"].get(b) for b in ("1", "2")]
-        criteria = [s["criteria"].get(c.name) for c in CRITERIA]
-        met = sum(bool(o and o["holds"]) for o in orderings) + sum(bool(c and c.met) for c in criteria)
-        known = sum(o is not None for o in orderings) + sum(c is not None for c in criteria)
-        rows.append([name, *map(_ordering_cell, orderings), *map(_criterion_cell, criteria), f"{met} of {known}"])
-    header = ["variant", "B1 ±18° − ±30°", "B2 near − far", *[c.short for c in CRITERIA], "holds"]
+        if part == "locality":
+            cells = [*map(_ordering_cell, orderings), *(_criterion_cell(s["criteria"].get(c.name)) for c in transfer)]
+        else:
+            cells = [_criterion_cell(s["criteria"].get(c.name)) for c in learning]
+            met = sum(bool(o and o["holds"]) for o in orderings) + sum(bool(c.met) for c in s["criteria"].values())
+            known = sum(o is not None for o in orderings) + len(s["criteria"])
+            cells.append(f"{met} of {known}")
+        rows.append([name, *cells])
+    if part == "locality":
+        header = ["variant", "B1 ±18° − ±30°", "B2 near − far", *[c.short for c in transfer]]
+    else:
+        header = ["variant", *[c.short for c in learning], "all nine: hold"]
     return markdown_table(header, rows, "l" + "r" * (len(header) - 1))
 
 
