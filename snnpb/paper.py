@@ -1,5 +1,5 @@
 """What the paper states, named once: its constants and its success tables (Figs. 5-8) of Sugita,
-Tani & Butz (2011), each with the part of the paper it comes from (SPEC.md has the same list).
+Tani & Butz (2011), each with the part of the paper it comes from (book/choices.md gives each one's source and the kit's reading of it).
 
 Table rows: moveto, orient-30, -18, +0, +18, +30; columns: blue, cyan, green, yellow, orange,
 magenta (the order of `interactions.ALL_INTERACTIONS`), in percent. The paper shows no RGB + linear
@@ -9,19 +9,19 @@ not say whether it is one network or a mean over its three networks.
 
 import numpy as np
 
-# The robot and its world (the paper's experimental set-up; SPEC 2)
+# The robot and its world (the paper's experimental set-up; book/choices.md, World)
 ROBOT_DIAMETER_CM = 24.0  # the robot's round body
 ROBOT_HEIGHT_CM = 14.0  # the robot's height; its camera sits at half of it (book/choices.md, Vision)
 OBJECT_DIAMETER_CM = 13.0  # the cylinders
 OBJECT_HEIGHT_CM = 25.0  # the cylinders' height
 AREA_DEPTH_CM = 134.0  # the area the objects are placed in: depth ...
 AREA_WIDTH_CM = 120.0  # ... and width (where it lies relative to the robot is a choice: snnpb.calibration)
-# Datasets (the paper's training data; SPEC 6)
+# Datasets (the paper's training data; book/choices.md, Datasets)
 TARGET_ONLY_SEQUENCES = 20  # teacher sequences per interaction with the target alone
 SEQUENCES_PER_DUMMY_COLOUR = 20  # teacher sequences per interaction with a dummy, per each of the five other colours
-# Learning (the paper's "Learning", Algorithm 1; SPEC 8)
+# Learning (the paper's "Learning", Algorithm 1; book/choices.md, Learning)
 LEARNING_ITERATIONS = 30_000  # iterations of Algorithm 1, in every experiment
-# Recognition and the imitation test (the paper's "Testing Recognition and Imitation"; SPEC 9-10)
+# Recognition and the imitation test (the paper's "Testing Recognition and Imitation"; book/choices.md, Recognition and Imitation test)
 RECOGNITION_EXAMPLES = 12  # fresh teacher examples per interaction that recognition fits u_i to
 TEST_SCENES = 280  # fresh random scenes per interaction in the imitation test
 TEST_STEPS = 250  # closed-loop steps per test episode
