@@ -9,9 +9,12 @@ the evaluation the reproduction runs. --fresh times freshly initialised networks
 episodes cost more (an untrained hue-gaussian network drives its wheels to full speed, into walls
 and cylinders, so the physics has more contacts to resolve), a figure for the untrained rows.
 Target: <= 10 s on 2 cores for every setup, and hue-gaussian within 1.15 x hue-linear (the ratio is
-printed when both run). As on an AVX2 machine:
+printed when both run). --decoder auto numpy times the hue-gaussian evaluation a second time with
+the Gaussian decoder's numpy search ($SNNPB_DECODER=numpy), the baseline of its compiled search
+(decode_search.c), in the same run. As on an AVX2 machine:
 
-    ATEN_CPU_CAPABILITY=avx2 MKL_ENABLE_INSTRUCTIONS=AVX2 python benchmarks/bench_eval.py --repeat 3
+    ATEN_CPU_CAPABILITY=avx2 MKL_ENABLE_INSTRUCTIONS=AVX2 python benchmarks/bench_eval.py --repeat 3 \
+        --setup hue-linear hue-gaussian --decoder auto numpy
 """
 
 import argparse
@@ -66,6 +69,14 @@ def main():
         default=1,
         help="evaluations per setup, interleaved; the median is reported (a VM's timings scatter by 10%%)",
     )
+    p.add_argument(
+        "--decoder",
+        nargs="+",
+        choices=("auto", "numpy"),
+        default=["auto"],
+        help="the Gaussian decoder's search for hue-gaussian: auto (compiled where a C compiler is found) "
+        "and/or numpy (the baseline)",
+    )
     p.add_argument("--json")
     a = p.parse_args()
     setups = a.setup or VALID_SETUPS
@@ -78,25 +89,32 @@ def main():
     print(
         f"{a.jobs} processes, {steps / 1e6:.2f} M robot-steps per imitation test; load average {os.getloadavg()[0]:.2f}"
     )
-    print(f"{'setup':14s}{'recognition':>13s}{'imitation':>11s}{'full':>9s}   (target <= 10 s on 2 cores)")
-    runs = {id(net): [] for net in nets}
+    print(f"{'setup':22s}{'recognition':>13s}{'imitation':>11s}{'full':>9s}   (target <= 10 s on 2 cores)")
+    cases = [(net, d) for net in nets for d in (a.decoder if net.config.setup == "hue-gaussian" else ["auto"])]
+    runs = {case: [] for case in range(len(cases))}
     for _ in range(max(1, a.repeat)):  # interleaved, so a busy spell hurts every setup alike
-        for net in nets:
-            runs[id(net)].append(time_evaluation(net, a.scenes, a.jobs))
-    results = []
-    for net in nets:
-        rs = sorted(runs[id(net)], key=lambda r: r["seconds"])
-        r = dict(rs[len(rs) // 2], repeats=[round(x["seconds"], 3) for x in runs[id(net)]])  # the median run
+        for case, (net, decoder) in enumerate(cases):
+            os.environ["SNNPB_DECODER"] = decoder  # inherited by the forked workers
+            runs[case].append(dict(time_evaluation(net, a.scenes, a.jobs), decoder=decoder))
+    os.environ.pop("SNNPB_DECODER")
+    results, seconds = [], {}
+    for case, (_, decoder) in enumerate(cases):
+        rs = sorted(runs[case], key=lambda r: r["seconds"])
+        r = dict(rs[len(rs) // 2], repeats=[round(x["seconds"], 3) for x in runs[case]])  # the median run
         results.append(r)
+        name = r["setup"] + ("" if decoder == "auto" else f" ({decoder})")
+        seconds[name] = r["seconds"]
         spread = f"   (of {len(rs)}: {rs[0]['seconds']:.2f}-{rs[-1]['seconds']:.2f} s)" if len(rs) > 1 else ""
         print(
-            f"{r['setup']:14s}{r['recognition_seconds']:11.2f} s{r['imitation_seconds']:9.2f} s{r['seconds']:7.2f} s"
+            f"{name:22s}{r['recognition_seconds']:11.2f} s{r['imitation_seconds']:9.2f} s{r['seconds']:7.2f} s"
             f"   mean success {100 * r['mean_success']:.1f}% (a sanity figure){spread}",
             flush=True,
         )
-    seconds = {r["setup"]: r["seconds"] for r in results}
     if "hue-gaussian" in seconds and "hue-linear" in seconds:  # the Gaussian decoding's cost, in the same run
         print(f"hue-gaussian / hue-linear = {seconds['hue-gaussian'] / seconds['hue-linear']:.3f}   (target <= 1.15)")
+    if "hue-gaussian (numpy)" in seconds and "hue-linear" in seconds:
+        numpy_ratio = seconds["hue-gaussian (numpy)"] / seconds["hue-linear"]
+        print(f"hue-gaussian (numpy decoder) / hue-linear = {numpy_ratio:.3f}   (the baseline)")
     print(f"load average at end {os.getloadavg()[0]:.2f}{describe_limits()}")
     if a.json:
         with open(a.json, "w") as f:

@@ -7,16 +7,23 @@ G(v) is nearest to g, searched on a 2001-point grid and refined by a parabola.
 The squared distances are computed by arithmetic whose order the kit fixes (`grid_distances`):
 element-wise products and sums, never a matrix product, so a code's distance to a grid point has
 the same bits whichever other codes or grid points share the call, and on any CPU (book/choices.md,
-Reproducibility).
+Reproducibility). The search runs in numpy, or (float32 codes, where a C compiler is found) in
+`decode_search.c`, the same searches code by code: the same bits, about four times faster.
 """
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
+import os
 import threading
+from pathlib import Path
 
 import numpy as np
 import torch
+
+from . import native
 
 GAUSS_CENTRES = (
     -0.6,
@@ -29,6 +36,7 @@ GAUSS_SIGMA = 0.3  # standard deviation of the normal density f (book/choices.md
 DECODE_GRID = 2001  # grid points on [-1, 1] for Gaussian decoding (spacing 0.001)
 DECODE_STRIDE = 20  # the coarse search reads every 20th grid point (101 points)
 DECODE_GROUP = 3  # codes whose windows start within this many coarse steps share one window (fewer, wider ones)
+SEARCHES = ("auto", "numpy", "compiled")  # decode_gaussian's search: where it runs (the same bits)
 DECODE_SPANS = (
     8,
     32,
@@ -159,7 +167,7 @@ def _decode_windows(x: np.ndarray, start: np.ndarray, width: int) -> np.ndarray:
     return out
 
 
-def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
+def decode_gaussian(g: torch.Tensor, chunk: int = 8192, search: str = "auto") -> torch.Tensor:
     """The v in [-1, 1] whose G(v) is nearest (Euclidean) to g (..., 5) -> (...).
 
     A 2001-point grid (spacing 0.001) finds the nearest grid point; a parabola through the squared
@@ -177,7 +185,15 @@ def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
     a wider span open take wider windows (DECODE_SPANS) or the full search, as do codes that are not
     finite or that require a gradient. The searches' arrays live in per-thread buffers reused from
     call to call (`_scratch`).
+
+    search: "numpy", "compiled" (`decode_search.c`, float32 codes; raises
+    native.NativeUnavailable where it cannot be built) or "auto": $SNNPB_DECODER where set to one
+    of those, else compiled where it can be built, else numpy. Both give the same bits.
     """
+    if search == "auto":
+        search = os.environ.get("SNNPB_DECODER") or "auto"
+    if search not in SEARCHES:
+        raise ValueError(f"the decoder's search must be one of {', '.join(SEARCHES)}, not {search!r} ($SNNPB_DECODER?)")
     g = torch.as_tensor(g)
     dtype = g.dtype if g.is_floating_point() else torch.float32
     flat = g.reshape(-1, len(GAUSS_CENTRES)).to(dtype)
@@ -185,7 +201,12 @@ def decode_gaussian(g: torch.Tensor, chunk: int = 8192) -> torch.Tensor:
         return _decode_with_gradient(flat).reshape(g.shape[:-1])
     x = np.ascontiguousarray(flat.detach().numpy())  # (n, 5)
     out = np.full(x.shape[0], np.nan, dtype=x.dtype)
-    if x.shape[0]:
+    lib = None if search == "numpy" or x.dtype != np.float32 else compiled_search(required=search == "compiled")
+    if lib is not None:
+        left = _compiled_decode(lib, x, out)
+        if left.size:
+            out[left] = full_search(x[left], chunk)
+    elif x.shape[0]:
         left = _decode_narrow(x, out)
         left = _decode_wide(x, left, out)
         if left.size:
@@ -415,3 +436,122 @@ def _decode_with_gradient(flat: torch.Tensor) -> torch.Tensor:
         curv > 0, 0.5 * (lo - hi) / torch.where(curv > 0, curv, torch.ones_like(curv)), torch.zeros_like(curv)
     ).clamp(-1.0, 1.0)
     return (grid_v[k] + shift * (2.0 / (DECODE_GRID - 1))).clamp(-1.0, 1.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# The same searches in C (decode_search.c), built and cached by snnpb.native
+# ---------------------------------------------------------------------------------------------
+
+SEARCH_SOURCE = Path(__file__).with_name("decode_search.c")
+SEARCH_FLAGS = (
+    "-O3",
+    "-ffp-contract=off",
+    "-fno-fast-math",
+    "-shared",
+    "-fPIC",
+)  # no fused multiply-add, no reordering
+_SEARCH_TRIAL = r"""
+import ctypes as c, sys
+lib = c.CDLL(sys.argv[1])
+missing = [name for name in sys.argv[3:] if not hasattr(lib, name)]
+if missing:
+    sys.exit("it lacks the functions " + ", ".join(missing))
+sizes = (c.c_int * 3)()
+lib.snnpb_decode_sizes(sizes)
+if ",".join(map(str, sizes)) != sys.argv[2]:
+    sys.exit("it was compiled for sizes %s, not %s" % (list(sizes), sys.argv[2]))
+k, f = sizes[0], c.c_float
+lib.snnpb_decode.restype = c.c_long
+left = (c.c_ubyte * 2)()
+lib.snnpb_decode(c.c_long(2), (f * 10)(*[0.2] * 10), (f * (5 * k))(*[0.1] * (5 * k)), (f * k)(*[0.05] * k),
+                 (f * k)(*[0.0] * k), (c.c_double * 4)(1.0, 1.0, 1.0, 1.0), (f * 2)(), left)
+"""  # run by native's trial in a child process: load the library, check its sizes, run it once
+
+
+def search_kernel() -> native.Kernel:
+    """decode_search.c for this grid and these strides."""
+    return native.Kernel(
+        name="decode",
+        what="the compiled Gaussian decoder",
+        source=SEARCH_SOURCE,
+        symbols=("snnpb_decode", "snnpb_decode_sizes"),
+        flags=SEARCH_FLAGS,
+        trial=_SEARCH_TRIAL,
+        defines=(("K", DECODE_GRID), ("COARSE", DECODE_STRIDE), ("MID", MID_STRIDE)),
+        libraries=("-lm",),
+        instead="decode with search='numpy' (the same results, slower)",
+    )
+
+
+def _compiled_decode(lib: ctypes.CDLL, x: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Decode float32 codes x (n, 5) into out (n,) with the compiled search; the rows it left."""
+    grid_v, grid_g_t, grid_g2 = decode_grid(np.float32)
+    bounds = np.array(_decode_bounds(), dtype=np.float64)
+    left = np.zeros(x.shape[0], dtype=np.uint8)
+    pointers = (a.ctypes.data for a in (x, grid_g_t, grid_g2, grid_v, bounds, out, left))
+    lib.snnpb_decode(x.shape[0], *pointers)
+    return np.flatnonzero(left)
+
+
+CHECK_CODES = 1000  # codes the compiled search is checked on when loaded (a miscompiled one misses most)
+
+
+def _check_codes() -> np.ndarray:
+    """(CHECK_CODES, 5) float32 codes the compiled search is checked on when loaded: exact codes of
+    speeds beyond [-1, 1], codes halfway between two grid points (ties), noisy and random ones (seeded)."""
+    rng = np.random.default_rng(0)
+    n = CHECK_CODES // 4
+    grid_v = np.linspace(-1.0, 1.0, DECODE_GRID)
+    halfway = 0.5 * (grid_v[:-1] + grid_v[1:])[rng.integers(0, DECODE_GRID - 1, n)]
+    exact = gaussian_code(torch.from_numpy(np.concatenate([rng.uniform(-1.3, 1.3, 2 * n), halfway]))).numpy()
+    noisy = exact[n : 2 * n] * rng.uniform(0.5, 1.5, (n, 1)) + rng.normal(0.0, 0.05, (n, 5))
+    random = rng.normal(0.0, 0.5, (CHECK_CODES - 3 * n, 5))
+    return np.vstack([exact[:n], exact[2 * n :], noisy, random]).astype(np.float32)
+
+
+def _open_search(path: Path) -> ctypes.CDLL:
+    """The compiled search at path, loaded, its argument types set, and checked against full_search
+    (bit for bit) on `_check_codes`; DamagedLibrary where it does not agree."""
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as e:
+        raise native.DamagedLibrary(f"{path} cannot be loaded ({e})") from None
+    lib.snnpb_decode.restype = ctypes.c_long
+    lib.snnpb_decode.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 7
+    codes = _check_codes()
+    out = np.full(len(codes), np.nan, dtype=np.float32)
+    left = _compiled_decode(lib, codes, out)
+    out[left] = full_search(codes[left])
+    wrong = int((out.view(np.uint32) != full_search(codes).view(np.uint32)).sum())
+    if wrong:
+        native.close_library(lib)
+        raise native.DamagedLibrary(
+            f"{path} decodes {wrong} of {len(codes)} test codes unlike the numpy search (full_search)"
+        )
+    return lib
+
+
+@functools.lru_cache(maxsize=None)
+def _load_search() -> ctypes.CDLL | str:
+    """The compiled search, or why it cannot be used here (cached for the process)."""
+    try:
+        return _open_search(native.build(search_kernel()))
+    except native.DamagedLibrary as e:
+        native.note(f"{e}: compiling it again")
+        try:
+            return _open_search(native.build(search_kernel(), use_cache=False))
+        except (native.NativeUnavailable, OSError) as e:
+            return str(e)
+    except (native.NativeUnavailable, OSError) as e:
+        return str(e)
+
+
+def compiled_search(required: bool = False) -> ctypes.CDLL | None:
+    """The compiled search (decode_search.c), built on first use; None where it cannot be built or
+    fails its check (the numpy search then runs: the same bits). required: raise instead, saying why."""
+    lib = _load_search()
+    if isinstance(lib, str):
+        if required:
+            raise native.NativeUnavailable(lib)
+        return None
+    return lib

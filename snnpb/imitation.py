@@ -197,6 +197,10 @@ def network_policy_for(net, concept_vectors) -> Callable[[Sequence[Interaction]]
     import torch
 
     u = torch.as_tensor(concept_vectors)
+    if getattr(getattr(net, "config", None), "setup", None) == "hue-gaussian":
+        from .decoder import compiled_search
+
+        compiled_search()  # the decoder's compiled search, built and checked here once, not in each forked worker
     make = getattr(net, "make_policy", None) or (
         lambda concepts: NetworkPolicy(net, concepts)
     )  # baselines bring their own

@@ -1,12 +1,15 @@
-"""The fast Gaussian decoding gives exactly what the 2001-point search gave, input by input."""
+"""The fast Gaussian decoding gives exactly what the 2001-point search gave, input by input, in
+numpy and in its compiled search (decode_search.c)."""
 
+import ctypes
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 import torch
 
-from snnpb import decoder
+from snnpb import decoder, native
 from snnpb.decoder import DECODE_GRID, decode_gaussian, gaussian_code
 from snnpb.model import decode_motor
 
@@ -72,19 +75,28 @@ def hard_codes(n: int, seed: int, dtype=torch.float32) -> torch.Tensor:
     return torch.cat(parts).to(dtype)
 
 
+COMPILED = pytest.param(
+    "compiled",
+    marks=pytest.mark.skipif(decoder.compiled_search() is None, reason="no C compiler: the numpy search only"),
+)
+SEARCHES = ["numpy", COMPILED]  # each claim of equality holds for both searches
+
+
+@pytest.mark.parametrize("search", SEARCHES)
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
-def test_decode_equals_the_full_search(dtype):
+def test_decode_equals_the_full_search(dtype, search):
     x = hard_codes(8000, seed=1, dtype=dtype)
-    fast, ref = decode_gaussian(x), reference_decode(x)
+    fast, ref = decode_gaussian(x, search=search), reference_decode(x)
     assert fast.dtype == ref.dtype == dtype
     assert torch.equal(fast, ref), f"{(fast != ref).sum().item()} of {len(x)} codes decode differently"
 
 
-def test_near_ties_pick_the_same_grid_point():
+@pytest.mark.parametrize("search", SEARCHES)
+def test_near_ties_pick_the_same_grid_point(search):
     # a code equidistant (up to rounding) from two grid points: which one wins is decided by the
     # last bits of the distances, and the fast search must decide it the same way
     x = hard_codes(5000, seed=2)[2 * 5000 : 3 * 5000]  # the halfway codes
-    fast, ref = decode_gaussian(x), reference_decode(x)
+    fast, ref = decode_gaussian(x, search=search), reference_decode(x)
     assert torch.equal(fast, ref)
     assert len(set(fast.tolist())) > 1000  # many different grid points tried
     _, grid_g_t, grid_g2 = decoder.decode_grid(torch.float32)
@@ -100,16 +112,17 @@ def test_a_wrong_grid_point_is_seen():
     pick = decoder.pick
     try:
         decoder.pick = lambda d2, start, grid_v, **kw: pick(d2, start + 1, grid_v, **kw)
-        assert (decode_gaussian(x) != ref).float().mean() > 0.9
+        assert (decode_gaussian(x, search="numpy") != ref).float().mean() > 0.9
     finally:
         decoder.pick = pick
 
 
-def test_unusual_inputs():
+@pytest.mark.parametrize("search", SEARCHES)
+def test_unusual_inputs(search):
     x = hard_codes(200, seed=3)
     bad = torch.tensor([[math.nan, 0, 0, 0, 0], [math.inf, 0, 0, 0, 0], [-math.inf, 1, 1, 1, 1]])
     for y in (torch.cat([x, bad]), x[:200].reshape(4, -1, 5)[:, :7], x[:0], x[:1]):
-        fast, ref = decode_gaussian(y), reference_decode(y)
+        fast, ref = decode_gaussian(y, search=search), reference_decode(y)
         assert fast.shape == ref.shape == y.shape[:-1]
         assert torch.equal(fast.nan_to_num(7.0), ref.nan_to_num(7.0))
 
@@ -122,18 +135,19 @@ def test_codes_that_require_a_gradient():
     assert x.grad is not None and torch.isfinite(x.grad).all() and x.grad.abs().sum() > 0
 
 
+@pytest.mark.parametrize("search", SEARCHES)
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
-def test_any_batch_any_chunk_the_same_bits(dtype):
+def test_any_batch_any_chunk_the_same_bits(dtype, search):
     # a code's decoded value depends on that code alone: decoded alone, in a short last chunk, in
     # any split of the batch or in another order, it is the same number
     x = hard_codes(300, seed=7, dtype=dtype)
-    whole = decode_gaussian(x)
+    whole = decode_gaussian(x, search=search)
     assert torch.equal(whole, reference_decode(x))
     for n, chunk in ((1, 8192), (2, 8192), (3, 8192), (5, 8192), (9, 8), (17, 8), (300, 7)):
-        assert torch.equal(decode_gaussian(x[:n], chunk=chunk), whole[:n]), (n, chunk)
+        assert torch.equal(decode_gaussian(x[:n], chunk=chunk, search=search), whole[:n]), (n, chunk)
     perm = torch.randperm(len(x), generator=torch.Generator().manual_seed(0))
-    assert torch.equal(decode_gaussian(x[perm]), whole[perm])
-    parts = torch.cat([decode_gaussian(p) for p in torch.tensor_split(x, [1, 4, 77, 1000])])
+    assert torch.equal(decode_gaussian(x[perm], search=search), whole[perm])
+    parts = torch.cat([decode_gaussian(p, search=search) for p in torch.tensor_split(x, [1, 4, 77, 1000])])
     assert torch.equal(parts, whole)
 
 
@@ -153,7 +167,7 @@ def test_every_tier_of_windows_is_used_and_exact():
     try:
         for name, spy in spies.items():
             setattr(decoder, name, spy(saved[name]))
-        assert torch.equal(decode_gaussian(x), reference_decode(x))
+        assert torch.equal(decode_gaussian(x, search="numpy"), reference_decode(x))
     finally:
         for name, f in saved.items():
             setattr(decoder, name, f)
@@ -178,7 +192,7 @@ def test_the_coarse_search_does_the_work():
         for part, most in ((4, 0.01), (5, 0.1)):  # 0.05 and 0.4 from the curve (trained networks: ~0.4)
             calls = []
             decoder.full_search = lambda x, *a, calls=calls: calls.append(len(x)) or full(x, *a)
-            decode_gaussian(codes[part * 2000 : (part + 1) * 2000])
+            decode_gaussian(codes[part * 2000 : (part + 1) * 2000], search="numpy")
             assert sum(calls) <= most * 2000, (part, sum(calls))
     finally:
         decoder.full_search = full
@@ -192,7 +206,7 @@ def test_near_zero_codes_avoid_the_full_search():
     calls = []
     try:
         decoder.full_search = lambda x, *a: calls.append(len(x)) or full(x, *a)
-        got = decode_gaussian(codes)
+        got = decode_gaussian(codes, search="numpy")
     finally:
         decoder.full_search = full
     assert sum(calls) <= 0.05 * len(codes), sum(calls)
@@ -230,3 +244,40 @@ def test_a_shipped_gaussian_network_gives_its_shipped_cells_again():
     )
     for label in labels:
         assert abs(table.cell(label) - shipped["cells"][label]["success"]) <= 2 / 280 + 1e-4, label
+
+
+def broken_search(tmp_path, monkeypatch, old: str, new: str):
+    """The compiled search built from a copy of decode_search.c with `old` replaced by `new`."""
+    monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path / "cache"))
+    source = decoder.SEARCH_SOURCE.read_text()
+    assert old in source
+    copy = tmp_path / "decode_search.c"
+    copy.write_text(source.replace(old, new))
+    kernel = dataclasses.replace(decoder.search_kernel(), source=copy)
+    return native.build(kernel)
+
+
+@pytest.mark.skipif(decoder.compiled_search() is None, reason="no C compiler")
+@pytest.mark.parametrize(
+    "old, new, codes",
+    [
+        ("k = clamp(k, 1, K - 2);", "k = clamp(k + 1, 1, K - 2);", slice(0, 4000)),  # one grid point off
+        ("k = d[p] < d[k] ? p : k;", "k = d[p] <= d[k] ? p : k;", slice(10000, 15000)),  # the last on ties
+    ],
+    ids=["a-wrong-grid-point", "ties-to-the-last"],
+)
+def test_a_compiled_search_that_decodes_otherwise_is_refused(tmp_path, monkeypatch, old, new, codes):
+    # the equalities above have teeth for the compiled search too: a copy that is one grid point
+    # off, or that breaks exact ties the other way, decodes the hard codes otherwise, and the
+    # check made when a library is loaded (against full_search) refuses it
+    path = broken_search(tmp_path, monkeypatch, old, new)
+    lib = ctypes.CDLL(str(path))
+    lib.snnpb_decode.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 7
+    x = hard_codes(5000, seed=2)[codes].numpy()
+    out = np.full(len(x), np.nan, dtype=np.float32)
+    left = decoder._compiled_decode(lib, x, out)
+    out[left] = decoder.full_search(x[left])
+    wrong = (out != reference_decode(torch.from_numpy(x)).numpy()).sum()
+    assert wrong > (0.8 * len(x) if "+ 1" in new else 50), wrong  # (codes beyond [-1, 1] clip alike)
+    with pytest.raises(native.DamagedLibrary, match=r"decodes \d+ of 1000 test codes unlike the numpy search"):
+        decoder._open_search(path)

@@ -294,7 +294,7 @@ def test_no_compiler_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", f"{fake} -m64")  # $CC may carry options
     with pytest.raises(FusedUnavailable, match="(?s)failed.*cannot compile"):
         fused_build.build_library((28, 20, 12, 2))
-    assert not list(tmp_path.glob("fused/*"))  # nothing half-written is left
+    assert not list(tmp_path.glob("compiled/*"))  # nothing half-written is left
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     assert "does not run" in fused_build.available(
         ModelConfig(n_h=19)
@@ -305,16 +305,16 @@ def test_no_compiler_is_a_clear_error(tmp_path, monkeypatch):
 def test_the_library_is_built_once_and_checked(tmp_path, monkeypatch):
     monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
     path = fused_build.build_library((28, 20, 12, 2))
-    assert path.parent == tmp_path / "fused" and path.exists()
+    assert path.parent == tmp_path / "compiled" and path.exists()
     mtime = path.stat().st_mtime_ns
     assert fused_build.build_library((28, 20, 12, 2)) == path and path.stat().st_mtime_ns == mtime  # from the cache
-    assert not list((tmp_path / "fused").glob("*.tmp"))
+    assert not list((tmp_path / "compiled").glob("*.tmp"))
 
 
 @needs_compiler
 def test_old_libraries_are_pruned_when_another_is_compiled(tmp_path, monkeypatch):
     monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path))
-    folder = tmp_path / "fused"
+    folder = tmp_path / "compiled"
     folder.mkdir()
     day = 86400
     ages = {

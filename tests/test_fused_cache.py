@@ -149,7 +149,7 @@ def test_a_host_with_other_instructions_never_shares_its_library(cache, tmp_path
     assert other.stdout.split() == ["blocked"], other.stdout
     note = one_note(other.stderr)
     assert "SIGILL" in note and "avx512f" in note
-    assert len(list(cache.glob("fused/*.so"))) == 1
+    assert len(list(cache.glob("compiled/*.so"))) == 1
 
 
 @needs_compiler
@@ -210,7 +210,7 @@ def test_a_temporary_folder_someone_else_made_is_not_used(tmp_path, made_by, mon
     monkeypatch.delenv("CC", raising=False)
     (tmp_path / "file").write_text("")
     env = dict(SNNPB_CACHE_DIR=str(tmp_path / "file" / "cache"), TMPDIR=str(tmp_path / "tmp"))
-    shared = tmp_path / "tmp" / f"snnpb-fused-{os.getuid()}"
+    shared = tmp_path / "tmp" / f"snnpb-compiled-{os.getuid()}"
     shared.mkdir(parents=True)
     shared.chmod(0o777)
     if made_by == "another user":
@@ -291,7 +291,7 @@ def test_compiler_that_writes_nothing_is_a_clear_error(cache, monkeypatch, capsy
         fused_build.build_library(SIZES)
     message = str(e.value)
     assert "\n" not in message and "true" in message and "wrote no library" in message
-    assert not [p for p in cache.glob("fused/*") if p.suffix != ".json"] and not list(cache.glob("fused/*.json"))
+    assert not [p for p in cache.glob("compiled/*") if p.suffix != ".json"] and not list(cache.glob("compiled/*.json"))
     capsys.readouterr()
     assert resolve_engine("auto") == "blocked"
     assert "wrote no library" in one_note(capsys.readouterr().err)
@@ -309,7 +309,7 @@ def test_compiler_whose_library_lacks_the_engine_is_refused_plainly(cache, tmp_p
     monkeypatch.setenv("CC", str(cc))
     why = fused_build.available()
     assert why is not None and "\n" not in why and "snnpb_pass" in why and "lacks" in why, why
-    assert not list(cache.glob("fused/*"))
+    assert not list(cache.glob("compiled/*"))
 
 
 @needs_compiler

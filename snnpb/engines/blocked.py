@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from ..model import ModelConfig, absent_bias_entries
+from ..native import cache_folder  # noqa: F401  (the calibrations are kept there too)
 
 CALIBRATION_FORMAT = 2  # version of the calibration cache file; another version is recalibrated (1: chosen by median time, which a busy machine could mislead)
 CANDIDATE_BLOCKS_PER_PASS = (1, 2, 3, 4, 6, 8, 12, 16)  # what the calibration times
@@ -338,22 +339,6 @@ class _Worker:
 # ---------------------------------------------------------------------------------------------
 # Calibration: blocks per numpy call, timed once per machine and kind of engine, cached
 # ---------------------------------------------------------------------------------------------
-
-
-def cache_folder() -> Path | None:
-    """The kit's cache of per-machine files (engine calibrations, compiled fused engines):
-    $SNNPB_CACHE_DIR, else $XDG_CACHE_HOME/snnpb, else ~/.cache/snnpb. None when no home folder
-    is known."""
-    folder = os.environ.get("SNNPB_CACHE_DIR")
-    if not folder:
-        base = os.environ.get("XDG_CACHE_HOME")
-        if not base:
-            try:
-                base = str(Path.home() / ".cache")
-            except RuntimeError:
-                return None
-        folder = os.path.join(base, "snnpb")
-    return Path(folder)
 
 
 def calibration_file() -> Path | None:
