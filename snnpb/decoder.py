@@ -451,11 +451,6 @@ SEARCH_FLAGS = (
     "-fPIC",
 )  # no fused multiply-add, no reordering
 _SEARCH_TRIAL = r"""
-import ctypes as c, sys
-lib = c.CDLL(sys.argv[1])
-missing = [name for name in sys.argv[3:] if not hasattr(lib, name)]
-if missing:
-    sys.exit("it lacks the functions " + ", ".join(missing))
 sizes = (c.c_int * 3)()
 lib.snnpb_decode_sizes(sizes)
 if ",".join(map(str, sizes)) != sys.argv[2]:

@@ -54,7 +54,7 @@ class Kernel:
     source: Path  # the C file
     symbols: tuple[str, ...]  # the functions the kit calls: a library lacking one is refused
     flags: tuple[str, ...]  # always passed, before the target's instruction set
-    trial: str  # Python run in a child process: argv[1] the library, argv[2] `sizes_text`, argv[3:] symbols
+    trial: str  # Python run in a child process after TRIAL_START (`lib`; argv[2] `sizes_text`): check sizes, run once
     defines: tuple[tuple[str, int], ...] = ()  # -DNAME=value, in this order (also in the library's name)
     libraries: tuple[str, ...] = ()  # linked after the source (e.g. -lm)
     instead: str = ""  # what to do without a compiler, in the error's words
@@ -120,6 +120,13 @@ def _version_of(cc: tuple[str, ...]) -> str:
 # ---------------------------------------------------------------------------------------------
 
 RECORD = ".json"  # beside each library: its record (checksum, size, the instructions it needs)
+TRIAL_START = r"""
+import ctypes as c, sys
+lib = c.CDLL(sys.argv[1])
+missing = [name for name in sys.argv[3:] if not hasattr(lib, name)]
+if missing:
+    sys.exit("it lacks the functions " + ", ".join(missing))
+"""  # every trial begins so: the library loaded as `lib`, its functions checked; `Kernel.trial` goes on
 TRIAL_TIMEOUT_S = 60  # a new library's test run in a child process (it takes milliseconds)
 CPU_FLAGS = {  # the compiler's predefined macro of an instruction set (x86) -> its name in /proc/cpuinfo
     "__SSE__": "sse",
@@ -297,7 +304,8 @@ def _trial(path: Path, kernel: Kernel) -> str | None:
     SIGBUS) harms nothing."""
     if not sys.executable:
         return None
-    command = [sys.executable, "-I", "-S", "-c", kernel.trial, str(path), kernel.sizes_text(), *kernel.symbols]
+    script = TRIAL_START + kernel.trial
+    command = [sys.executable, "-I", "-S", "-c", script, str(path), kernel.sizes_text(), *kernel.symbols]
     try:
         out = subprocess.run(command, capture_output=True, text=True, timeout=TRIAL_TIMEOUT_S)
     except subprocess.TimeoutExpired:

@@ -20,11 +20,6 @@ BLOCK_MULTIPLE = 16  # the block size must be a multiple of the vector width L o
 FLAGS = ("-O3", "-ffp-contract=fast", "-shared", "-fPIC", "-pthread")  # always
 SYMBOLS = ("snnpb_sizes", "snnpb_pass", "snnpb_row_bits", "snnpb_tanh", "snnpb_scratch_floats")  # what the kit calls
 _TRIAL = r"""
-import ctypes as c, sys
-lib = c.CDLL(sys.argv[1])
-missing = [name for name in sys.argv[3:] if not hasattr(lib, name)]
-if missing:
-    sys.exit("it lacks the functions " + ", ".join(missing))
 n = (c.c_int * 5)()
 lib.snnpb_sizes(n)
 nx, nh, nvr, nmo, width = n
