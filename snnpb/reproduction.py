@@ -1,8 +1,8 @@
-"""The reproduction of Figs. 5-8: every (block, setup, seed) trained with Algorithm 1 and evaluated
-(recognition + imitation test), as one sweep (`snnpb.sweep`) of `block<N>-<setup>-seed<K>.pt` and
-`.json` in one folder, with the still robot's chance tables and SUMMARY.md (book/choices.md, What
-the reproduction must show). `evaluate_restarts` re-evaluates the baselines with recognition
-restarts. The readers of the tables are `snnpb.results` (re-exported here for the book).
+"""The reproduction of Figs. 5-8: every (block, setup, seed) trained with Algorithm 1 and evaluated (recognition +
+imitation test), as one sweep (`snnpb.sweep`) of `block<N>-<setup>-seed<K>.pt` and `.json` in one folder, with the
+still robot's chance tables and SUMMARY.md (book/choices.md, What the reproduction must show). `evaluate_restarts`
+re-evaluates the baselines with recognition restarts. The readers of the tables are `snnpb.results` (re-exported
+here for the book).
 """
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-from . import sweep
+from . import __version__, sweep
+from .executors import check_executor
 from .findings import against_paper, group_summary  # noqa: F401  (the book reads them from here)
-from .folder_lock import folder_lock
+from .interactions import block
 from .paper import LEARNING_ITERATIONS, TEST_SCENES
 from .results import (  # noqa: F401  (the book and the tests read them from here)
     BLOCKS,
@@ -24,7 +25,6 @@ from .results import (  # noqa: F401  (the book and the tests read them from her
     SETUPS,
     cells_to_table,
     chance_mean,
-    chance_path,
     chance_status,
     check_result,
     load_cell_metric,
@@ -33,7 +33,6 @@ from .results import (  # noqa: F401  (the book and the tests read them from her
     mean_table,
     network_name,
     read_network_result,
-    read_result,
     recorded_engine,
     result_files,
     seed_tables,
@@ -45,7 +44,7 @@ from .summary import write_summary
 from .tasks import evaluate_network_task as evaluate_task  # noqa: F401  (the workers' functions)
 from .tasks import restart_task
 from .tasks import train_network_task as train_task  # noqa: F401
-from .validate import RESULT_FORMAT, StaleResults, check_output_folder, check_trained_block, command_line, refuse_stale  # noqa: F401
+from .validate import RESULT_FORMAT, StaleResults, check_output_folder, check_seed  # noqa: F401
 
 
 def default_iterations(model: str = "snnpb") -> int:
@@ -68,91 +67,44 @@ def network_spec(
     engine: str = "blocked",
 ) -> dict:
     """The settings of one network of the reproduction: all its tasks need (plain data)."""
-    from . import __version__
-
-    return {
-        "block": str(block_name),
-        "setup": setup,
-        "seed": seed,
-        "model": model,
-        "iterations": iterations,
-        "scenes": scenes,
-        "recognition_iterations": recognition_iterations,
-        "engine": engine,
-        "kit_version": __version__,
-    }
+    network = {"block": str(block_name), "setup": setup, "seed": seed, "model": model, "iterations": iterations}
+    test = {"scenes": scenes, "recognition_iterations": recognition_iterations}
+    return {**network, **test, "engine": engine, "kit_version": __version__}
 
 
 def expected_work(spec: dict, action: str = "train") -> float:
-    """A rough, machine-free measure of one network's cost, for the order only (longest first, so
-    that two workers finish close together): the iterations times the block's trained interactions,
-    the RNNPB's backpropagation through time counted 3x; an evaluation counts 1,000."""
-    from .interactions import block
-
+    """A rough, machine-free measure of one network's cost, for the order only (`sweep.run`): the iterations times
+    the block's trained interactions, the RNNPB's backpropagation through time counted 3x; an evaluation: 1,000."""
     if action != "train":
         return 1e3
     return float(spec["iterations"]) * len(block(spec["block"])) * (3.0 if spec["model"] == "rnnpb" else 1.0)
 
 
-def _name(spec: dict) -> str:
-    return network_name(spec["block"], spec["setup"], spec["seed"], spec["model"])
-
-
 def network_item(folder, spec: dict, here: bool = False, progress: bool = False) -> sweep.Item:
-    """One network as a sweep item: what its result and checkpoint must record (the sNNPB's training
-    engine too: a result records it when it is not the blocked engine, RESULT_DEFAULTS). here: it
-    runs in this process (training on two threads, the imitation test on two processes)."""
+    """One network as a sweep item: what its result and checkpoint must record (the sNNPB's training engine too: a
+    result records it when it is not the blocked engine, RESULT_DEFAULTS). here: it runs in this process (training
+    on two threads, the imitation test on two processes)."""
     from .experiment import recognition_settings
     from .learning import PAPER_OPTIMISER
 
-    folder, name = Path(folder), _name(spec)
-    engine = {"engine": spec["engine"]} if spec["model"] == "snnpb" else {}  # the baselines have engines of their own
-    common = {"block": spec["block"], "setup": spec["setup"], "model": spec["model"], "iterations": spec["iterations"]}
-    result = {
-        "network": name,
-        **common,
-        "train_seed": spec["seed"],
-        "seed": spec["seed"],
-        "scenes": spec["scenes"],
-        "recognition_config": recognition_settings(spec["model"], spec["recognition_iterations"]),
-        "recognition_budget": spec["recognition_iterations"] is not None,
-        "result_format": RESULT_FORMAT,
-        **engine,
-    }
-    checkpoint = {**common, "seed": spec["seed"], "optimiser": PAPER_OPTIMISER, **engine}
-    return sweep.Item(
-        name,
-        folder,
-        spec,
-        sweep.Expect(folder / f"{name}.json", result, RESULT_DEFAULTS, check=check_result),
-        folder / f"{name}.pt",
-        evaluate_task,
-        sweep.Expect(folder / f"{name}.pt", checkpoint, CHECKPOINT_DEFAULTS, setup=spec["setup"], model=spec["model"]),
-        train_task,
-        (2 if here else 1, progress and here),
-        2 if here else 1,
-        needs_checkpoint=True,
-        work=expected_work(spec),
-    )
+    folder, k, n, model = Path(folder), spec["seed"], spec["recognition_iterations"], spec["model"]
+    name, jobs = network_name(spec["block"], spec["setup"], k, model), 2 if here else 1
+    engine = {"engine": spec["engine"]} if model == "snnpb" else {}  # the baselines have engines of their own
+    common = {key: spec[key] for key in ("block", "setup", "model", "iterations")}
+    tested = {"train_seed": k, "seed": k, "scenes": spec["scenes"]}
+    recognition = {"recognition_config": recognition_settings(model, n), "recognition_budget": n is not None}
+    result = {"network": name, **common, **tested, **recognition, "result_format": RESULT_FORMAT, **engine}
+    checkpoint = {**common, "seed": k, "optimiser": PAPER_OPTIMISER, **engine}
+    trained = sweep.Expect(folder / f"{name}.pt", checkpoint, CHECKPOINT_DEFAULTS, setup=spec["setup"], model=model)
+    expect = sweep.Expect(folder / f"{name}.json", result, RESULT_DEFAULTS, check=check_result)
+    evaluation = {"result": expect, "source": trained.path, "evaluate": evaluate_task, "eval_jobs": jobs}
+    training = {"checkpoint": trained, "train": train_task, "train_args": (jobs, progress and here)}
+    return sweep.Item(name, folder, spec, needs_checkpoint=True, work=expected_work(spec), **evaluation, **training)
 
 
-def plan(
-    folder,
-    block_name,
-    setup: str,
-    seed: int,
-    model: str,
-    iterations: int,
-    scenes: int,
-    recognition_iterations: int | None = None,
-    engine: str = "blocked",
-):
-    """(action, notes, stale) of one network in `folder` (`sweep.plan`)."""
-    return sweep.plan(
-        network_item(
-            folder, network_spec(block_name, setup, seed, model, iterations, scenes, recognition_iterations, engine)
-        )
-    )
+def plan(folder, *args, **kwargs):
+    """(action, notes, stale) of one network in `folder` (the other arguments: `network_spec`'s), by `sweep.plan`."""
+    return sweep.plan(network_item(folder, network_spec(*args, **kwargs)))
 
 
 def reproduction_engine(engine: str, folder, setups=SETUPS) -> str:
@@ -181,28 +133,19 @@ def reproduce(
     engine: str = AUTO_ENGINE,
     break_lock: bool = False,
 ) -> list[str]:
-    """Train and evaluate every network not done yet in `folder`; one line per network run.
+    """Train and evaluate every network not done yet in `folder`, one sweep (`sweep.run`); one line per network run.
 
-    engine: the sNNPB's training engine, 'blocked' (the shipped networks') or 'fused', recorded in
-    each checkpoint (a folder's networks of the other engine are stale); 'auto': see
-    `reproduction_engine`. models: any of 'snnpb', 'nnpb', 'rnnpb'; iterations: None for each
-    model's default; recognition_iterations: None for converged recognition, N to stop it after N
-    iterations. executor 'local' (jobs at once; jobs 1: here) or 'dask' (at `scheduler`). Raises
-    StaleResults before any work if finished files there were made with other settings, and
-    executors.TasksFailed at the end if a network failed (the chance tables and SUMMARY.md are
-    written either way). Holds the folder's lock (break_lock: take over a dead run's)."""
-    from .executors import TasksFailed, check_executor
-    from .validate import check_seed
-
+    engine: the sNNPB's training engine, 'blocked' (the shipped networks') or 'fused', recorded in each checkpoint
+    (a folder's networks of the other engine are stale); 'auto': see `reproduction_engine`. models: any of 'snnpb',
+    'nnpb', 'rnnpb'; iterations: None for each model's default; recognition_iterations: None for converged
+    recognition, N to stop it after N iterations. executor 'local' (jobs at once; jobs 1: here) or 'dask' (at
+    `scheduler`). The chance tables and SUMMARY.md are written at the end, also when a network failed."""
     for k in seeds:
         check_seed(k, "--seeds")
     check_executor(executor, scheduler)
-    if recognition_iterations is not None and (
-        isinstance(recognition_iterations, bool)
-        or not isinstance(recognition_iterations, int)
-        or recognition_iterations < 1
-    ):
-        raise ValueError(f"--recognition-iterations {recognition_iterations!r}: expected a positive integer")
+    n = recognition_iterations
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+        raise ValueError(f"--recognition-iterations {n!r}: expected a positive integer")
     if engine not in ENGINE_CHOICES:
         raise ValueError(f"--engine {engine!r}: expected one of {', '.join(ENGINE_CHOICES)}")
     folder = check_output_folder(folder, "--out")
@@ -215,46 +158,16 @@ def reproduce(
         for s in setups:
             library_for(ModelConfig(s))
     here = executor == "local" and jobs == 1
-    with folder_lock(folder, break_lock):
-        items = [
-            network_item(
-                folder,
-                network_spec(
-                    b, setup, k, m, iterations or default_iterations(m), scenes, recognition_iterations, engine
-                ),
-                here,
-                progress,
-            )
-            for m in models
-            for setup in setups
-            for b in blocks
-            for k in seeds
-        ]
-        sweep.clean(folder, items)
-        todo = sweep.plan_all(items, folder, [s for seed in seeds for s in chance_status(folder, seed, scenes)[1]])
-        todo.sort(
-            key=lambda t: -(t[0].work if t[1] == "train" else 1e3)
-        )  # longest first: the last networks end together
-        where = (
-            "here, one at a time"
-            if here
-            else f"{jobs} at a time"
-            if executor == "local"
-            else f"on the Dask cluster at {scheduler}"
+    items = [
+        network_item(
+            folder, network_spec(b, s, k, m, iterations or default_iterations(m), scenes, n, engine), here, progress
         )
-        print(
-            f"{len(items) - len(todo)} of {len(items)} networks already done in {folder}; {len(todo)} to run, {where}",
-            flush=True,
-        )
-        try:
-            lines = sweep.run_items(
-                todo, executor=executor, jobs=jobs, scheduler=scheduler, progress=progress, desc="reproduce"
-            )
-        except TasksFailed:  # the other networks finished: their tables are written before the failure is raised
-            _finish(folder, seeds, scenes)
-            raise
-        _finish(folder, seeds, scenes)
-        return lines
+        for m, s, b, k in itertools.product(models, setups, blocks, seeds)
+    ]
+    chance = lambda: [line for k in seeds for line in chance_status(folder, k, scenes)[1]]  # the still robot's tables
+    finish = lambda: _finish(folder, seeds, scenes)  # also when a network failed
+    how = {"executor": executor, "jobs": jobs, "scheduler": scheduler, "progress": progress, "desc": "reproduce"}
+    return sweep.run(items, folder, break_lock, also_stale=chance, finish=finish, count="networks", **how)[1]
 
 
 def _finish(folder, seeds, scenes: int) -> None:
@@ -266,14 +179,8 @@ def _finish(folder, seeds, scenes: int) -> None:
 def restart_item(folder, block_name, setup: str, seed: int, model: str, scenes: int) -> sweep.Item:
     """One trained baseline's re-evaluation with recognition restarts as a sweep item (in <folder>/restarts)."""
     b, name, out = str(block_name), network_name(block_name, setup, seed, model), Path(folder) / RESTARTS
-    settings = {
-        "block": b,
-        "setup": setup,
-        "model": model,
-        "train_seed": seed,
-        "scenes": scenes,
-        "result_format": RESULT_FORMAT,
-    }
+    network = {"block": b, "setup": setup, "model": model}
+    settings = {**network, "train_seed": seed, "scenes": scenes, "result_format": RESULT_FORMAT}
     spec = {"block": b, "setup": setup, "seed": seed, "model": model, "network": name, "scenes": scenes}
     expect = sweep.Expect(out / f"{name}.json", settings, RESULT_DEFAULTS, check=check_result)
     return sweep.Item(name, out, spec, expect, Path(folder) / f"{name}.pt", restart_task, eval_jobs=2)
@@ -288,17 +195,12 @@ def evaluate_restarts(
     scenes: int = TEST_SCENES,
     break_lock: bool = False,
 ) -> list[str]:
-    """Re-evaluate the trained baselines in `folder` that have a checkpoint with recognition
-    restarts (a deviation from the paper's protocol, kept apart): <folder>/restarts/<name>.json, one
-    sweep (resumable, atomic, under the lock of <folder>/restarts); the done lines."""
-    out = Path(folder) / RESTARTS
-    items = [
-        restart_item(folder, b, setup, k, m, scenes)
-        for m, b, setup, k in itertools.product(models, blocks, setups, seeds)
-    ]
-    with folder_lock(out, break_lock):
-        todo = sweep.plan_all([item for item in items if item.source.exists()], out)
-        lines = sweep.run_items(todo, progress=False, desc="restarts")
+    """Re-evaluate the trained baselines in `folder` that have a checkpoint with recognition restarts (a deviation
+    from the paper's protocol, kept apart): <folder>/restarts/<name>.json, one sweep (`sweep.run`); the done lines."""
+    out, keys = Path(folder) / RESTARTS, itertools.product(models, blocks, setups, seeds)
+    items = [restart_item(folder, b, s, k, m, scenes) for m, b, s, k in keys]
+    trained = [item for item in items if item.source.exists()]  # the others have nothing to re-evaluate
+    _, lines = sweep.run(trained, out, break_lock, progress=False, desc="restarts")
     for line in lines:
         print(line.replace(":", " (restarts):", 1), flush=True)
     return lines

@@ -1,6 +1,6 @@
 """The results store: where a folder's checkpoints and result files are, what they are named, and
 how they are read, each file validated on every read (the success tables of Figs. 5-8, the still
-robot's chance tables, the what-it-takes grid's results).
+robot's chance tables, the what-it-takes grid's and the recognition budget's results).
 
 A reader takes only the files a sweep writes, under the names `network_name` gives, and each must
 hold what its name says (`read_network_result`): a copy or a re-evaluation beside them under
@@ -27,6 +27,7 @@ RESTARTS = "restarts"  # subfolder of the baselines' evaluations with recognitio
 GRID = PRETRAINED / "what-it-takes"  # the shipped what-it-takes grid
 GRID_SETUP = "hue-linear"  # the grid varies one setup: the paper's main one
 BUDGET = PRETRAINED / "recognition-budget"  # the shipped recognition budget
+BUDGETS = (10, 30, 100, 300, 1000, 10_000)  # its recognition iterations; 10,000 is the converged default
 CHOICE_FILE = "recognition-choice.json"  # in PRETRAINED: the N the budget's declared score picked
 
 
@@ -350,3 +351,30 @@ def load_choice(path=None) -> dict:
 def hard_tables(folder=GRID) -> dict:
     """{seed: (6, 6) success} of the harder Block 4."""
     return load_variant("block4-hard", "4-hard", folder)
+
+
+# --- the recognition budget (snnpb.recognition_budget) -------------------------------------------
+
+
+def budget_path(folder, network: str, iterations: int) -> Path:
+    """<folder>/<network>/n<N>.json: the budget's result of one network with recognition stopped after N iterations."""
+    return Path(folder) / network / f"n{iterations}.json"
+
+
+def load_budget_tables(folder=None, setups=SETUPS, blocks=BLOCKS, seeds=SEEDS, budgets=BUDGETS) -> dict:
+    """{(block, setup, N): {seed: (6, 6) success}} of every finished budget result, each validated
+    (folder: the shipped budget, BUDGET, by default)."""
+    folder, out = Path(folder) if folder is not None else BUDGET, {}
+    for setup in setups:
+        for b in blocks:
+            for n in budgets:
+                paths = {seed: budget_path(folder, network_name(b, setup, seed), n) for seed in seeds}
+                payloads = {seed: read_json(p) for seed, p in paths.items() if p.exists()}
+                tables = {
+                    seed: cells_to_table(payload)
+                    for seed, payload in payloads.items()
+                    if check_cells(payload, paths[seed])
+                }
+                if tables:
+                    out[(b, setup, n)] = tables
+    return out

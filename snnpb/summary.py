@@ -11,7 +11,7 @@ from .atomic import atomic_open
 from .findings import choose, criteria_markdown
 from .interactions import COLOURS, ROW_NAMES, trained_mask
 from .paper import paper_table
-from .results import PRETRAINED, load_results, read_result, result_files, seed_tables
+from .results import PRETRAINED, load_budget_tables, load_results, read_result, result_files, seed_tables
 from .setups import MODELS
 
 
@@ -100,8 +100,6 @@ def write_summary(folder=PRETRAINED) -> Path:
 
 def budget_section(folder=None) -> list[str]:
     """Markdown lines for SUMMARY.md: every criterion at every budget, then the chosen N's mean tables."""
-    from .recognition_budget import load_budget_tables
-
     tables = load_budget_tables(folder)
     if not tables:
         return []

@@ -1,16 +1,15 @@
-"""One resumable sweep: what the reproduction, the what-it-takes grid, the recognition budget and the
-restarts share; each of them only declares its items.
+"""One resumable sweep: what the reproduction, the what-it-takes grid, the recognition budget and the restarts
+share; each of them only declares its items.
 
-An `Item` is one named piece of work that leaves a result file in a folder, made from a checkpoint:
-its own, which it trains first (`train`, `checkpoint`), or one already there (`source`). Each file
-declares what it must record to count as finished (`Expect`). `plan` says what is left of an item:
-a file that does not parse or validate holds nothing worth keeping and is made again (a note says
-so); a valid file made with other settings, or from another checkpoint than the one there now, is
-finished work of another run, and `refuse_stale` stops the sweep before any work. `run_items` runs
-the rest on the local or Dask executor (`executors.run_tasks`, with progress) and `take`s each
-file that comes back: parsed, validated, compared with what it must record, compared again with
-the file in the folder now (never overwriting finished work), then written atomically. `run` does
-it all under the folder's lock (`folder_lock`), after removing orphaned temporary files.
+An `Item` is one named piece of work that leaves a result file in a folder, made from a checkpoint: its own, which
+it trains first (`train`, `checkpoint`), or one already there (`source`). Each file declares what it must record to
+count as finished (`Expect`). `plan` says what is left of an item: a file that does not parse or validate holds
+nothing worth keeping and is made again (a note says so); a valid file made with other settings, or from another
+checkpoint than the one there now, is finished work of another run, and `refuse_stale` stops the sweep before any
+work. `run` does it all under the folder's lock (`folder_lock`), after removing orphaned temporary files: it runs
+the rest on the local or Dask executor (`executors.run_tasks`, with progress) and `take`s each file that comes
+back: parsed, validated, compared with what it must record, compared again with the file in the folder now (never
+overwriting finished work), then written atomically.
 """
 
 from __future__ import annotations
@@ -22,14 +21,17 @@ from typing import Callable
 
 import numpy as np
 
+from . import executors
 from .atomic import clean_orphans
 from .folder_lock import check_writer, folder_lock
+from .results import cells_to_table
 from .validate import (  # noqa: F401  (StaleResults and refuse_stale: a sweep's refusal)
     StaleResults,
     check_trained_block,
     checkpoint_sha256,
     made_from_another_checkpoint,
     mismatches,
+    read_json,
     refuse_stale,
 )
 
@@ -57,7 +59,6 @@ class Expect:
     def read(self) -> dict:
         """The file's payload (a checkpoint: its metadata), validated; ValueError naming it otherwise."""
         from .checkpoint import load_checkpoint
-        from .validate import read_json
 
         if self.check is not None:
             payload = read_json(self.path)
@@ -94,9 +95,8 @@ class Item:
     source: Path  # the checkpoint its result is made from
     evaluate: Callable  # module-level: evaluate(spec, checkpoint bytes, jobs) -> {result's name: bytes}
     checkpoint: Expect | None = None  # the checkpoint it trains (at `source`); None: it only evaluates
-    train: Callable | None = (
-        None  # module-level: train(spec, *train_args) -> {checkpoint's name (or result's: diverged): bytes}
-    )
+    # module-level: train(spec, *train_args) -> {its checkpoint's name: bytes} (a training that diverged: its result's)
+    train: Callable | None = None
     train_args: tuple = ()  # the training's threads, progress, ...
     eval_jobs: int = 1  # processes of its imitation test
     needs_checkpoint: bool = False  # a result whose checkpoint is gone is not done (a reproduction's network)
@@ -156,31 +156,24 @@ def plan_all(items: list[Item], folder, also_stale: list[str] = ()) -> list[tupl
 
 def first_task(item: Item, action: str):
     """The first task of an item: its training, or (action 'evaluate') its evaluation."""
-    from .executors import Task
-
     if action == "evaluate":
         return evaluation(item)
-    return Task(item.name, item.train, (item.spec, *item.train_args), lambda files: take_training(item, files), "train")
+    return executors.Task(
+        item.name, item.train, (item.spec, *item.train_args), lambda files: take_training(item, files), "train"
+    )
 
 
 def evaluation(item: Item):
     """The evaluation task of an item, given its checkpoint's bytes; its result must record their SHA-256."""
-    from .executors import Task
-
     data = item.source.read_bytes()
-    made_from = checkpoint_sha256(data)
-    return Task(
-        item.name,
-        item.evaluate,
-        (item.spec, data, item.eval_jobs),
-        lambda files: take(item, files, made_from),
-        "evaluate",
+    sha = checkpoint_sha256(data)
+    return executors.Task(
+        item.name, item.evaluate, (item.spec, data, item.eval_jobs), lambda files: take(item, files, sha), "evaluate"
     )
 
 
 def take_training(item: Item, files: dict):
-    """Here, what a training task made: its checkpoint, checked, written, then evaluated; or a
-    diverged training's result."""
+    """Here, what a training made: its checkpoint, checked, written, then evaluated; or a diverged training's result."""
     if item.relative(item.result.path) in files:
         return take(item, files)
     _write(item, item.checkpoint, files)
@@ -193,8 +186,6 @@ def take(item: Item, files: dict, made_from: str | None = None) -> str:
     payload = _write(item, item.result, files, {} if made_from is None else {"checkpoint_sha256": made_from})
     if "diverged" in payload:
         return f"{item.name}: training diverged ({payload['diverged']})"
-    from .results import cells_to_table
-
     return f"{item.name}: mean success {100 * np.nanmean(cells_to_table(payload)):.0f}%"
 
 
@@ -202,10 +193,8 @@ def _write(item: Item, expect: Expect, files: dict, also: dict | None = None) ->
     """Check the file `expect` of a task's `files` (parses, validates, records what was asked and
     `also`), check the folder is still this run's and its file there now was not made meanwhile
     with other settings, then write it atomically; its payload."""
-    from .executors import expect_files, write_bytes
-
     path, name = expect.path, item.relative(expect.path)
-    data = expect_files(files, [name])[name]
+    data = executors.expect_files(files, [name])[name]
     where = f"the {'checkpoint trained' if expect.check is None else 'result made'} for {name}"
     payload = expect.parse(data, where)
     bad = expect.mismatches(payload, strict=True) + mismatches(payload, also or {})
@@ -223,33 +212,15 @@ def _write(item: Item, expect: Expect, files: dict, also: dict | None = None) ->
                 f"({', '.join(expect.mismatches(found))}): not overwritten"
             )
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes(path, data)
+    executors.write_bytes(path, data)
     return payload
 
 
-def run_items(
-    todo: list[tuple[Item, str]],
-    executor: str = "local",
-    jobs: int = 1,
-    scheduler: str | None = None,
-    progress: bool = True,
-    desc: str = "sweep",
-) -> list[str]:
-    """Run the items of `todo` (`plan_all`) on the executor; their done lines. Raises
-    executors.TasksFailed at the end if some failed (the others are written)."""
-    from .executors import run_tasks
-
-    tasks = [first_task(item, action) for item, action in todo]
-    return run_tasks(tasks, executor=executor, jobs=jobs, scheduler=scheduler, progress=progress, desc=desc)
-
-
-def run_here(item: Item, action: str) -> None:
-    """Every task of one item, one after the other in this process."""
-    from .executors import Task
-
-    task = first_task(item, action)
-    while isinstance(task, Task):
-        task = task.then(task.function(*task.args))
+def where_tasks_run(executor: str = "local", jobs: int = 1, scheduler: str | None = None, **_) -> str:
+    """Where the executor runs a sweep's tasks, in words."""
+    if executor != "local":
+        return f"on the Dask cluster at {scheduler}"
+    return "here, one at a time" if jobs == 1 else f"{jobs} at a time"
 
 
 def clean(folder, items: list[Item]) -> None:
@@ -260,11 +231,23 @@ def clean(folder, items: list[Item]) -> None:
         print(f"removed {len(removed)} temporary file(s) of an interrupted run in {folder}")
 
 
-def run(items: list[Item], folder, break_lock: bool = False, **how) -> list[Item]:
-    """The whole sweep, holding the folder's lock: clean, plan, run what is left (`how`: the
-    arguments of `run_items`); the items that ran."""
+def run(items: list[Item], folder, break_lock=False, also_stale=lambda: [], finish=lambda: None, count="", **how):
+    """The whole sweep, holding the folder's lock (break_lock: take over a dead run's): clean, plan (StaleResults
+    before any work; `also_stale()`: other files of the sweep found stale), say how many `count` (a noun; "": say
+    nothing) are done, run what is left on the executor (`how`: the arguments of `executors.run_tasks`), the longest
+    trainings first (the last ones end together), then `finish()`, also before raising executors.TasksFailed when
+    some failed (the others are written); (the items that ran, their done lines)."""
     with folder_lock(folder, break_lock):
         clean(folder, items)
-        todo = plan_all(items, folder)
-        run_items(todo, **how)
-        return [item for item, _ in todo]
+        todo = plan_all(items, folder, also_stale())
+        if count:
+            done = f"{len(items) - len(todo)} of {len(items)} {count} already done in {folder}"
+            print(f"{done}; {len(todo)} to run, {where_tasks_run(**how)}", flush=True)
+        todo.sort(key=lambda t: -(t[0].work if t[1] == "train" else 1e3))
+        try:
+            lines = executors.run_tasks([first_task(item, action) for item, action in todo], **how)
+        except executors.TasksFailed:  # the others finished
+            finish()
+            raise
+        finish()
+        return [item for item, _ in todo], lines

@@ -158,7 +158,8 @@ def test_2_an_output_in_a_read_only_folder_is_refused_before_any_work(folder, re
 @pytest.mark.parametrize("command", ["reproduce", "what-it-takes", "summary"])
 def test_2_an_output_folder_that_is_a_file_is_refused(tmp_path, capsys, monkeypatch, command):
     _patch_work(monkeypatch)
-    monkeypatch.setattr(S, "run_network", no_work)
+    monkeypatch.setattr(S, "train_task", no_work)  # the grid's work, were it to start
+    monkeypatch.setattr(S, "evaluate_task", no_work)
     afile = tmp_path / "afile"
     afile.write_text("x")
     extra = {
@@ -212,7 +213,7 @@ def test_3_a_result_of_a_network_trained_again_stops_the_resumed_run(folder):
 
 
 def test_3_what_it_takes_with_other_scenes_stops_naming_the_file(tmp_path, monkeypatch):
-    monkeypatch.setattr(S, "run_network", no_work)
+    monkeypatch.setattr(S, "evaluate_task", no_work)  # the grid's work, were it to start
     shipped = S.result_path("recognition-30", "1", 0, S.RESULTS)
     mine = S.result_path("recognition-30", "1", 0, tmp_path)
     mine.parent.mkdir(parents=True)

@@ -165,7 +165,7 @@ def test_the_shipped_grid_is_read_from_the_package_and_new_runs_write_elsewhere(
 
     assert S.RESULTS.is_relative_to(Path(snnpb.__file__).parent) and S.result_path("pb-4", "1", 0).is_file()
     assert not S.DEFAULT_OUT.is_absolute(), "new runs write into the working directory"
-    for run in (S.run_grid, S.run_hard, S.run_network):
+    for run in (S.run_grid, S.run_hard):
         assert inspect.signature(run).parameters["folder"].default == S.DEFAULT_OUT
 
 
