@@ -281,3 +281,23 @@ def test_a_compiled_search_that_decodes_otherwise_is_refused(tmp_path, monkeypat
     assert wrong > (0.8 * len(x) if "+ 1" in new else 50), wrong  # (codes beyond [-1, 1] clip alike)
     with pytest.raises(native.DamagedLibrary, match=r"decodes \d+ of 1000 test codes unlike the numpy search"):
         decoder._open_search(path)
+
+
+def test_without_a_compiler_the_numpy_search_decodes_the_same(tmp_path, monkeypatch):
+    # no C compiler (or none that runs): "auto" decodes in numpy, to the same bits; "compiled"
+    # says in one line why it cannot, and what to do instead
+    monkeypatch.setenv("SNNPB_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    x = hard_codes(300, seed=11)
+    decoder._load_search.cache_clear()
+    try:
+        assert decoder.compiled_search() is None
+        assert torch.equal(decode_gaussian(x), reference_decode(x))
+        with pytest.raises(native.NativeUnavailable, match="does not run") as e:
+            decode_gaussian(x, search="compiled")
+        assert "\n" not in str(e.value)
+        monkeypatch.setenv("SNNPB_DECODER", "compiled")
+        with pytest.raises(native.NativeUnavailable):
+            decode_gaussian(x)
+    finally:
+        decoder._load_search.cache_clear()
