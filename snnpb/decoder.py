@@ -481,7 +481,7 @@ def search_kernel() -> native.Kernel:
 def _compiled_decode(lib: ctypes.CDLL, x: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Decode float32 codes x (n, 5) into out (n,) with the compiled search; the rows it left."""
     grid_v, grid_g_t, grid_g2 = decode_grid(np.float32)
-    bounds = np.array(_decode_bounds(), dtype=np.float64)
+    bounds = _bounds_array()
     left = np.zeros(x.shape[0], dtype=np.uint8)
     pointers = (a.ctypes.data for a in (x, grid_g_t, grid_g2, grid_v, bounds, out, left))
     lib.snnpb_decode(x.shape[0], *pointers)
@@ -489,6 +489,13 @@ def _compiled_decode(lib: ctypes.CDLL, x: np.ndarray, out: np.ndarray) -> np.nda
 
 
 CHECK_CODES = 1000  # codes the compiled search is checked on when loaded (a miscompiled one misses most)
+
+
+def _bounds_array() -> np.ndarray:
+    """`_decode_bounds` as the float64 array (4,) the compiled search reads (made once)."""
+    if "bounds-array" not in _GRID_CACHE:
+        _GRID_CACHE["bounds-array"] = np.array(_decode_bounds(), dtype=np.float64)
+    return _GRID_CACHE["bounds-array"]
 
 
 def _check_codes() -> np.ndarray:
@@ -530,13 +537,7 @@ def _open_search(path: Path) -> ctypes.CDLL:
 def _load_search() -> ctypes.CDLL | str:
     """The compiled search, or why it cannot be used here (cached for the process)."""
     try:
-        return _open_search(native.build(search_kernel()))
-    except native.DamagedLibrary as e:
-        native.note(f"{e}: compiling it again")
-        try:
-            return _open_search(native.build(search_kernel(), use_cache=False))
-        except (native.NativeUnavailable, OSError) as e:
-            return str(e)
+        return native.load(search_kernel(), _open_search)
     except (native.NativeUnavailable, OSError) as e:
         return str(e)
 

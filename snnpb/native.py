@@ -529,6 +529,18 @@ def build(kernel: Kernel, target_flags: tuple[str, ...] = NATIVE, use_cache: boo
     return _compile_library(cc, flags, macros, kernel, record)
 
 
+def load(kernel: Kernel, open_library, target_flags: tuple[str, ...] = NATIVE):
+    """The library of kernel, built if needed (`build`) and opened by open_library(path), which loads
+    and checks it; one that fails those checks (DamagedLibrary) is compiled again, once, and then
+    refused in one line."""
+    path = build(kernel, target_flags)
+    try:
+        return open_library(path)
+    except DamagedLibrary as e:
+        note(f"{e}: compiling it again")
+    return open_library(build(kernel, target_flags, use_cache=False))
+
+
 def close_library(lib: ctypes.CDLL) -> None:
     """Unload a library that failed its checks (so that one compiled again under its name is loaded afresh)."""
     try:

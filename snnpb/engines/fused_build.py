@@ -12,7 +12,7 @@ import functools
 from pathlib import Path
 
 from ..model import ModelConfig
-from ..native import NATIVE, TARGETS, DamagedLibrary, Kernel, build, close_library, find_compiler, note, record_file  # noqa: F401
+from ..native import NATIVE, TARGETS, DamagedLibrary, Kernel, build, close_library, find_compiler, load, record_file  # noqa: F401
 from ..native import NativeUnavailable as FusedUnavailable
 
 SOURCE = Path(__file__).with_name("fused_pass.c")
@@ -108,12 +108,7 @@ def _open_library(path: Path, sizes: tuple[int, int, int, int]) -> ctypes.CDLL:
 def load_library(sizes: tuple[int, int, int, int], target_flags: tuple[str, ...] = NATIVE) -> ctypes.CDLL:
     """The fused pass for these sizes, built if needed (`build_library`), loaded and checked; one
     that fails the checks once loaded is compiled again, once, and then refused in one line."""
-    path = build_library(sizes, target_flags)
-    try:
-        return _open_library(path, sizes)
-    except DamagedLibrary as e:
-        note(f"{e}: compiling it again")
-    return _open_library(build_library(sizes, target_flags, use_cache=False), sizes)
+    return load(kernel(sizes), lambda path: _open_library(path, sizes), target_flags)
 
 
 def library_for(config: ModelConfig, target_flags: tuple[str, ...] = NATIVE) -> ctypes.CDLL:
